@@ -1,0 +1,41 @@
+"""The single `sbmb` entry point.
+
+Each sub-command lives in its own module under `sbmb.commands` and provides
+`NAME`, `HELP`, `add_arguments(parser)` and `run(args) -> int`.
+"""
+
+import argparse
+import importlib
+import sys
+
+from sbmb.errors import UserError
+
+COMMAND_MODULES = (
+)
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(
+        prog="sbmb",
+        description="Self-balancing reaction-wheel bicycle: simulate, design, calibrate, run.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name in COMMAND_MODULES:
+        module = importlib.import_module(name)
+        cmd = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)
+        module.add_arguments(cmd)
+        cmd.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        return args._run(args)
+    except UserError as exc:
+        print(f"sbmb {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

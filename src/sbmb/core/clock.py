@@ -1,0 +1,73 @@
+"""Clocks in integer microseconds. The loop only ever asks `now_us()` and `sleep_until_us(t)`.
+
+`MonotonicClock` is the wall clock (CPython or MicroPython); `VirtualClock` is simulated time:
+sleeping advances it at once and calls the listeners (the simulated plant) so they catch up.
+"""
+
+try:
+    from time import monotonic_ns as _monotonic_ns
+    from time import sleep as _sleep
+
+    def _now_us():
+        return _monotonic_ns() // 1000
+
+    def _sleep_us(us):
+        _sleep(us / 1e6)
+
+except ImportError:  # MicroPython
+    import utime
+
+    _T0 = utime.ticks_us()
+    _elapsed = [0, _T0]
+
+    def _now_us():
+        # ticks_us wraps; accumulate differences so the result is monotonic and never wraps.
+        t = utime.ticks_us()
+        _elapsed[0] += utime.ticks_diff(t, _elapsed[1])
+        _elapsed[1] = t
+        return _elapsed[0]
+
+    def _sleep_us(us):
+        utime.sleep_us(int(us))
+
+
+class MonotonicClock:
+    """Real time from the OS monotonic clock [us]."""
+
+    def now_us(self):
+        return _now_us()
+
+    def sleep_until_us(self, t_us):
+        remaining = t_us - _now_us()
+        if remaining > 0:
+            _sleep_us(remaining)
+
+
+class VirtualClock:
+    """Simulated time [us]. `sleep_until_us` jumps to the deadline after letting listeners run.
+
+    A listener is a callable `advance(t0_us, t1_us)` that simulates the interval.
+    `compute_us` is added on every `now_us()` call after a wake-up, modelling the time the step takes.
+    """
+
+    def __init__(self, start_us=0):
+        self._t_us = start_us
+        self._listeners = []
+
+    def add_listener(self, advance):
+        self._listeners.append(advance)
+
+    def now_us(self):
+        return self._t_us
+
+    def advance_us(self, dt_us):
+        """Spend `dt_us` of simulated time (a step that takes that long)."""
+        self.sleep_until_us(self._t_us + dt_us)
+
+    def sleep_until_us(self, t_us):
+        if t_us <= self._t_us:
+            return
+        t0 = self._t_us
+        for advance in self._listeners:
+            advance(t0, t_us)
+        self._t_us = t_us

@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# Runs every test. Sets up .venv (with the test and bench extras) and, when run as root, the Debian
+# packages the firmware tests need (AVR toolchain, simavr). Arguments go to pytest.
+set -euo pipefail
+repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+debs=(gcc-avr avr-libc arduino-core-avr simavr libsimavr-dev make gcc)
+if [[ $(id -u) == 0 ]]; then
+    missing=()
+    for p in "${debs[@]}"; do
+        dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+    done
+    if ((${#missing[@]})); then
+        echo "installing Debian packages: ${missing[*]}" >&2
+        apt-get update -qq >&2
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}" >&2
+    fi
+fi
+"$repo/tools/setup.sh" test,bench >&2
+cd "$repo"
+exec "$repo/.venv/bin/python" -m pytest "$@"
