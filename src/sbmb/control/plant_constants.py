@@ -1,0 +1,65 @@
+"""Constants of the plant derived from the bike configuration (thesis eq. 5.11-5.12, appendix IX).
+
+Pure Python (MicroPython-safe once the numbers exist): the sim, the models and the wheel-speed estimate
+share them.
+"""
+
+import math
+
+RPM_TO_RAD_S = 2.0 * math.pi / 60.0
+KG_CM_TO_N_M = 9.80665e-2  # 1 kg-force x 1 cm
+
+
+class PlantConstants:
+    """Derived constants in SI units.
+
+    inertia_total_kg_m2  It = I1 + m1 l1^2 + I2 + m2 (l1+l2)^2 + I3 + m3 (l1+l2)^2 (frame about pivot A)
+    gravity_torque_n_m   M g = (m1 l1 + (m2 + m3)(l1 + l2)) g: torque per unit sin(lean)
+    wheel_inertia_kg_m2  I2
+    resistance_ohm       R = U_nominal / I_stall
+    k_e_v_s              back-EMF constant (U - R I_free) / w_free
+    k_t_n_m_a            torque constant: k_e (thesis) or stall torque / stall current
+    """
+
+    def __init__(self, params):
+        b, m = params.bike, params.motor
+        lw = b.l1_m + b.l2_m
+        self.inertia_total_kg_m2 = (
+            b.i1_kg_m2 + b.m1_kg * b.l1_m ** 2 + b.i2_kg_m2 + b.m2_kg * lw ** 2 + b.i3_kg_m2 + b.m3_kg * lw ** 2
+        )
+        self.gravity_torque_n_m = (b.m1_kg * b.l1_m + (b.m2_kg + b.m3_kg) * lw) * b.g_m_s2
+        self.wheel_inertia_kg_m2 = b.i2_kg_m2
+        self.resistance_ohm = m.nominal_voltage_v / m.stall_current_a
+        free_speed = m.free_run_speed_rpm * RPM_TO_RAD_S
+        self.free_run_speed_rad_s = free_speed
+        self.k_e_v_s = (m.nominal_voltage_v - self.resistance_ohm * m.free_run_current_a) / free_speed
+        self.stall_torque_datasheet_n_m = m.stall_torque_kg_cm * KG_CM_TO_N_M
+        self.stall_torque_from_k_n_m = self.k_e_v_s * m.stall_current_a
+        if m.torque_constant_from == "stall_torque":
+            self.k_t_n_m_a = self.stall_torque_datasheet_n_m / m.stall_current_a
+        else:
+            self.k_t_n_m_a = self.k_e_v_s
+        self.inductance_h = m.inductance_h
+        self.viscous_friction_n_m_s = m.viscous_friction_n_m_s
+        self.static_friction_n_m = m.static_friction_n_m
+        self.voltage_max_v = params.actuator.supply_voltage_v
+        self.pwm_max = params.actuator.pwm_max
+        self.g_m_s2 = b.g_m_s2
+
+    def letters(self):
+        """The thesis's a..f of eq. 5.24 (A = [[0,1,0],[a,0,b],[c,0,d]], B = [0,e,f]).
+
+        Eq. 5.23 prints b = k^2/(R I2) and f = k/(R I2) - k/(R It); the numbers of eq. 5.25 (and the
+        physics) need b = k^2/(R It) and f = k/(R I2) + k/(R It), which is what appendix IX computes.
+        """
+        it, i2, r = self.inertia_total_kg_m2, self.wheel_inertia_kg_m2, self.resistance_ohm
+        kt, ke = self.k_t_n_m_a, self.k_e_v_s
+        a = self.gravity_torque_n_m / it
+        return {
+            "a": a,
+            "b": kt * ke / (r * it),
+            "c": -a,
+            "d": -kt * ke / (r * i2) - kt * ke / (r * it),
+            "e": -kt / (r * it),
+            "f": kt / (r * i2) + kt / (r * it),
+        }

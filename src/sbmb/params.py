@@ -1,0 +1,200 @@
+"""Bike configuration: a TOML file checked against a schema, with the thesis prototype as default.
+
+`load_params(path=None)` returns a `Params` whose sections are attribute bags (`p.bike.l1_m`).
+Every error names the file, the key and what was expected.
+"""
+
+import math
+import os
+import tomllib
+
+from sbmb.errors import ConfigError
+
+DEFAULT_CONFIG = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "bike.toml")
+
+_POSITIVE = ("> 0", lambda v: v > 0)
+_NON_NEGATIVE = (">= 0", lambda v: v >= 0)
+_ANY = (None, lambda v: True)
+
+
+def _one_of(*choices):
+    return ("one of %s" % ", ".join(repr(c) for c in choices), lambda v: v in choices)
+
+
+# section -> key -> (kind, required, check). kind: float, int, str, "vec3", "mat3".
+# Required keys are the bike's physical, unit-bearing values; the rest fall back to DEFAULT_CONFIG.
+SCHEMA = {
+    "bike": {
+        "l1_m": (float, True, _POSITIVE),
+        "l2_m": (float, True, _NON_NEGATIVE),
+        "m1_kg": (float, True, _POSITIVE),
+        "m2_kg": (float, True, _POSITIVE),
+        "m3_kg": (float, True, _NON_NEGATIVE),
+        "i1_kg_m2": (float, True, _NON_NEGATIVE),
+        "i2_kg_m2": (float, True, _POSITIVE),
+        "i3_kg_m2": (float, True, _NON_NEGATIVE),
+        "g_m_s2": (float, True, _POSITIVE),
+    },
+    "motor": {
+        "nominal_voltage_v": (float, True, _POSITIVE),
+        "free_run_speed_rpm": (float, True, _POSITIVE),
+        "free_run_current_a": (float, True, _NON_NEGATIVE),
+        "stall_current_a": (float, True, _POSITIVE),
+        "stall_torque_kg_cm": (float, True, _POSITIVE),
+        "torque_constant_from": (str, False, _one_of("back_emf", "stall_torque")),
+        "inductance_h": (float, False, _POSITIVE),
+        "viscous_friction_n_m_s": (float, False, _NON_NEGATIVE),
+        "static_friction_n_m": (float, False, _NON_NEGATIVE),
+    },
+    "actuator": {
+        "supply_voltage_v": (float, True, _POSITIVE),
+        "pwm_max": (int, False, _POSITIVE),
+    },
+    "imu": {
+        "height_m": (float, False, _NON_NEGATIVE),
+        "accel_full_scale_g": (int, False, _one_of(2, 4, 8, 16)),
+        "gyro_full_scale_dps": (int, False, _one_of(250, 500, 1000, 2000)),
+    },
+    "sensor_model": {
+        "accel_noise_ug_per_rt_hz": (float, False, _NON_NEGATIVE),
+        "gyro_noise_dps_per_rt_hz": (float, False, _NON_NEGATIVE),
+        "mag_noise_ut": (float, False, _NON_NEGATIVE),
+        "gyro_bias_dps": ("vec3", False, _ANY),
+        "gyro_bias_walk_dps_per_rt_s": (float, False, _NON_NEGATIVE),
+        "accel_bias_m_s2": ("vec3", False, _ANY),
+        "accel_scale": ("vec3", False, _ANY),
+        "misalignment_deg": ("vec3", False, _ANY),
+        "mag_field_ut": ("vec3", False, _ANY),
+        "mag_hard_iron_ut": ("vec3", False, _ANY),
+        "mag_soft_iron": ("mat3", False, _ANY),
+    },
+    "sim": {
+        "plant": (str, False, _one_of("3state", "4state")),
+    },
+    "loop": {
+        "rate_hz": (float, False, _POSITIVE),
+        "physics_rate_hz": (float, False, _POSITIVE),
+        "calibration_s": (float, False, _NON_NEGATIVE),
+    },
+    "supervisor": {
+        "arm_max_lean_deg": (float, False, _POSITIVE),
+        "fall_lean_deg": (float, False, _POSITIVE),
+    },
+    "controller": {
+        "lqr_q": ("vec3", False, _ANY),
+        "lqr_r": (float, False, _POSITIVE),
+    },
+}
+
+
+class Section:
+    """Attribute access to one section's values."""
+
+    def __init__(self, name, values):
+        self._name = name
+        self.__dict__.update(values)
+
+    def as_dict(self):
+        return {k: v for k, v in self.__dict__.items() if not k.startswith("_")}
+
+
+class Params:
+    """A validated configuration; `source` is the file it came from."""
+
+    def __init__(self, sections, source):
+        self.source = source
+        self._sections = sections
+        for name, values in sections.items():
+            setattr(self, name, Section(name, values))
+
+    def as_dict(self):
+        return {name: dict(values) for name, values in self._sections.items()}
+
+    def replace(self, **changes):
+        """A copy with changes given as section__key=value (checked like a file)."""
+        data = self.as_dict()
+        for dotted, value in changes.items():
+            section, key = dotted.split("__", 1)
+            data[section][key] = value
+        return Params(_validate(data, self.source + " (modified)", complete=True), self.source)
+
+
+def load_params(path=None):
+    """Loads and checks a configuration file (default: the thesis prototype)."""
+    path = DEFAULT_CONFIG if path is None else path
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+    except FileNotFoundError:
+        raise ConfigError("%s: no such configuration file" % path) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("%s: not valid TOML: %s" % (path, exc)) from None
+    return Params(_validate(data, path), path)
+
+
+def _defaults():
+    with open(DEFAULT_CONFIG, "rb") as f:
+        return tomllib.load(f)
+
+
+def _validate(data, path, complete=False):
+    defaults = None if complete else _defaults()
+    sections = {}
+    for section in data:
+        if section not in SCHEMA:
+            raise ConfigError("%s: unknown section [%s] (expected one of: %s)" % (path, section, ", ".join(SCHEMA)))
+        if not isinstance(data[section], dict):
+            raise ConfigError("%s: [%s] must be a table" % (path, section))
+    for section, keys in SCHEMA.items():
+        given = data.get(section, {})
+        for key in given:
+            if key not in keys:
+                raise ConfigError(
+                    "%s: unknown key %s.%s (expected one of: %s)" % (path, section, key, ", ".join(keys))
+                )
+        values = {}
+        for key, (kind, required, (rule, check)) in keys.items():
+            where = "%s: %s.%s" % (path, section, key)
+            if key in given:
+                value = _typed(given[key], kind, where)
+            elif required:
+                raise ConfigError("%s is missing (a %s value is required)" % (where, _describe(kind)))
+            else:
+                value = _typed(defaults[section][key], kind, where)
+            if not check(value):
+                raise ConfigError("%s = %r is not physical: expected %s" % (where, value, rule))
+            values[key] = value
+        sections[section] = values
+    return sections
+
+
+def _describe(kind):
+    return {float: "number", int: "integer", str: "string", "vec3": "3-vector", "mat3": "3x3 matrix"}[kind]
+
+
+def _number(value, where):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError("%s: expected a number, got %r" % (where, value))
+    if not math.isfinite(value):
+        raise ConfigError("%s: expected a finite number, got %r" % (where, value))
+    return float(value)
+
+
+def _typed(value, kind, where):
+    if kind is float:
+        return _number(value, where)
+    if kind is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError("%s: expected an integer, got %r" % (where, value))
+        return value
+    if kind is str:
+        if not isinstance(value, str):
+            raise ConfigError("%s: expected a string, got %r" % (where, value))
+        return value
+    if kind == "vec3":
+        if not isinstance(value, list) or len(value) != 3:
+            raise ConfigError("%s: expected a list of 3 numbers, got %r" % (where, value))
+        return tuple(_number(v, where) for v in value)
+    if not isinstance(value, list) or len(value) != 3 or not all(isinstance(r, list) and len(r) == 3 for r in value):
+        raise ConfigError("%s: expected a 3x3 matrix (3 lists of 3 numbers), got %r" % (where, value))
+    return tuple(tuple(_number(v, where) for v in row) for row in value)
