@@ -1,0 +1,50 @@
+"""Axis alignment: which chip axis, with which sign, lies along each body axis (FRD).
+
+Written as three strings, one per body axis x, y, z, e.g. ("-y", "-x", "-z"): body x = -chip y,
+body y = -chip x, body z = -chip z. Only 90-degree mountings (signed permutations) are expressed this
+way; the result must be a rotation (right-handed), not a mirror.
+"""
+
+from sbmb.errors import ConfigError
+
+_AXES = "xyz"
+
+
+def parse_alignment(spec, name="alignment"):
+    """("-y", "-x", "-z") -> ((1, -1), (0, -1), (2, -1)): (chip axis index, sign) per body axis."""
+    if isinstance(spec, str) or len(spec) != 3:
+        raise ConfigError("%s: expected three entries like [\"+x\", \"-y\", \"-z\"], got %r" % (name, spec))
+    result = []
+    for body_axis, entry in zip(_AXES, spec):
+        text = str(entry).strip().lower()
+        sign = 1
+        if text[:1] in ("+", "-"):
+            sign = -1 if text[0] == "-" else 1
+            text = text[1:]
+        if len(text) != 1 or text not in _AXES:
+            raise ConfigError("%s: body %s = %r is not one of +x, -x, +y, -y, +z, -z" % (name, body_axis, entry))
+        result.append((_AXES.index(text), sign))
+    if sorted(i for i, _ in result) != [0, 1, 2]:
+        raise ConfigError("%s: %r uses a chip axis twice; each of x, y, z must appear once" % (name, spec))
+    if _determinant(result) != 1:
+        raise ConfigError("%s: %r is a mirror image, not a rotation; flip the sign of one axis" % (name, spec))
+    return tuple(result)
+
+
+def compose(outer, inner):
+    """The alignment `outer` applied after `inner`: body[i] = outer_sign * inner(chip)[outer_index]."""
+    return tuple((inner[j][0], s * inner[j][1]) for j, s in outer)
+
+
+def apply(alignment, v):
+    """Body-frame vector from a chip-frame vector `v`."""
+    return tuple(s * v[i] for i, s in alignment)
+
+
+def _determinant(alignment):
+    m = [[0, 0, 0], [0, 0, 0], [0, 0, 0]]
+    for row, (col, sign) in enumerate(alignment):
+        m[row][col] = sign
+    return (m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]))
