@@ -1,0 +1,154 @@
+"""The RC-app protocol of the HC-05 Bluetooth link: one ASCII character per command.
+
+F forward, B back, L left, R right, G forward-left, I forward-right, H back-left, J back-right,
+S stop, 0-9 speed 0-90 %, q 100 %, W/w front lights on/off, U/u back lights on/off, V/v horn on/off,
+X/x extra on/off, D stop all. Thesis semantics (appendix VIII): F/B set the drive direction and it stays
+until another command; L/R move the steering by `step_deg` per character inside the limits (apps
+resend while a button is held). Any byte keeps the link alive; after `link_timeout_s` of silence the
+drive stops. Unknown bytes are ignored and counted.
+
+`RcProtocol.feed(data, now_us)` and `check_link(now_us)` return events: ("drive", signed fraction of
+full speed), ("steer_deg", angle), ("front_lights" | "back_lights" | "horn" | "extra", bool),
+("stop_all", None), ("link", bool). `RcLink` reads a serial port (pyserial with timeout=0, or
+MicroPython's UART) and is what a board offers as `commands`. MicroPython-safe.
+"""
+
+from sbmb.errors import ConfigError
+
+_DRIVE = {ord("F"): 1, ord("B"): -1, ord("S"): 0, ord("G"): 1, ord("I"): 1, ord("H"): -1, ord("J"): -1}
+_STEER = {ord("L"): -1, ord("R"): 1, ord("G"): -1, ord("I"): 1, ord("H"): -1, ord("J"): 1}
+_SWITCHES = {ord("W"): ("front_lights", True), ord("w"): ("front_lights", False),
+             ord("U"): ("back_lights", True), ord("u"): ("back_lights", False),
+             ord("V"): ("horn", True), ord("v"): ("horn", False),
+             ord("X"): ("extra", True), ord("x"): ("extra", False)}
+_DIGIT_0 = ord("0")
+_DIGIT_9 = ord("9")
+_FULL_SPEED = ord("q")
+_STOP_ALL = ord("D")
+
+
+class RcProtocol:
+    def __init__(self, min_deg=40.0, max_deg=140.0, centre_deg=90.0, step_deg=1.0, speed=1.0,
+                 link_timeout_s=0.5):
+        if not min_deg <= centre_deg <= max_deg:
+            raise ConfigError("bluetooth: need min_deg <= centre_deg <= max_deg, got %r, %r, %r"
+                              % (min_deg, centre_deg, max_deg))
+        if not 0.0 <= speed <= 1.0:
+            raise ConfigError("bluetooth: speed = %r must be a fraction 0 ... 1" % speed)
+        self.min_deg = min_deg
+        self.max_deg = max_deg
+        self.step_deg = step_deg
+        self.link_timeout_us = int(link_timeout_s * 1e6)
+        self.speed = speed  # commanded speed [fraction of full]
+        self.direction = 0  # +1 forward, -1 back, 0 stopped
+        self.steer_deg = centre_deg
+        self.switches = {"front_lights": False, "back_lights": False, "horn": False, "extra": False}
+        self.link_up = False
+        self.last_byte_us = None
+        self.bytes_seen = 0
+        self.unknown_bytes = 0
+        self.link_losses = 0
+
+    def drive_fraction(self):
+        """Signed drive command as a fraction of full speed (never more than `speed`)."""
+        return self.direction * self.speed
+
+    def feed(self, data, now_us):
+        events = []
+        if not data:
+            return events
+        if not self.link_up:
+            self.link_up = True
+            events.append(("link", True))
+        self.last_byte_us = now_us
+        for byte in data:
+            self.bytes_seen += 1
+            self._command(byte, events)
+        return events
+
+    def check_link(self, now_us):
+        events = []
+        if self.link_up and now_us - self.last_byte_us > self.link_timeout_us:
+            self.link_up = False
+            self.link_losses += 1
+            self._set_direction(0, events)
+            events.append(("link", False))
+        return events
+
+    def _command(self, byte, events):
+        known = False
+        if byte in _DRIVE:
+            self._set_direction(_DRIVE[byte], events)
+            known = True
+        if byte in _STEER:
+            self._steer(_STEER[byte], events)
+            known = True
+        if known:
+            return
+        if _DIGIT_0 <= byte <= _DIGIT_9 or byte == _FULL_SPEED:
+            self._set_speed(1.0 if byte == _FULL_SPEED else (byte - _DIGIT_0) / 10.0, events)
+        elif byte in _SWITCHES:
+            name, on = _SWITCHES[byte]
+            self._switch(name, on, events)
+        elif byte == _STOP_ALL:
+            self._set_direction(0, events)
+            for name in ("front_lights", "back_lights", "horn", "extra"):
+                self._switch(name, False, events)
+            events.append(("stop_all", None))
+        else:
+            self.unknown_bytes += 1
+
+    def _set_direction(self, direction, events):
+        if direction != self.direction:
+            self.direction = direction
+            events.append(("drive", self.drive_fraction()))
+
+    def _set_speed(self, speed, events):
+        if speed != self.speed:
+            self.speed = speed
+            if self.direction:
+                events.append(("drive", self.drive_fraction()))
+
+    def _steer(self, sign, events):
+        angle = max(self.min_deg, min(self.max_deg, self.steer_deg + sign * self.step_deg))
+        if angle != self.steer_deg:
+            self.steer_deg = angle
+            events.append(("steer_deg", angle))
+
+    def _switch(self, name, on, events):
+        if self.switches[name] != on:
+            self.switches[name] = on
+            events.append((name, on))
+
+
+class RcLink:
+    """The board's `commands`: drains the serial port and returns the protocol's events."""
+
+    def __init__(self, port, clock, protocol, chunk=64):
+        self.port = port
+        self.clock = clock
+        self.protocol = protocol
+        self.chunk = chunk
+
+    def poll(self):
+        events = []
+        while True:
+            data = self.port.read(self.chunk)
+            if not data:
+                break
+            events.extend(self.protocol.feed(data, self.clock.now_us()))
+            if len(data) < self.chunk:
+                break
+        events.extend(self.protocol.check_link(self.clock.now_us()))
+        return events
+
+    def close(self):
+        self.port.close()
+
+
+def apply_to_outputs(protocol, drive_motor, steer_servo, max_drive_pwm=255):
+    """Drive motor at the commanded signed speed and steering at the commanded angle."""
+    if drive_motor is not None:
+        drive_motor.set_pwm(int(round(protocol.drive_fraction() * max_drive_pwm)))
+    if steer_servo is not None:
+        steer_servo.set_angle_deg(protocol.steer_deg)

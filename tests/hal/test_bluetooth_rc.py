@@ -1,0 +1,179 @@
+"""RC-app protocol: every character, link loss, unknown bytes, a real pty with pyserial, fuzz."""
+
+import os
+import random
+import time
+
+import pytest
+import serial
+from gpiozero import Device, DigitalOutputDevice, PWMOutputDevice
+from gpiozero.pins.mock import MockFactory, MockPWMPin
+
+from sbmb.core.clock import VirtualClock
+from sbmb.errors import ConfigError
+from sbmb.hal.bluetooth import RcLink, RcProtocol, apply_to_outputs
+from sbmb.hal.l293d import L293DChannel
+from sbmb.hal.servo import Servo
+
+# character: (direction after, steering change [deg], speed after or None, (switch, on) or None)
+TABLE = {
+    "F": (1, 0, None, None), "B": (-1, 0, None, None), "S": (0, 0, None, None),
+    "L": ("same", -1, None, None), "R": ("same", 1, None, None),
+    "G": (1, -1, None, None), "I": (1, 1, None, None), "H": (-1, -1, None, None), "J": (-1, 1, None, None),
+    "q": ("same", 0, 1.0, None),
+    "W": ("same", 0, None, ("front_lights", True)), "w": ("same", 0, None, ("front_lights", False)),
+    "U": ("same", 0, None, ("back_lights", True)), "u": ("same", 0, None, ("back_lights", False)),
+    "V": ("same", 0, None, ("horn", True)), "v": ("same", 0, None, ("horn", False)),
+    "X": ("same", 0, None, ("extra", True)), "x": ("same", 0, None, ("extra", False)),
+    "D": (0, 0, None, None),
+}
+TABLE.update({str(d): ("same", 0, d / 10.0, None) for d in range(10)})
+
+
+@pytest.mark.parametrize("start_direction", [1, -1])
+@pytest.mark.parametrize("char", sorted(TABLE))
+def test_every_character_of_the_table(char, start_direction):
+    rc = RcProtocol(speed=0.55)
+    rc.feed(b"F" if start_direction > 0 else b"B", 0)
+    rc.feed(b"WUVX" if char.islower() else b"", 0)  # so that the "off" characters have something to do
+    before_steer = rc.steer_deg
+    events = rc.feed(char.encode(), 1000)
+    direction, steer_change, speed, switch = TABLE[char]
+    assert rc.direction == (start_direction if direction == "same" else direction)
+    assert rc.steer_deg == before_steer + steer_change
+    assert rc.speed == (0.55 if speed is None else speed)
+    if switch:
+        assert rc.switches[switch[0]] is switch[1] and (switch[0], switch[1]) in events
+    if char == "D":
+        assert ("stop_all", None) in events and not any(rc.switches.values())
+    assert rc.unknown_bytes == 0
+    assert abs(rc.drive_fraction()) <= rc.speed
+
+
+def test_speed_change_while_driving_is_an_event():
+    rc = RcProtocol(speed=1.0)
+    assert rc.feed(b"F", 0) == [("link", True), ("drive", 1.0)]
+    assert rc.feed(b"3", 0) == [("drive", 0.3)]
+    assert rc.feed(b"B", 0) == [("drive", -0.3)]
+    assert rc.feed(b"S5", 0) == [("drive", 0.0)]  # stopped: a speed change alone does not move
+    assert rc.drive_fraction() == 0 and rc.speed == 0.5
+
+
+def test_steering_stays_inside_the_limits():
+    rc = RcProtocol()
+    rc.feed(b"R" * 80, 0)
+    assert rc.steer_deg == 140
+    rc.feed(b"L" * 200, 0)
+    assert rc.steer_deg == 40
+    rc.feed(b"J" * 30, 0)
+    assert rc.steer_deg == 70 and rc.direction == -1
+
+
+def test_unknown_bytes_are_ignored_and_counted():
+    rc = RcProtocol()
+    rc.feed(b"F", 0)
+    rc.feed(b"\r\nZz?\x00\xff", 0)
+    assert rc.unknown_bytes == 7 and rc.direction == 1 and rc.steer_deg == 90 and rc.bytes_seen == 8
+
+
+def test_link_loss_after_silence_stops_the_drive():
+    rc = RcProtocol(link_timeout_s=0.5)
+    rc.feed(b"F", 0)
+    assert rc.check_link(500000) == []
+    assert rc.check_link(500001) == [("drive", 0.0), ("link", False)]
+    assert rc.check_link(900000) == [] and rc.link_losses == 1
+    assert rc.feed(b"R", 1000000) == [("link", True), ("steer_deg", 91.0)]
+    assert rc.direction == 0  # the drive waits for a new F or B
+
+
+def test_bad_settings():
+    with pytest.raises(ConfigError, match="speed"):
+        RcProtocol(speed=1.5)
+    with pytest.raises(ConfigError, match="min_deg"):
+        RcProtocol(min_deg=100)
+
+
+@pytest.fixture
+def pty_port():
+    master, slave = os.openpty()
+    port = serial.Serial(os.ttyname(slave), 9600, timeout=0)
+    yield master, port
+    port.close()
+    os.close(master)
+    os.close(slave)
+
+
+def poll_until(link, n_bytes, timeout_s=5.0):
+    events = []
+    deadline = time.monotonic() + timeout_s
+    while link.protocol.bytes_seen < n_bytes and time.monotonic() < deadline:
+        events.extend(link.poll())
+        time.sleep(0.001)
+    return events
+
+
+def test_commands_over_a_real_pty(pty_port):
+    master, port = pty_port
+    clock = VirtualClock()
+    link = RcLink(port, clock, RcProtocol(link_timeout_s=0.5))
+    assert link.poll() == []
+    os.write(master, b"5FRRW")
+    events = poll_until(link, 5)
+    assert events == [("link", True), ("drive", 0.5), ("steer_deg", 91.0), ("steer_deg", 92.0),
+                      ("front_lights", True)]
+    clock.advance_us(400000)
+    assert link.poll() == []
+    clock.advance_us(200000)
+    assert link.poll() == [("drive", 0.0), ("link", False)]
+
+
+def test_fuzz_over_the_pty_matches_direct_parsing(pty_port):
+    master, port = pty_port
+    data = bytes(random.Random(5).randrange(256) for _ in range(20000))
+    link = RcLink(port, VirtualClock(), RcProtocol())
+    for i in range(0, len(data), 1000):
+        os.write(master, data[i:i + 1000])
+        poll_until(link, i + 1000)
+    direct = RcProtocol()
+    direct.feed(data, 0)
+    got = link.protocol
+    assert got.bytes_seen == 20000
+    assert (got.direction, got.speed, got.steer_deg, got.switches, got.unknown_bytes) == \
+        (direct.direction, direct.speed, direct.steer_deg, direct.switches, direct.unknown_bytes)
+
+
+@pytest.fixture
+def mock_pins():
+    previous = Device.pin_factory
+    Device.pin_factory = MockFactory(pin_class=MockPWMPin)
+    yield Device.pin_factory
+    Device.pin_factory.close()
+    Device.pin_factory = previous
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_fuzz_never_moves_servo_or_drive_beyond_limits(mock_pins, seed):
+    rng = random.Random(seed)
+    clock = VirtualClock()
+    servo = Servo(PWMOutputDevice(18, frequency=50), clock, rate_deg_s=200.0)
+    drive = L293DChannel(PWMOutputDevice(13, frequency=1000), DigitalOutputDevice(23), DigitalOutputDevice(24),
+                         clock, dead_time_us=100)
+    rc = RcProtocol(link_timeout_s=0.2)
+    alphabet = b"FBLRGIHJSDqWwUuVvXx0123456789"
+    servo_pin, enable_pin = mock_pins.pin(18), mock_pins.pin(13)
+    directions = set()
+    for _ in range(3000):
+        if rng.random() < 0.5:
+            chunk = bytes(rng.randrange(256) for _ in range(rng.randrange(1, 8)))
+        else:
+            chunk = bytes(rng.choice(alphabet) for _ in range(rng.randrange(1, 8)))
+        clock.advance_us(rng.choice((1000, 20000, 50000, 300000)))
+        rc.check_link(clock.now_us())
+        rc.feed(chunk, clock.now_us())
+        apply_to_outputs(rc, drive, servo)
+        directions.add(rc.direction)
+        assert 40.0 <= servo.angle_deg <= 140.0
+        assert 956.4 - 1e-6 <= servo_pin.state * 20000 <= 1987.6 + 1e-6
+        assert abs(drive.pwm) <= round(rc.speed * 255)
+        assert enable_pin.state <= round(rc.speed * 255) / 255 + 1e-9
+    assert directions == {-1, 0, 1} and rc.unknown_bytes > 1000 and rc.link_losses > 0
