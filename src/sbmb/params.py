@@ -192,9 +192,9 @@ def _typed(value, kind, where):
             raise ConfigError("%s: expected a string, got %r" % (where, value))
         return value
     if kind == "vec3":
-        if not isinstance(value, list) or len(value) != 3:
+        if not isinstance(value, (list, tuple)) or len(value) != 3:
             raise ConfigError("%s: expected a list of 3 numbers, got %r" % (where, value))
         return tuple(_number(v, where) for v in value)
-    if not isinstance(value, list) or len(value) != 3 or not all(isinstance(r, list) and len(r) == 3 for r in value):
+    if not isinstance(value, (list, tuple)) or len(value) != 3 or not all(isinstance(r, (list, tuple)) and len(r) == 3 for r in value):
         raise ConfigError("%s: expected a 3x3 matrix (3 lists of 3 numbers), got %r" % (where, value))
     return tuple(tuple(_number(v, where) for v in row) for row in value)

@@ -1,0 +1,33 @@
+"""State feedback u = -K (x - x_ref) on (lean, lean rate, wheel speed), voltage-limited (MicroPython-safe).
+
+The wheel speed comes from an encoder when the bike has one (`wheel_speed_rad_s` given to `step`),
+else from the model-based `WheelSpeedEstimator` fed with the voltage actually applied.
+"""
+
+
+class StateFeedback:
+    """Lean [rad], lean rate [rad/s] (and wheel speed [rad/s]) in, motor voltage [V] out."""
+
+    def __init__(self, gains, voltage_max_v, wheel_speed_estimator=None):
+        self.k_lean, self.k_rate, self.k_wheel = gains
+        self.voltage_max_v = voltage_max_v
+        self.estimator = wheel_speed_estimator
+        self.reset()
+
+    def reset(self):
+        self.wheel_speed_rad_s = 0.0
+        if self.estimator is not None:
+            self.estimator.reset()
+
+    def step(self, lean_rad, lean_rate_rad_s, dt_s, target_rad=0.0, wheel_speed_rad_s=None):
+        if wheel_speed_rad_s is not None:
+            self.wheel_speed_rad_s = wheel_speed_rad_s
+        elif self.estimator is not None:
+            self.wheel_speed_rad_s = self.estimator.wheel_speed(lean_rate_rad_s)
+        u = -(self.k_lean * (lean_rad - target_rad) + self.k_rate * lean_rate_rad_s + self.k_wheel * self.wheel_speed_rad_s)
+        return max(-self.voltage_max_v, min(self.voltage_max_v, u))
+
+    def observe_applied(self, voltage_v, lean_rate_rad_s, dt_s):
+        """Tells the wheel-speed estimate what voltage the motor got over the coming step."""
+        if self.estimator is not None:
+            self.estimator.update(voltage_v, lean_rate_rad_s, dt_s)

@@ -1,0 +1,137 @@
+"""The simulated board: plant physics, sensor models and a virtual clock behind the board contract.
+
+Sleeping on `clock` advances the plant; `imu.read()` measures the plant's state at the current time.
+Scripted events: the frame held still by hand until `hold_until_s`; pushes (external torque pulses).
+"""
+
+import math
+
+from sbmb.control.plant_constants import PlantConstants
+from sbmb.core.clock import VirtualClock
+from sbmb.sim.imu_model import ImuErrorModel, body_kinematics
+from sbmb.sim.plant import Plant
+
+ENCODER_COUNTS_PER_REV = 1440  # quadrature counts per wheel revolution of the optional encoder
+
+
+class SimImu:
+    """The MPU-9250 error model reading the plant (ImuSample in body FRD, SI)."""
+
+    def __init__(self, board, model):
+        self.board = board
+        self.model = model
+
+    def read(self):
+        gyr, acc, mag = self.board.true_imu_motion()
+        return self.model.sample(self.board.clock.now_us() * 1e-6, gyr, acc, mag)
+
+
+class SimMotor:
+    """Signed PWM to volts, as an L293D at supply voltage (quantized to whole PWM steps)."""
+
+    def __init__(self, supply_voltage_v, pwm_max, on_voltage=None):
+        self.supply_voltage_v = supply_voltage_v
+        self.pwm_max = pwm_max
+        self.pwm = 0
+        self._on_voltage = on_voltage
+
+    def set_pwm(self, pwm):
+        pwm = max(-self.pwm_max, min(self.pwm_max, int(pwm)))
+        self.pwm = pwm
+        if self._on_voltage is not None:
+            self._on_voltage(pwm * self.supply_voltage_v / self.pwm_max)
+
+    def stop(self):
+        self.set_pwm(0)
+
+
+class SimServo:
+    def __init__(self):
+        self.angle_deg = 90.0
+
+    def set_angle_deg(self, deg):
+        self.angle_deg = deg
+
+
+class SimEncoder:
+    """Wheel speed [rad/s] from whole encoder counts over the last loop period."""
+
+    def __init__(self, board):
+        self.board = board
+        self._last_counts = 0
+        self._last_t_us = None
+
+    def read_rad_s(self):
+        counts = int(math.floor(self.board.wheel_angle_rad * ENCODER_COUNTS_PER_REV / (2 * math.pi)))
+        t = self.board.clock.now_us()
+        speed = 0.0
+        if self._last_t_us is not None and t > self._last_t_us:
+            speed = (counts - self._last_counts) * 2 * math.pi / ENCODER_COUNTS_PER_REV / ((t - self._last_t_us) * 1e-6)
+        self._last_counts, self._last_t_us = counts, t
+        return speed
+
+
+class SimBoard:
+    """A bike in simulation. `lean_deg`: initial lean; `ideal_sensors`: a perfect IMU; `encoder`: fit one."""
+
+    def __init__(self, params, seed=0, lean_deg=0.0, ideal_sensors=False, encoder=False, hold_until_s=0.0):
+        self.params = params
+        self.constants = PlantConstants(params)
+        n_states = 3 if params.sim.plant == "3state" else 4
+        x0 = (math.radians(lean_deg),) + (0.0,) * (n_states - 1)
+        self.plant = Plant(self.constants, n_states, params.loop.physics_rate_hz, x0)
+        self.clock = VirtualClock()
+        self.clock.add_listener(self._advance)
+        self.imu_model = ImuErrorModel(params, params.loop.rate_hz, seed=seed, ideal=ideal_sensors)
+        self.imu = SimImu(self, self.imu_model)
+        self.wheel_motor = SimMotor(params.actuator.supply_voltage_v, params.actuator.pwm_max, self.plant.set_voltage)
+        self.drive_motor = SimMotor(params.actuator.supply_voltage_v, params.actuator.pwm_max)
+        self.steer_servo = SimServo()
+        self.wheel_encoder = SimEncoder(self) if encoder else None
+        self.commands = None
+        self.wheel_angle_rad = 0.0
+        self.hold_until_s = hold_until_s
+        self.plant.held = hold_until_s > 0.0
+        self._pushes = []  # (start_s, torque_n_m, duration_s), sorted
+
+    def schedule_push(self, start_s, torque_n_m, duration_s):
+        """An external torque [N m] on the frame (positive increases the lean) at start_s for duration_s."""
+        self._pushes.append((start_s, torque_n_m, duration_s))
+        self._pushes.sort()
+
+    def true_imu_motion(self):
+        """True (gyr, specific force, mag) in the body frame at the IMU (see sim.imu_model.body_kinematics)."""
+        x = self.plant.x
+        return body_kinematics(
+            x[0], x[1], self.plant.lean_acceleration(), self.params.imu.height_m,
+            self.constants.g_m_s2, self.imu_model.mag_field_ned_ut,
+        )
+
+    def truth(self):
+        """(true lean [deg], true wheel speed [rad/s]) for the telemetry log."""
+        return (math.degrees(self.plant.x[0]), self.plant.x[2])
+
+    def _advance(self, t0_us, t1_us):
+        """Integrates the plant up to t1_us, splitting the interval at the scripted events."""
+        plant, t_end = self.plant, t1_us * 1e-6
+        while plant.t_s < t_end - 1e-9:
+            t = plant.t_s
+            if plant.held and t >= self.hold_until_s - 1e-9:
+                plant.held = False
+            if self._pushes and self._pushes[0][0] <= t + 1e-9:
+                _, torque, duration = self._pushes.pop(0)
+                plant.push(torque, duration)
+            t_next = t_end
+            if plant.held:
+                t_next = min(t_next, self.hold_until_s)
+            if self._pushes:
+                t_next = min(t_next, self._pushes[0][0])
+            if plant.push_until_s > t:
+                t_next = min(t_next, plant.push_until_s)
+            w0 = plant.x[2]
+            plant.advance(t_next - t)
+            self.wheel_angle_rad += 0.5 * (w0 + plant.x[2]) * (t_next - t)
+        plant.t_s = t_end
+
+    def close(self):
+        self.wheel_motor.stop()

@@ -1,0 +1,106 @@
+"""The simulated plant: a nonlinear model integrated with fixed-step RK4 between loop samples.
+
+The input voltage is held constant over each `advance` call (zero-order hold, as a PWM driver does).
+`push(torque_n_m, duration_s)` adds an external torque on the frame (a hand's push).
+"""
+
+import math
+
+from sbmb.control.model import derivatives_3state, derivatives_4state
+
+# RK4 on the 4-state model is stable only while dt * (R / L) stays below about 2.8; keep a margin.
+_RK4_STABLE_DT_TIMES_RATE = 1.5
+
+
+class Plant:
+    """State of the bike; `x` is (lean, lean rate, wheel speed[, current]) in SI units."""
+
+    def __init__(self, constants, n_states=3, physics_rate_hz=1000.0, x0=None):
+        if n_states not in (3, 4):
+            raise ValueError("the simulated plant has 3 or 4 states, not %r" % n_states)
+        self.c = constants
+        self.n_states = n_states
+        self._f = derivatives_3state if n_states == 3 else derivatives_4state
+        self.max_dt_s = 1.0 / physics_rate_hz
+        if n_states == 4:
+            electrical_rate = constants.resistance_ohm / constants.inductance_h
+            self.max_dt_s = min(self.max_dt_s, _RK4_STABLE_DT_TIMES_RATE / electrical_rate)
+        self.x = tuple(x0) if x0 is not None else (0.0,) * n_states
+        self.voltage_v = 0.0
+        self.held = False  # True: the frame is held still by hand (lean fixed, wheel free)
+        self._push_torque_n_m = 0.0
+        self.push_until_s = -1.0
+        self.t_s = 0.0
+
+    def set_voltage(self, voltage_v):
+        self.voltage_v = voltage_v
+
+    def push(self, torque_n_m, duration_s):
+        """An external torque [N m] on the frame (positive increases the lean) from now for duration_s."""
+        self._push_torque_n_m = torque_n_m
+        self.push_until_s = self.t_s + duration_s
+
+    def lean_acceleration(self):
+        """lean'' [rad/s^2] now (for the accelerometer's tangential term)."""
+        return self._derivatives(self.x)[1]
+
+    def _derivatives(self, x):
+        d = self._f(self.c, x, self.voltage_v)
+        if self.held:
+            # The hand holds the frame: lean'' = 0, the wheel still reacts to the motor (w' = tau/I2).
+            return (0.0, 0.0, d[2] + d[1]) + tuple(d[3:])
+        if self.t_s < self.push_until_s:
+            extra = self._push_torque_n_m / self.c.inertia_total_kg_m2
+            return (d[0], d[1] + extra, d[2] - extra) + tuple(d[3:])
+        return d
+
+    def advance(self, duration_s):
+        """Integrates over duration_s with RK4 steps no longer than max_dt_s."""
+        steps = max(1, int(math.ceil(duration_s / self.max_dt_s - 1e-9)))
+        h = duration_s / steps
+        pushing = self.t_s < self.push_until_s
+        if self.n_states == 3 and not self.held and (not pushing or self.t_s + duration_s <= self.push_until_s):
+            extra = self._push_torque_n_m if pushing else 0.0
+            self.x = _rk4_3state(self.c, self.x, self.voltage_v, extra, h, steps)
+            self.t_s += duration_s
+            return
+        f = self._derivatives
+        x = self.x
+        for _ in range(steps):
+            k1 = f(x)
+            k2 = f(tuple(xi + 0.5 * h * ki for xi, ki in zip(x, k1)))
+            k3 = f(tuple(xi + 0.5 * h * ki for xi, ki in zip(x, k2)))
+            k4 = f(tuple(xi + h * ki for xi, ki in zip(x, k3)))
+            x = tuple(xi + h / 6.0 * (a + 2.0 * b + 2.0 * cc + d) for xi, a, b, cc, d in zip(x, k1, k2, k3, k4))
+            self.t_s += h
+        self.x = x
+
+
+def _rk4_3state(c, x, voltage, push_torque, h, steps):
+    """RK4 of the 3-state model written out (the simulation's hot path; same equations as the model)."""
+    sin = math.sin
+    g, it, i2 = c.gravity_torque_n_m, c.inertia_total_kg_m2, c.wheel_inertia_kg_m2
+    kr, ke = c.k_t_n_m_a / c.resistance_ohm, c.k_e_v_s
+    lean, rate, w = x
+    h2, h6 = 0.5 * h, h / 6.0
+    for _ in range(steps):
+        tau = kr * (voltage - ke * w)
+        a1 = (g * sin(lean) + push_torque - tau) / it
+        w1 = tau / i2 - a1
+        r1 = rate
+        tau = kr * (voltage - ke * (w + h2 * w1))
+        a2 = (g * sin(lean + h2 * r1) + push_torque - tau) / it
+        w2 = tau / i2 - a2
+        r2 = rate + h2 * a1
+        tau = kr * (voltage - ke * (w + h2 * w2))
+        a3 = (g * sin(lean + h2 * r2) + push_torque - tau) / it
+        w3 = tau / i2 - a3
+        r3 = rate + h2 * a2
+        tau = kr * (voltage - ke * (w + h * w3))
+        a4 = (g * sin(lean + h * r3) + push_torque - tau) / it
+        w4 = tau / i2 - a4
+        r4 = rate + h * a3
+        lean += h6 * (r1 + 2.0 * (r2 + r3) + r4)
+        rate += h6 * (a1 + 2.0 * (a2 + a3) + a4)
+        w += h6 * (w1 + 2.0 * (w2 + w3) + w4)
+    return (lean, rate, w)
