@@ -1,0 +1,152 @@
+"""The Raspberry Pi board (board contract, docs/architecture.md) from a parsed `pi` board TOML.
+
+Parts can be handed in instead of the real ones (tests, other buses): `i2c_bus` (MicroPython-shaped
+bus), `pin_factory` (a gpiozero pin factory), `serial_port` (a pyserial-like port), `clock`.
+"""
+
+from sbmb.core.clock import MonotonicClock
+from sbmb.errors import ConfigError
+from sbmb.hal.bluetooth import RcLink, RcProtocol
+from sbmb.hal.i2c_smbus import SMBusI2C
+from sbmb.hal.l293d import L293DChannel
+from sbmb.hal.mpu9250 import SETTINGS as IMU_SETTINGS
+from sbmb.hal.mpu9250 import MPU9250
+from sbmb.hal.servo import Servo
+
+TOP_LEVEL = ("name", "factory", "description")
+SECTIONS = {
+    "gpio": {"pin_factory": "lgpio"},
+    "i2c": {"bus": 1, "timeout_ms": 20},
+    "imu": dict((key, value[0]) for key, value in IMU_SETTINGS.items()),
+    "wheel_motor": {"enable_pin": 12, "in1_pin": 5, "in2_pin": 6, "pwm_hz": 1000, "dead_time_us": 500,
+                    "reverse": False},
+    "drive_motor": {"enable_pin": 16, "in1_pin": 20, "in2_pin": 21, "pwm_hz": 1000, "dead_time_us": 500,
+                    "reverse": False, "max_pwm": 255},
+    "steer_servo": {"pin": 13, "min_deg": 40.0, "max_deg": 140.0, "centre_deg": 90.0, "rate_deg_s": 120.0},
+    "bluetooth": {"enabled": True, "port": "/dev/serial0", "baud": 9600, "link_timeout_s": 0.5,
+                  "step_deg": 1.0, "speed": 1.0},
+}
+OPTIONAL = ("drive_motor", "steer_servo", "bluetooth")
+
+
+def read_sections(board_config, source="pi board"):
+    """{section: settings with defaults}; unknown keys and sections raise ConfigError naming them."""
+    for key, value in board_config.items():
+        if key in SECTIONS:
+            if not isinstance(value, dict):
+                raise ConfigError("%s: [%s] must be a table" % (source, key))
+            for item in value:
+                if item not in SECTIONS[key]:
+                    raise ConfigError("%s: [%s] unknown key %r; known: %s"
+                                      % (source, key, item, ", ".join(sorted(SECTIONS[key]))))
+        elif key not in TOP_LEVEL:
+            raise ConfigError("%s: unknown section or key %r; known sections: %s"
+                              % (source, key, ", ".join(sorted(SECTIONS))))
+    sections = {}
+    for name, defaults in SECTIONS.items():
+        if name in OPTIONAL and name not in board_config:
+            sections[name] = None
+            continue
+        merged = dict(defaults)
+        merged.update(board_config.get(name, {}))
+        sections[name] = merged
+    return sections
+
+
+def load_pin_factory(name):
+    """A gpiozero pin factory by its entry-point name (lgpio, pigpio, rpigpio, native, mock)."""
+    from importlib.metadata import entry_points
+
+    for entry in entry_points(group="gpiozero_pin_factories"):
+        if entry.name == name:
+            return entry.load()()
+    raise ConfigError("pi board: [gpio] pin_factory = %r is not installed; install the pi extra "
+                      "(pip install 'sbmb[pi]') or pick one of lgpio, pigpio, rpigpio" % name)
+
+
+class PiBoard:
+    def __init__(self, clock, imu, wheel_motor, drive_motor, steer_servo, commands, devices, closers):
+        self.clock = clock
+        self.imu = imu
+        self.wheel_motor = wheel_motor
+        self.drive_motor = drive_motor
+        self.steer_servo = steer_servo
+        self.wheel_encoder = None
+        self.commands = commands
+        self.max_drive_pwm = 255
+        self._devices = devices
+        self._closers = closers
+
+    def close(self):
+        """Motors off, servo relaxed, ports and pins released. Safe to call twice."""
+        for motor in (self.wheel_motor, self.drive_motor):
+            if motor is not None:
+                motor.stop()
+        if self.steer_servo is not None:
+            self.steer_servo.relax()
+        for close in self._closers:
+            close()
+        for device in self._devices:
+            device.close()
+        self._closers, self._devices = [], []
+
+
+def open_pi_board(board_config, i2c_bus=None, pin_factory=None, serial_port=None, clock=None, start_imu=True):
+    """Builds and starts every part; on a failure everything opened so far is closed again."""
+    from gpiozero import DigitalOutputDevice, PWMOutputDevice
+
+    s = read_sections(board_config)
+    clock = clock or MonotonicClock()
+    factory = pin_factory or load_pin_factory(s["gpio"]["pin_factory"])
+    devices, closers = [], []
+
+    def output(cls, pin, **kw):
+        device = cls(pin, pin_factory=factory, **kw)
+        devices.append(device)
+        return device
+
+    def motor(cfg):
+        enable = output(PWMOutputDevice, cfg["enable_pin"], frequency=cfg["pwm_hz"])
+        in1 = output(DigitalOutputDevice, cfg["in1_pin"])
+        in2 = output(DigitalOutputDevice, cfg["in2_pin"])
+        return L293DChannel(enable, in1, in2, clock, cfg["dead_time_us"], cfg["reverse"])
+
+    board = PiBoard(clock, None, None, None, None, None, devices, closers)
+    try:
+        board.wheel_motor = motor(s["wheel_motor"])
+        if s["drive_motor"] is not None:
+            board.drive_motor = motor(s["drive_motor"])
+            board.max_drive_pwm = s["drive_motor"]["max_pwm"]
+        servo_cfg = s["steer_servo"]
+        if servo_cfg is not None:
+            board.steer_servo = Servo(output(PWMOutputDevice, servo_cfg["pin"], frequency=50), clock,
+                                      servo_cfg["min_deg"], servo_cfg["max_deg"], servo_cfg["centre_deg"],
+                                      servo_cfg["rate_deg_s"])
+        bt = s["bluetooth"]
+        if bt is not None and bt["enabled"]:
+            port = serial_port or _open_serial(bt["port"], bt["baud"])
+            closers.append(port.close)
+            limits = servo_cfg or SECTIONS["steer_servo"]
+            protocol = RcProtocol(limits["min_deg"], limits["max_deg"], limits["centre_deg"], bt["step_deg"],
+                                  bt["speed"], bt["link_timeout_s"])
+            board.commands = RcLink(port, clock, protocol)
+        if i2c_bus is None:
+            i2c_bus = SMBusI2C(s["i2c"]["bus"], s["i2c"]["timeout_ms"])
+            closers.append(i2c_bus.close)
+        board.imu = MPU9250(i2c_bus, clock, **s["imu"])
+        if start_imu:
+            board.imu.start()
+    except BaseException:
+        board.close()
+        raise
+    return board
+
+
+def _open_serial(port, baud):
+    import serial
+
+    try:
+        return serial.Serial(port, baud, timeout=0)
+    except serial.SerialException as exc:
+        raise ConfigError("pi board: [bluetooth] port %r cannot be opened (%s); enable the UART "
+                          "(tools/install-pi.sh) or set enabled = false" % (port, exc))

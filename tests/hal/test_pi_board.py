@@ -1,0 +1,128 @@
+"""The pi board from the packaged pi.toml: emulated MPU-9250 on the I2C adapter, mock pins, a real pty."""
+
+import os
+import time
+import tomllib
+from importlib import resources
+
+import pytest
+import serial
+from gpiozero.pins.mock import MockFactory, MockPWMPin
+
+from imu_fixtures import ACC_CHIP, constant_source, emulated, read_every
+from sbmb.errors import ConfigError, SensorFault
+from sbmb.hal.bluetooth import apply_to_outputs
+from sbmb.hal.i2c_smbus import SMBusI2C
+from sbmb.hal.mpu9250 import MPU9250
+from sbmb.hal.pi_board import open_pi_board
+from sbmb.sim.emulated_mpu9250 import EmulatedMPU9250
+
+
+def pi_config():
+    return tomllib.loads(resources.files("sbmb").joinpath("data/boards/pi.toml").read_text())
+
+
+class SMBusOverChip:
+    """smbus2's block-transfer calls answered by the emulated chip (the Linux kernel's part)."""
+
+    def __init__(self, chip):
+        self.chip = chip
+        self.largest_read = 0
+
+    def read_i2c_block_data(self, address, reg, length):
+        assert length <= 32  # the SMBus block limit the adapter must respect
+        self.largest_read = max(self.largest_read, length)
+        return list(self.chip.readfrom_mem(address, reg, length))
+
+    def write_i2c_block_data(self, address, reg, data):
+        self.chip.writeto_mem(address, reg, bytes(data))
+
+    def close(self):
+        pass
+
+
+@pytest.fixture
+def parts():
+    clock, chip = emulated()
+    factory = MockFactory(pin_class=MockPWMPin)
+    master, slave = os.openpty()
+    port = serial.Serial(os.ttyname(slave), 9600, timeout=0)
+    yield clock, chip, factory, master, port
+    port.close()
+    os.close(master)
+    os.close(slave)
+    factory.close()
+
+
+def open_board(parts, config=None, chip=None):
+    clock, default_chip, factory, _, port = parts
+    bus = SMBusI2C(smbus=SMBusOverChip(chip or default_chip))
+    return open_pi_board(config or pi_config(), i2c_bus=bus, pin_factory=factory, serial_port=port, clock=clock)
+
+
+def test_board_reads_the_imu_in_the_body_frame_through_the_smbus_adapter(parts):
+    board = open_board(parts)
+    clock = parts[0]
+    sample = read_every(board.imu, clock, 2)[-1]
+    assert board.imu.settings["alignment"] == ((1, -1), (0, -1), (2, -1))
+    assert sample.acc[0] == pytest.approx(-ACC_CHIP[1], abs=0.01)
+    assert sample.acc[2] == pytest.approx(-ACC_CHIP[2], abs=0.01)
+    board.close()
+
+
+def test_adapter_splits_reads_longer_than_an_smbus_block(parts):
+    smbus = SMBusOverChip(parts[1])
+    bus = SMBusI2C(smbus=smbus)
+    data = bus.readfrom_mem(0x68, 0x00, 118)
+    assert data[0x75] == 0x71 and len(data) == 118 and smbus.largest_read == 32
+
+
+def test_motors_servo_and_bluetooth_on_the_configured_pins(parts):
+    clock, _, factory, master, _ = parts
+    board = open_board(parts)
+    board.wheel_motor.set_pwm(-102)
+    assert factory.pin(12).state == pytest.approx(0.4) and factory.pin(12).frequency == 1000
+    assert (factory.pin(5).state, factory.pin(6).state) == (False, True)
+    os.write(master, b"5FRRR")
+    deadline = time.monotonic() + 5
+    while board.commands.protocol.bytes_seen < 5 and time.monotonic() < deadline:
+        board.commands.poll()
+        time.sleep(0.001)
+    clock.advance_us(1000000)  # let the rate-limited servo arrive
+    apply_to_outputs(board.commands.protocol, board.drive_motor, board.steer_servo, board.max_drive_pwm)
+    assert factory.pin(16).state == pytest.approx(128 / 255)
+    assert (factory.pin(20).state, factory.pin(21).state) == (True, False)
+    assert board.steer_servo.angle_deg == 93.0
+    assert factory.pin(13).state * 20000 == pytest.approx(544 + 93 * 1856 / 180)
+    board.close()
+    for pin in (12, 5, 6, 16, 20, 21, 13):
+        assert not factory.pin(pin).state
+
+
+def test_a_failing_imu_closes_everything_it_opened(parts):
+    absent_chip = EmulatedMPU9250(parts[0], constant_source(), ak8963_present=False)
+    with pytest.raises(SensorFault, match="AK8963"):
+        open_board(parts, chip=absent_chip)
+    board = open_board(parts)  # the pins were released: opening again works
+    board.close()
+
+
+@pytest.mark.parametrize("edit, words", [
+    (lambda c: c["wheel_motor"].update(enable=3), r"\[wheel_motor\] unknown key 'enable'"),
+    (lambda c: c.update(lidar={}), "unknown section or key 'lidar'"),
+    (lambda c: c["imu"].update(accel_range_g=5), "accel_range_g = 5"),
+    (lambda c: c["gpio"].update(pin_factory="nosuch"), "pin_factory = 'nosuch' is not installed"),
+])
+def test_bad_board_files_name_the_key(edit, words):
+    config = pi_config()
+    edit(config)
+    clock, chip = emulated()
+    factory = None if config["gpio"]["pin_factory"] == "nosuch" else MockFactory(pin_class=MockPWMPin)
+    config["bluetooth"]["enabled"] = False
+    with pytest.raises(ConfigError, match=words):
+        open_pi_board(config, i2c_bus=chip, pin_factory=factory, clock=clock)
+
+
+def test_driver_settings_in_the_packaged_file_are_valid():
+    clock, chip = emulated()
+    MPU9250(chip, clock, **pi_config()["imu"]).start()
