@@ -6,6 +6,7 @@ NAME = "bench"
 HELP = "run a benchmark and print our figures beside the peers' (as ratios)"
 
 BENCH_MODULES = (
+    "sbmb.bench.imu_read",
 )
 
 

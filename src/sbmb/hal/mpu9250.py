@@ -153,7 +153,8 @@ class MPU9250:
         if self.magnetometer is not None:
             raw = self.magnetometer.read_ut()
             if raw is not None:
-                mag = axes.apply(self._mag_map, raw)
+                mm = self._mag_map
+                mag = (raw[mm[0][0]] * mm[0][1], raw[mm[1][0]] * mm[1][1], raw[mm[2][0]] * mm[2][1])
                 self.counters["mag_samples"] += 1
         self.counters["samples"] += 1
         return ImuSample(t, gyr, acc, mag)
