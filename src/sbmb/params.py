@@ -83,6 +83,7 @@ SCHEMA = {
     "controller": {
         "lqr_q": ("vec3", False, _ANY),
         "lqr_r": (float, False, _POSITIVE),
+        "fast_lqr_q": ("vec3", False, _ANY),
     },
 }
 

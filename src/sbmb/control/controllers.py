@@ -4,7 +4,10 @@
   wheel spins up and the bike falls after some tens of seconds.
 - lqr: the discrete LQR (thesis Q, R) on (lean, lean rate, wheel speed) with the model-based
   wheel-speed estimate: IMU only, the thesis hardware.
-- lqr-encoder: the same gains with the wheel speed measured by an encoder.
+- lqr-fast: the same estimate with the LQR designed for a heavy lean weight (fast_lqr_q): recovers
+  from within 0.01 deg of the physical limit and settles in about a third of a second. The best IMU-only
+  controller.
+- lqr-encoder: the lqr-fast gains with the wheel speed measured by an encoder.
 """
 
 from sbmb.control.pid import ThesisPID
@@ -13,7 +16,7 @@ from sbmb.control.state_feedback import StateFeedback
 from sbmb.control.wheel_speed import WheelSpeedEstimator
 from sbmb.errors import ConfigError
 
-CONTROLLERS = ("pid", "lqr", "lqr-encoder")
+CONTROLLERS = ("lqr-fast", "lqr", "lqr-encoder", "pid")
 NEEDS_ENCODER = ("lqr-encoder",)
 
 
@@ -21,9 +24,10 @@ def make_controller(name, params, gains):
     c = PlantConstants(params)
     if name == "pid":
         return ThesisPID(pwm_max=c.pwm_max, supply_voltage_v=c.voltage_max_v)
-    if name == "lqr":
+    if name in ("lqr", "lqr-fast"):
         estimator = WheelSpeedEstimator(c.k_t_n_m_a, c.k_e_v_s, c.resistance_ohm, c.wheel_inertia_kg_m2)
-        return StateFeedback(gains["lqr_discrete"], c.voltage_max_v, estimator)
+        key = "lqr_discrete" if name == "lqr" else "lqr_fast_discrete"
+        return StateFeedback(gains[key], c.voltage_max_v, estimator)
     if name == "lqr-encoder":
-        return StateFeedback(gains["lqr_discrete"], c.voltage_max_v)
+        return StateFeedback(gains["lqr_fast_discrete"], c.voltage_max_v)
     raise ConfigError("unknown controller %r (known: %s)" % (name, ", ".join(CONTROLLERS)))

@@ -13,7 +13,8 @@ GAINS_VERSION = 1
 
 
 def design_gains(params):
-    """{"lqr": K continuous, "lqr_discrete": K at the loop rate (ZOH), with Q, R and the sample time}."""
+    """Gains for u = -K x: "lqr" (continuous) and "lqr_discrete" (ZOH at the loop rate) with the thesis
+    weights; "lqr_fast_discrete" with the heavy lean weight `fast_lqr_q`."""
     from sbmb.control.design import lqr_continuous, lqr_discrete
     from sbmb.control.linearize import linear_model
     from sbmb.control.plant_constants import PlantConstants
@@ -30,6 +31,8 @@ def design_gains(params):
         "sample_time_s": ts,
         "lqr": [float(k) for k in lqr_continuous(A, B, q, r)],
         "lqr_discrete": [float(k) for k in lqr_discrete(A, B, q, r, ts)],
+        "fast_q_diag": list(params.controller.fast_lqr_q),
+        "lqr_fast_discrete": [float(k) for k in lqr_discrete(A, B, params.controller.fast_lqr_q, r, ts)],
     }
 
 
@@ -51,7 +54,7 @@ def load_gains(path):
         raise ConfigError("%s: not valid JSON: %s" % (path, exc)) from None
     if gains.get("version") != GAINS_VERSION:
         raise ConfigError("%s: gains version %r, expected %r" % (path, gains.get("version"), GAINS_VERSION))
-    for key in ("lqr", "lqr_discrete"):
+    for key in ("lqr", "lqr_discrete", "lqr_fast_discrete"):
         k = gains.get(key)
         if not isinstance(k, list) or len(k) != 3 or not all(isinstance(v, (int, float)) for v in k):
             raise ConfigError("%s: %s must be a list of 3 numbers" % (path, key))

@@ -37,12 +37,14 @@ class ComplementaryFilter:
     def update(self, gyr, acc, mag, dt):
         """One sample: gyr (rad/s, body FRD), acc (m/s^2 specific force), mag ignored, dt [s]."""
         ax, ay, az = acc
-        if not dt > 0.0 or (ax == 0.0 and ay == 0.0 and az == 0.0):
+        if ax == 0.0 and ay == 0.0 and az == 0.0:
             return
         roll_acc = roll_from_acc(acc)
         pitch_acc = pitch_from_acc(acc)
         if not self._started:
             self.roll, self.pitch, self._started = roll_acc, pitch_acc, True
+            return
+        if not dt > 0.0:
             return
         # alpha * acc + (1 - alpha) * gyro, written as a correction so that roll may cross +-180 deg.
         roll_gyro = self.roll + dt * gyr[0]

@@ -103,7 +103,7 @@ class Kalman2:
         """
         ax, ay, az = acc
         norm2 = ax * ax + ay * ay + az * az
-        if not dt > 0.0 or not norm2 > 0.0 or norm2 == float("inf"):
+        if not norm2 > 0.0 or norm2 == float("inf"):
             return
         roll_acc = roll_from_acc(acc)
         pitch_acc = pitch_from_acc(acc)
@@ -111,6 +111,8 @@ class Kalman2:
             self.roll_filter.reset(roll_acc, self.roll_filter.bias)
             self.pitch_filter.reset(pitch_acc, self.pitch_filter.bias)
             self._started = True
+            return
+        if not dt > 0.0:
             return
         self.roll_filter.predict(gyr[0], dt)
         self.pitch_filter.predict(gyr[1], dt)

@@ -45,7 +45,7 @@ def _transpose(m):
 
 
 def _clip16(value):
-    n = int(round(value))
+    n = round(value)
     return -32768 if n < -32768 else 32767 if n > 32767 else n
 
 
@@ -89,35 +89,39 @@ class ImuErrorModel:
     def chip_values(self, gyr_body, acc_body, mag_body):
         """Noisy, unquantized (gyr [rad/s], acc [m/s^2]) in chip axes and mag [uT] in AK8963 axes."""
         n = self._normals()
-        bias = self.gyro_bias_rad_s
-        for i in range(3):
-            bias[i] += self.gyro_walk_rad_s * n[9 + i]
+        bias, walk = self.gyro_bias_rad_s, self.gyro_walk_rad_s
+        bias[0] += walk * n[9]
+        bias[1] += walk * n[10]
+        bias[2] += walk * n[11]
         g = rotate(self.body_to_chip, gyr_body)
         a = rotate(self.body_to_chip, acc_body)
-        mg = rotate(self.body_to_chip, mag_body)
-        gyr = tuple(g[i] + bias[i] + self.gyro_noise_rad_s * n[i] for i in range(3))
-        acc = tuple(
-            self.accel_scale[i] * a[i] + self.accel_bias_m_s2[i] + self.accel_noise_m_s2 * n[3 + i] for i in range(3)
-        )
-        soft = rotate(self.mag_soft_iron, mg)
-        mag = tuple(soft[i] + self.mag_hard_iron_ut[i] + self.mag_noise_ut * n[6 + i] for i in range(3))
+        m = rotate(self.mag_soft_iron, rotate(self.body_to_chip, mag_body))
+        sg, sa, sm = self.gyro_noise_rad_s, self.accel_noise_m_s2, self.mag_noise_ut
+        scale, ab, hi = self.accel_scale, self.accel_bias_m_s2, self.mag_hard_iron_ut
+        gyr = (g[0] + bias[0] + sg * n[0], g[1] + bias[1] + sg * n[1], g[2] + bias[2] + sg * n[2])
+        acc = (scale[0] * a[0] + ab[0] + sa * n[3], scale[1] * a[1] + ab[1] + sa * n[4],
+               scale[2] * a[2] + ab[2] + sa * n[5])
+        mag = (m[0] + hi[0] + sm * n[6], m[1] + hi[1] + sm * n[7], m[2] + hi[2] + sm * n[8])
         return gyr, acc, chip_to_ak8963(mag)
 
     def counts(self, gyr_chip, acc_chip, mag_ak):
         """16-bit counts; the magnetometer's overflow flag is set beyond its measurement range."""
-        gyr = tuple(_clip16(v * self._gyro_lsb) for v in gyr_chip)
-        acc = tuple(_clip16(v * self._accel_lsb) for v in acc_chip)
-        mag_raw = tuple(int(round(v / MAG_UT_PER_LSB_16BIT)) for v in mag_ak)
-        overflow = any(abs(v) > MAG_MAX_COUNTS for v in mag_raw)
-        mag = tuple(max(-MAG_MAX_COUNTS, min(MAG_MAX_COUNTS, v)) for v in mag_raw)
+        kg, ka, km = self._gyro_lsb, self._accel_lsb, 1.0 / MAG_UT_PER_LSB_16BIT
+        gyr = (_clip16(gyr_chip[0] * kg), _clip16(gyr_chip[1] * kg), _clip16(gyr_chip[2] * kg))
+        acc = (_clip16(acc_chip[0] * ka), _clip16(acc_chip[1] * ka), _clip16(acc_chip[2] * ka))
+        mag = (round(mag_ak[0] * km), round(mag_ak[1] * km), round(mag_ak[2] * km))
+        overflow = max(abs(mag[0]), abs(mag[1]), abs(mag[2])) > MAG_MAX_COUNTS
+        if overflow:
+            mag = tuple(max(-MAG_MAX_COUNTS, min(MAG_MAX_COUNTS, v)) for v in mag)
         return gyr, acc, mag, overflow
 
     def sample(self, t_s, gyr_body, acc_body, mag_body):
         """An ImuSample in SI units and body axes (nominal alignment), as a driver would deliver it."""
         gyr_c, acc_c, mag_c, overflow = self.counts(*self.chip_values(gyr_body, acc_body, mag_body))
-        gyr = tuple(v / self._gyro_lsb for v in gyr_c)
-        acc = tuple(v / self._accel_lsb for v in acc_c)
-        mag = None if overflow else ak8963_to_chip(tuple(v * MAG_UT_PER_LSB_16BIT for v in mag_c))
+        kg, ka, km = 1.0 / self._gyro_lsb, 1.0 / self._accel_lsb, MAG_UT_PER_LSB_16BIT
+        gyr = (gyr_c[0] * kg, gyr_c[1] * kg, gyr_c[2] * kg)
+        acc = (acc_c[0] * ka, acc_c[1] * ka, acc_c[2] * ka)
+        mag = None if overflow else ak8963_to_chip((mag_c[0] * km, mag_c[1] * km, mag_c[2] * km))
         return ImuSample(t_s, gyr, acc, mag)
 
 

@@ -1,0 +1,41 @@
+"""`sbmb envelope`: the largest lean from rest a controller recovers, beside the physical limit."""
+
+import json
+
+from sbmb.control.controllers import CONTROLLERS
+from sbmb.fusion.registry import ESTIMATORS
+from sbmb.params import load_params
+from sbmb.sim.envelope import STEADY_LIMIT_DEG, envelope
+
+NAME = "envelope"
+HELP = "largest lean from rest the controller recovers (ideal and noisy sensors) vs the physical limit"
+
+
+def add_arguments(parser):
+    parser.add_argument("--config", help="bike configuration TOML (default: the thesis prototype)")
+    parser.add_argument("--controller", default="lqr-fast", choices=CONTROLLERS, help="controller (default lqr-fast)")
+    parser.add_argument("--filter", default="kalman2", choices=sorted(ESTIMATORS), help="estimator (default kalman2)")
+    parser.add_argument("--hold", type=float, default=60.0, metavar="S",
+                        help="the bike must stay up this long after release [s] (default 60)")
+    parser.add_argument("--tolerance", type=float, default=0.002, metavar="DEG", help="bisection tolerance [deg]")
+    parser.add_argument("--seed", type=int, default=0, metavar="N", help="sensor-noise seed (default 0)")
+    parser.add_argument("--json", action="store_true", help="print as JSON (keys documented in the README)")
+
+
+def run(args):
+    params = load_params(args.config)
+    e = envelope(params, args.controller, args.hold, args.tolerance, args.seed, args.filter)
+    if args.json:
+        print(json.dumps(e, indent=2))
+        return 0
+    settle = e["settling_time_from_5deg_s"]
+    print("sbmb envelope: %s controller, %s estimator, hold %.0f s, |steady lean| <= %.1f deg (%s)"
+          % (e["controller"], e["estimator"], e["hold_s"], STEADY_LIMIT_DEG, params.source))
+    print("  ideal sensors      %.3f deg  (%.2f %% of the physical limit)" % (e["max_lean_deg"], 100 * e["ratio_to_physical_limit"]))
+    print("  noisy sensors      %.3f deg  (%.2f %%)" % (e["max_lean_noisy_deg"], 100 * e["ratio_noisy_to_physical_limit"]))
+    if "steady_lean_noisy_deg" in e:
+        print("    steady lean after it: %+.3f deg" % e["steady_lean_noisy_deg"])
+    print("  physical limit     %.3f deg  (full voltage until upright; static bound %.3f deg)"
+          % (e["physical_limit_deg"], e["static_limit_deg"]))
+    print("  settling from 5 deg to within 0.5 deg (noisy): %s" % ("never" if settle is None else "%.2f s" % settle))
+    return 0

@@ -1,0 +1,147 @@
+"""`sbmb model`: the plant's parameters, linear model, ctrb/obsv ranks and LQR gains."""
+
+import json
+
+import numpy as np
+
+from sbmb.control.design import (
+    controllability_rank,
+    discretize_euler,
+    discretize_zoh,
+    observability_by_sensor_set,
+)
+from sbmb.control.gains import design_gains
+from sbmb.control.linearize import linear_model
+from sbmb.control.plant_constants import PlantConstants
+from sbmb.params import load_params
+
+NAME = "model"
+HELP = "print the plant model: parameters, a..f, A, B, eigenvalues, ctrb/obsv ranks, LQR gains"
+
+OPEN_LOOP_X0 = (0.1, 0.0, 0.0)
+OPEN_LOOP_TS_S = 0.01
+OPEN_LOOP_HORIZON_S = 1.0
+
+
+def add_arguments(parser):
+    parser.add_argument("--config", help="bike configuration TOML (default: the thesis prototype)")
+    parser.add_argument("--json", action="store_true", help="print as JSON (keys documented in the README)")
+    parser.add_argument("--plot", nargs="?", const="out/model_open_loop.png", metavar="PNG",
+                        help="draw the continuous vs discrete (Euler, ZOH) open-loop response from [0.1, 0, 0] at "
+                             "Ts = 0.01 s (thesis Fig. 5.5); default file out/model_open_loop.png")
+
+
+def open_loop_responses(A, ts_s=OPEN_LOOP_TS_S, horizon_s=OPEN_LOOP_HORIZON_S, x0=OPEN_LOOP_X0):
+    """{label: (t, x)}: the exact continuous response and the Euler / ZOH discrete ones."""
+    B = np.zeros((A.shape[0], 1))
+    n = int(round(horizon_s / ts_s))
+    x0 = np.array(x0, dtype=float)
+    eigvals, eigvecs = np.linalg.eig(A)
+    coeffs = np.linalg.solve(eigvecs, x0)
+    t_fine = np.linspace(0.0, horizon_s, 20 * n + 1)
+    continuous = np.real(np.array([eigvecs @ (np.exp(eigvals * t) * coeffs) for t in t_fine]))
+    out = {"continuous": (t_fine, continuous)}
+    for label, (Ad, _) in (("Euler (eq. 4.8)", discretize_euler(A, B, ts_s)), ("ZOH", discretize_zoh(A, B, ts_s))):
+        xs = [x0]
+        for _ in range(n):
+            xs.append(Ad @ xs[-1])
+        out[label] = (np.arange(n + 1) * ts_s, np.array(xs))
+    return out
+
+
+def describe(params):
+    c = PlantConstants(params)
+    A, B = linear_model(c, 3)
+    eig = np.linalg.eigvals(A)
+    order = np.argsort(-eig.real)
+    eig = eig[order]
+    obsv = observability_by_sensor_set(A)
+    gains = design_gains(params)
+    resp = open_loop_responses(A)
+    euler, zoh = resp["Euler (eq. 4.8)"][1], resp["ZOH"][1]
+    models = {}
+    for n in (2, 3, 4):
+        An, Bn = linear_model(c, n)
+        models["%dstate" % n] = {"A": An.tolist(), "B": Bn.ravel().tolist(),
+                                 "eigenvalues": sorted(np.linalg.eigvals(An).real.tolist(), reverse=True),
+                                 "controllability_rank": controllability_rank(An, Bn)}
+    return {
+        "config": params.source,
+        "parameters": {"bike": params.bike.as_dict(), "motor": params.motor.as_dict()},
+        "derived": {
+            "inertia_total_kg_m2": c.inertia_total_kg_m2,
+            "gravity_torque_n_m": c.gravity_torque_n_m,
+            "resistance_ohm": c.resistance_ohm,
+            "k_e_v_s": c.k_e_v_s,
+            "k_t_n_m_a": c.k_t_n_m_a,
+            "stall_torque_from_k_n_m": c.stall_torque_from_k_n_m,
+            "stall_torque_datasheet_n_m": c.stall_torque_datasheet_n_m,
+            "torque_constant_from": params.motor.torque_constant_from,
+        },
+        "letters": c.letters(),
+        "A": A.tolist(),
+        "B": B.ravel().tolist(),
+        "eigenvalues": eig.real.tolist(),
+        "eigenvalues_imag": eig.imag.tolist(),
+        "controllability_rank": controllability_rank(A, B),
+        "controllable": controllability_rank(A, B) == 3,
+        "observability_rank": obsv,
+        "observable": {name: rank == 3 for name, rank in obsv.items()},
+        "K_lqr": gains["lqr"],
+        "K_lqr_discrete": gains["lqr_discrete"],
+        "K_lqr_fast_discrete": gains["lqr_fast_discrete"],
+        "lqr_q": gains["q_diag"], "lqr_r": gains["r"], "fast_lqr_q": gains["fast_q_diag"],
+        "sample_time_s": gains["sample_time_s"],
+        "euler_vs_zoh_max_lean_diff_rad": float(np.max(np.abs(euler[:, 0] - zoh[:, 0]))),
+        "models": models,
+    }
+
+
+def _row(values, fmt="%11.5g"):
+    return "[" + " ".join(fmt % v for v in values) + " ]"
+
+
+def format_text(d):
+    dv, L = d["derived"], d["letters"]
+    lines = ["sbmb model (%s)" % d["config"], "parameters:"]
+    for section, values in d["parameters"].items():
+        lines.append("  [%s] " % section + ", ".join("%s = %s" % kv for kv in values.items()))
+    lines += [
+        "derived:",
+        "  It = %.6g kg m^2, M g l = %.6g N m, R = %.4g ohm, k_e = %.6g V s, k_t = %.6g N m/A (%s)"
+        % (dv["inertia_total_kg_m2"], dv["gravity_torque_n_m"], dv["resistance_ohm"], dv["k_e_v_s"], dv["k_t_n_m_a"],
+           dv["torque_constant_from"]),
+        "  stall torque: k x I_stall = %.4g N m, datasheet %.4g N m (they disagree; parameter estimation settles it)"
+        % (dv["stall_torque_from_k_n_m"], dv["stall_torque_datasheet_n_m"]),
+        "  a..f (eq. 5.24): " + ", ".join("%s = %.6g" % (k, L[k]) for k in "abcdef"),
+        "linear 3-state model (eq. 5.25), x = (lean, lean rate, wheel speed), u = voltage:",
+    ]
+    for i, row in enumerate(d["A"]):
+        lines.append("  A %s   B [%11.5g ]" % (_row(row), d["B"][i]))
+    lines += [
+        "  eigenvalues: " + ", ".join("%.5g" % e for e in d["eigenvalues"]),
+        "  controllability rank %d of 3 (%s)" % (d["controllability_rank"], "controllable" if d["controllable"] else "NOT controllable"),
+        "  observability rank: " + ", ".join("%s %d" % kv for kv in d["observability_rank"].items()),
+        "LQR, u = -K x (Q = diag%s, R = %g):" % (tuple(d["lqr_q"]), d["lqr_r"]),
+        "  continuous            K = %s" % _row(d["K_lqr"], "%.5g"),
+        "  discrete (ZOH, %.3g s) K = %s" % (d["sample_time_s"], _row(d["K_lqr_discrete"], "%.5g")),
+        "  lqr-fast, Q = diag%s: discrete K = %s" % (tuple(d["fast_lqr_q"]), _row(d["K_lqr_fast_discrete"], "%.5g")),
+        "discretization: forward Euler vs ZOH from [0.1, 0, 0] over 1 s: lean differs by up to %.3g rad (ZOH is exact)"
+        % d["euler_vs_zoh_max_lean_diff_rad"],
+    ]
+    for name, m in d["models"].items():
+        lines.append("  %s model: eigenvalues %s, controllability rank %d"
+                     % (name, ", ".join("%.4g" % e for e in m["eigenvalues"]), m["controllability_rank"]))
+    return "\n".join(lines)
+
+
+def run(args):
+    params = load_params(args.config)
+    d = describe(params)
+    if args.plot:
+        from sbmb.plots import plot_open_loop
+
+        plot_open_loop(None, open_loop_responses(np.array(d["A"])), args.plot)
+        d["plot"] = args.plot
+    print(json.dumps(d, indent=2) if args.json else format_text(d) + ("\n  plot: %s" % args.plot if args.plot else ""))
+    return 0

@@ -1,0 +1,85 @@
+"""`sbmb sim`: the simulated bike balances; prints a summary, writes a CSV log and a PNG plot."""
+
+import json
+import os
+
+from sbmb.control.controllers import CONTROLLERS
+from sbmb.control.gains import save_gains
+from sbmb.fusion.registry import ESTIMATORS
+from sbmb.params import load_params
+from sbmb.sim.scenario import SETTLE_BAND_DEG, Scenario, simulate
+
+NAME = "sim"
+HELP = "simulate the bike: start leaning, get pushed, balance; summary, CSV log and PNG plot"
+
+
+def add_arguments(parser):
+    parser.add_argument("--config", help="bike configuration TOML (default: the thesis prototype)")
+    parser.add_argument("--controller", default="lqr-fast", choices=CONTROLLERS,
+                        help="controller (default: lqr-fast, the best IMU-only one)")
+    parser.add_argument("--filter", default="kalman2", choices=sorted(ESTIMATORS),
+                        help="estimator feeding the controller (default: kalman2)")
+    parser.add_argument("--lean", type=float, default=3.0, metavar="DEG", help="initial lean [deg] (default 3)")
+    parser.add_argument("--duration", type=float, default=20.0, metavar="S", help="simulated time after release [s] (default 20)")
+    parser.add_argument("--seed", type=int, default=0, metavar="N", help="random seed of the sensor noise (default 0)")
+    parser.add_argument("--push-at", type=float, default=3.0, metavar="S", help="time of the push [s] (default 3)")
+    parser.add_argument("--push", type=float, default=0.05, metavar="NM",
+                        help="push torque on the frame [N m], 0 for none (default 0.05, for 0.05 s)")
+    parser.add_argument("--ideal-sensors", action="store_true", help="a perfect IMU (no noise, bias or misalignment)")
+    parser.add_argument("--out", default="out", metavar="DIR", help="output folder for sim.csv, sim.png, gains.json (default out)")
+    parser.add_argument("--no-plot", action="store_true", help="skip the PNG plot")
+    parser.add_argument("--json", action="store_true", help="print the summary as JSON (keys documented in the README)")
+
+
+def run(args):
+    params = load_params(args.config)
+    scenario = Scenario(
+        controller=args.controller, estimator=args.filter, lean_deg=args.lean, duration_s=args.duration,
+        seed=args.seed, push_at_s=args.push_at, push_torque_n_m=args.push, ideal_sensors=args.ideal_sensors,
+    )
+    os.makedirs(args.out, exist_ok=True)
+    csv_path = os.path.join(args.out, "sim.csv")
+    result = simulate(params, scenario, csv_path=csv_path)
+    save_gains(os.path.join(args.out, "gains.json"), result.gains)
+    written = [csv_path, os.path.join(args.out, "gains.json")]
+    if not args.no_plot:
+        from sbmb.plots import plot_sim
+
+        png = os.path.join(args.out, "sim.png")
+        plot_sim(result, png)
+        written.append(png)
+    m = result.metrics
+    if args.json:
+        print(json.dumps(dict(m, files=written), indent=2))
+    else:
+        print(format_summary(params, scenario, m, written))
+    return 0 if m["recovered"] else 1
+
+
+def _s(value, fmt, unit=""):
+    return "never" if value is None else (fmt % value) + unit
+
+
+def format_summary(params, scenario, m, written):
+    loop = m["loop"]
+    push = "no push" if not scenario.push_torque_n_m else "push %.3g N m x %.2f s at %.1f s" % (
+        scenario.push_torque_n_m, scenario.push_duration_s, scenario.push_at_s)
+    lines = [
+        "sbmb sim: %s controller, %s estimator, lean %.2f deg, %s, %.1f s, seed %d (%s)"
+        % (scenario.controller, scenario.estimator, scenario.lean_deg, push, scenario.duration_s, scenario.seed,
+           params.source),
+        "  recovered        %s" % ("yes" if m["recovered"] else "NO"),
+        "  max |lean|       %.2f deg" % m["max_abs_lean_deg"],
+        "  settling time    %s (to within +-%.1f deg)" % (_s(m["settling_time_s"], "%.2f", " s"), SETTLE_BAND_DEG),
+    ]
+    if "push_settling_time_s" in m:
+        lines.append("  after the push   %s" % _s(m["push_settling_time_s"], "%.2f", " s"))
+    lines += [
+        "  steady lean      %s" % _s(m["steady_lean_deg"], "%+.3f", " deg"),
+        "  RMS voltage      %.2f V" % m["rms_voltage_v"],
+        "  loop             %d steps at %.0f Hz, %d overruns, start lateness mean %.0f us, max %d us"
+        % (loop["iterations"], params.loop.rate_hz, m["overruns"], loop["lateness_mean_us"], loop["lateness_max_us"]),
+        "  stopped          %s" % m["stop_reason"],
+        "  wrote            %s" % ", ".join(written),
+    ]
+    return "\n".join(lines)

@@ -1,0 +1,149 @@
+"""One simulated run: the bike held still for calibration, released at t = 0 from a lean, pushed once.
+
+`simulate(params, scenario)` builds the sim board, estimator, controller and supervisor, runs the
+fixed-rate loop on the virtual clock and returns a `SimResult` with the time series and the summary
+metrics. Times are counted from the release (the calibration hold is at negative times).
+"""
+
+import math
+import os
+
+from sbmb.control.controllers import NEEDS_ENCODER, make_controller
+from sbmb.control.gains import design_gains
+from sbmb.core.balance import TELEMETRY_COLUMNS, BalanceLoop
+from sbmb.core.loop import FixedRateLoop
+from sbmb.core.supervisor import Supervisor
+from sbmb.core.telemetry import CsvLog
+from sbmb.fusion.registry import make_estimator
+from sbmb.sim.board import SimBoard
+
+SETTLE_BAND_DEG = 0.5
+LOG_COLUMNS = TELEMETRY_COLUMNS + ("true_lean_deg", "true_wheel_speed_rad_s")
+
+
+class Scenario:
+    """What to simulate. Push: torque [N m] on the frame (positive increases the lean)."""
+
+    def __init__(self, controller="lqr-fast", estimator="kalman2", lean_deg=3.0, duration_s=20.0, seed=0,
+                 push_at_s=3.0, push_torque_n_m=0.1, push_duration_s=0.05, ideal_sensors=False,
+                 estimator_settings=None):
+        self.controller = controller
+        self.estimator = estimator
+        self.estimator_settings = estimator_settings or {}
+        self.lean_deg = lean_deg
+        self.duration_s = duration_s
+        self.seed = seed
+        self.push_at_s = push_at_s
+        self.push_torque_n_m = push_torque_n_m
+        self.push_duration_s = push_duration_s
+        self.ideal_sensors = ideal_sensors
+
+
+class Recorder:
+    """Keeps every telemetry row in memory and optionally writes it to a CSV log as well."""
+
+    def __init__(self, csv_path=None, flush_every=50):
+        self.rows = []
+        self._csv = CsvLog(csv_path, LOG_COLUMNS, flush_every) if csv_path else None
+
+    def write(self, row):
+        self.rows.append(row)
+        if self._csv is not None:
+            self._csv.write(row)
+
+    def close(self):
+        if self._csv is not None:
+            self._csv.close()
+
+    def column(self, name):
+        i = LOG_COLUMNS.index(name)
+        return [r[i] for r in self.rows]
+
+
+class SimResult:
+    def __init__(self, scenario, recorder, loop_stats, stop_reason, gains, volts_per_pwm):
+        self.scenario = scenario
+        self.volts_per_pwm = volts_per_pwm
+        self.recorder = recorder
+        self.loop_stats = loop_stats
+        self.stop_reason = stop_reason
+        self.gains = gains
+        self.metrics = _metrics(scenario, recorder, loop_stats, stop_reason)
+
+
+def simulate(params, scenario, csv_path=None, gains=None):
+    """Runs one scenario; writes the telemetry CSV to csv_path when given."""
+    gains = gains if gains is not None else design_gains(params)
+    cal_s = params.loop.calibration_s
+    board = SimBoard(params, seed=scenario.seed, lean_deg=scenario.lean_deg, ideal_sensors=scenario.ideal_sensors,
+                     encoder=scenario.controller in NEEDS_ENCODER, hold_until_s=cal_s)
+    if scenario.push_torque_n_m and scenario.push_at_s is not None and scenario.push_at_s < scenario.duration_s:
+        board.schedule_push(cal_s + scenario.push_at_s, scenario.push_torque_n_m, scenario.push_duration_s)
+    supervisor = Supervisor(math.radians(params.supervisor.arm_max_lean_deg), math.radians(params.supervisor.fall_lean_deg))
+    recorder = Recorder(csv_path)
+    balance = BalanceLoop(
+        board, make_estimator(scenario.estimator, **scenario.estimator_settings),
+        make_controller(scenario.controller, params, gains), supervisor,
+        params.actuator.supply_voltage_v, params.actuator.pwm_max, calibration_s=cal_s,
+        log=recorder, truth=board.truth,
+    )
+    period_us = int(round(1e6 / params.loop.rate_hz))
+    steps = int(round((cal_s + scenario.duration_s) * 1e6 / period_us)) + 1
+    loop = FixedRateLoop(board.clock, period_us)
+    try:
+        stats = loop.run(balance.step, steps)
+        if not supervisor.reason:
+            balance.stop("duration reached (%.1f s)" % scenario.duration_s)
+    finally:
+        recorder.close()
+        board.close()
+    volts_per_pwm = params.actuator.supply_voltage_v / params.actuator.pwm_max
+    return SimResult(scenario, recorder, stats, supervisor.reason, gains, volts_per_pwm)
+
+
+def settling_time_s(times, leans_deg, t_from, t_to, band_deg=SETTLE_BAND_DEG):
+    """Time from t_from until the lean last left the band (and stayed inside up to t_to); None if it
+    ends outside."""
+    last_outside = None
+    for t, lean in zip(times, leans_deg):
+        if t_from <= t <= t_to and abs(lean) > band_deg:
+            last_outside = t
+    inside_at_end = [abs(l) <= band_deg for t, l in zip(times, leans_deg) if t_from <= t <= t_to]
+    if not inside_at_end or not inside_at_end[-1]:
+        return None
+    return 0.0 if last_outside is None else last_outside - t_from + (times[1] - times[0])
+
+
+def _metrics(scenario, recorder, stats, reason):
+    t = recorder.column("t_s")
+    lean = recorder.column("true_lean_deg")
+    volts = recorder.column("voltage_v")
+    after = [i for i, ti in enumerate(t) if ti >= 0.0]
+    fell = reason.startswith("fell")
+    end = t[-1] if t else 0.0
+    push_at = scenario.push_at_s if scenario.push_torque_n_m and scenario.push_at_s is not None else None
+    first_phase_end = push_at if push_at is not None and push_at < end else end
+    tail = [lean[i] for i in after if t[i] >= end - max(1.0, 0.2 * scenario.duration_s)]
+    settle = settling_time_s(t, lean, 0.0, first_phase_end)
+    recovered = (not fell) and bool(tail) and abs(lean[-1]) <= SETTLE_BAND_DEG
+    metrics = {
+        "recovered": recovered,
+        "stop_reason": reason,
+        "max_abs_lean_deg": max(abs(lean[i]) for i in after) if after else 0.0,
+        "settling_time_s": settle,
+        "steady_lean_deg": sum(tail) / len(tail) if tail else None,
+        "rms_voltage_v": math.sqrt(sum(volts[i] ** 2 for i in after) / len(after)) if after else 0.0,
+        "overruns": stats.overruns,
+        "simulated_s": end,
+        "loop": stats.as_dict(),
+    }
+    if push_at is not None and push_at < end:
+        metrics["push_settling_time_s"] = settling_time_s(t, lean, push_at, end)
+    return metrics
+
+
+def write_gains_next_to(path, gains):
+    """Stores the gains used (JSON) beside a log, so a hardware run can apply the same numbers."""
+    from sbmb.control.gains import save_gains
+
+    save_gains(os.path.join(os.path.dirname(path) or ".", "gains.json"), gains)
