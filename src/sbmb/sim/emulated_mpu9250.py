@@ -110,6 +110,15 @@ class EmulatedMPU9250:
         self._reset_ak()
         self._busy_until_us = 0  # powered up long ago: only H_RESET makes it busy
 
+    def move_to_clock(self, clock):
+        """Continue on another clock (e.g. after starting up on a boot clock), keeping every deadline."""
+        shift = clock.now_us() - self.clock.now_us()
+        self._busy_until_us += shift
+        self._next_sample_us += shift
+        if self._mag_next_us is not None:
+            self._mag_next_us += shift
+        self.clock = clock
+
     # --- reset values -------------------------------------------------------------------------
     def _reset_mpu(self):
         for i in range(len(self.regs)):

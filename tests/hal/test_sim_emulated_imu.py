@@ -1,0 +1,41 @@
+"""The simulated bike read through the real driver over the emulated chip (`sbmb sim --imu emulated`)."""
+
+import pytest
+
+from sbmb.params import load_params
+from sbmb.sim.board import SimBoard
+from sbmb.sim.emulated_imu import use_emulated_imu
+
+
+def test_driver_over_emulated_chip_reads_what_the_sensor_model_reports():
+    """Ideal sensors: the model's own quantization and the chip + driver agree to the bit."""
+    params = load_params()
+    modelled = SimBoard(params, lean_deg=4.0, ideal_sensors=True)
+    emulated = SimBoard(params, lean_deg=4.0, ideal_sensors=True)
+    use_emulated_imu(emulated)
+    assert emulated.clock.now_us() == 0  # start-up ran on the boot clock
+    for board in (modelled, emulated):
+        board.wheel_motor.set_pwm(120)
+    n_mag = 0
+    for _ in range(30):
+        for board in (modelled, emulated):
+            board.clock.advance_us(10000)
+        a, b = modelled.imu.read(), emulated.imu.read()
+        assert b.acc == pytest.approx(a.acc, abs=1e-12)
+        assert b.gyr == pytest.approx(a.gyr, abs=1e-12)
+        if b.mag is not None:
+            n_mag += 1
+            assert b.mag == pytest.approx(a.mag, abs=0.15)
+    assert n_mag >= 25
+    assert abs(a.gyr[0]) > 0.01  # the bike is really moving
+
+
+def test_faults_injected_into_the_emulated_chip_reach_the_driver():
+    board = SimBoard(load_params())
+    chip = use_emulated_imu(board)
+    board.clock.advance_us(10000)
+    board.imu.read()
+    chip.oserror_every = 2
+    board.clock.advance_us(10000)
+    board.imu.read()
+    assert board.imu.counters["io_recovered"] >= 1
