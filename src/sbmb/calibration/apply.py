@@ -67,14 +67,16 @@ def _number(value, where):
     return value
 
 
-def _vector(section, key, where):
-    if key not in section:
-        raise ConfigError("%s: missing field %r" % (where, key))
-    value = section[key]
-    where = "%s.%s" % (where, key)
+def _three_numbers(value, where):
     if not isinstance(value, list) or len(value) != 3:
         raise ConfigError("%s: expected a list of 3 numbers, got %r" % (where, value))
     return tuple(_number(value[i], "%s[%d]" % (where, i)) for i in range(3))
+
+
+def _vector(section, key, where):
+    if key not in section:
+        raise ConfigError("%s: missing field %r" % (where, key))
+    return _three_numbers(section[key], "%s.%s" % (where, key))
 
 
 def _matrix(section, key, where):
@@ -84,7 +86,7 @@ def _matrix(section, key, where):
     where = "%s.%s" % (where, key)
     if not isinstance(value, list) or len(value) != 3:
         raise ConfigError("%s: expected a 3x3 matrix (3 rows of 3 numbers), got %r" % (where, value))
-    rows = tuple(_vector({"row": value[i]}, "row", "%s[%d]" % (where, i)) for i in range(3))
+    rows = tuple(_three_numbers(value[i], "%s[%d]" % (where, i)) for i in range(3))
     (a, b, c), (d, e, f), (g, h, i) = rows
     det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
     if not det > 1e-6:

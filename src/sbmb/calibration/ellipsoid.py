@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from sbmb.calibration.quality import check_ellipsoid_data, check_saturation, fit_quality
+from sbmb.calibration.quality import check_ellipsoid_data, check_fit, check_saturation, fit_quality
 from sbmb.errors import UserError
 
 KINDS = ("hard_iron", "diagonal", "full")
@@ -203,8 +203,9 @@ def fit_accelerometer(static_means, kind="full", gravity_m_s2=GRAVITY_M_S2, full
     fit = fit_ellipsoid(raw, kind)
     matrix = gravity_m_s2 * fit.matrix
     calibrated = (raw - fit.offset) @ matrix.T
-    return AccelCalibration(fit.offset, matrix, fit.kind, gravity_m_s2,
-                            fit_quality(raw, calibrated, gravity_m_s2, fit))
+    quality = fit_quality(raw, calibrated, gravity_m_s2, fit)
+    check_fit(quality, gravity_m_s2, "m/s^2", "accelerometer", fit.kind)
+    return AccelCalibration(fit.offset, matrix, fit.kind, gravity_m_s2, quality)
 
 
 def fit_magnetometer(raw, kind="auto", full_scale_ut=MAG_FULL_SCALE_UT):
@@ -217,4 +218,6 @@ def fit_magnetometer(raw, kind="auto", full_scale_ut=MAG_FULL_SCALE_UT):
     radius = float(np.linalg.det(fit.matrix) ** (-1.0 / 3.0))
     soft_iron = fit.matrix * radius
     calibrated = (raw - fit.offset) @ soft_iron.T
-    return MagCalibration(fit.offset, soft_iron, radius, fit.kind, fit_quality(raw, calibrated, radius, fit))
+    quality = fit_quality(raw, calibrated, radius, fit)
+    check_fit(quality, radius, "uT", "magnetometer", fit.kind)
+    return MagCalibration(fit.offset, soft_iron, radius, fit.kind, quality)

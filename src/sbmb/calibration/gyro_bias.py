@@ -1,7 +1,8 @@
 """Gyro bias: the average rate while the sensor stands still, refused if it moved.
 
 Two motion checks, both in degrees so the message says how much it moved:
-  turned  the largest angle the bias-free rate integrates to, max_t |integral (gyr - bias) dt|
+  turned  the largest angle the rate integrates to after removing its median (a bias estimate that
+          a short movement does not shift), max_t |integral (gyr - median) dt|
   tilted  the largest angle between the accelerometer's direction in any tenth of the record
           and its overall mean direction
 """
@@ -30,7 +31,7 @@ def motion_deg(t, gyr, acc):
     t = np.asarray(t, float)
     gyr = np.asarray(gyr, float)
     acc = np.asarray(acc, float)
-    rate = gyr - gyr.mean(axis=0)
+    rate = gyr - np.median(gyr, axis=0)
     dt = np.diff(t)
     angle = np.vstack([np.zeros(3), np.cumsum(0.5 * (rate[1:] + rate[:-1]) * dt[:, None], axis=0)])
     turned = np.degrees(np.linalg.norm(angle, axis=1).max())

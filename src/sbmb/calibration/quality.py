@@ -18,6 +18,7 @@ PLANE_RATIO = 0.05            # smallest/largest principal spread below this: al
 SATURATION_FRACTION = 0.995   # |reading| at or above this fraction of full scale counts as saturated
 COVERAGE_BANDS = 4            # equal-area cells: 4 bands of equal height in z ...
 COVERAGE_SECTORS = 8          # ... times 8 sectors of azimuth
+RESIDUAL_LIMIT = 0.10         # a fit leaving more than this fraction of the radius RMS explains nothing
 
 
 def norm_spread_pct(vectors):
@@ -103,6 +104,18 @@ def check_ellipsoid_data(raw, min_points, unit, what, advice_points):
             "all %s points lie in one plane (normal (%.2f, %.2f, %.2f), near the %s axis): the sensor "
             "was only turned about %s; also rotate about %s and %s"
             % (what, normal[0], normal[1], normal[2], AXES[k], AXES[k], others[0], others[1])
+        )
+
+
+def check_fit(quality, radius, unit, what, kind):
+    """Raises UserError when the fitted surface does not explain the data (residual RMS over RESIDUAL_LIMIT)."""
+    if quality["residual_rms"] > RESIDUAL_LIMIT * radius:
+        fuller = "" if kind == "full" else " or choose a fuller fit (--kind full)"
+        raise UserError(
+            "the %s data do not lie on the fitted %s ellipsoid: it leaves %.3g %s RMS, %.1f %% of the %.4g %s "
+            "radius (limit %.0f %%); hold the sensor still in each pose, keep it away from magnets and moving "
+            "iron%s" % (what, kind, quality["residual_rms"], unit, 100 * quality["residual_rms"] / radius, radius,
+                        unit, 100 * RESIDUAL_LIMIT, fuller)
         )
 
 
