@@ -135,3 +135,22 @@ class SimBoard:
 
     def close(self):
         self.wheel_motor.stop()
+
+
+def open_sim_board(board_config, params=None, **overrides):
+    """Board factory for `sbmb.boards.open_board("sim")`; keyword overrides win over the [sim] table."""
+    from sbmb.errors import ConfigError
+    from sbmb.params import load_params
+
+    options = dict(board_config.get("sim", {}))
+    options.update(overrides)
+    known = ("lean_deg", "hold_s", "encoder", "ideal_sensors", "seed")
+    for key in options:
+        if key not in known:
+            raise ConfigError("%s: unknown sim board option %r (known: %s)" % (board_config.get("_path", "sim board"), key, ", ".join(known)))
+    return SimBoard(
+        params if params is not None else load_params(),
+        seed=options.get("seed", 0), lean_deg=options.get("lean_deg", 0.0),
+        ideal_sensors=options.get("ideal_sensors", False), encoder=options.get("encoder", False),
+        hold_until_s=options.get("hold_s", 0.0),
+    )

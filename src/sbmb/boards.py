@@ -1,0 +1,54 @@
+"""Boards are data: a TOML file names the factory that builds the board and holds its settings.
+
+`open_board("sim" | "pi" | "bridge" | PATH, **options)` reads `src/sbmb/data/boards/NAME.toml` (or the
+file at PATH), imports its `factory = "module:function"` and calls `function(board_config, **options)`.
+The object returned follows the board contract of docs/architecture.md.
+"""
+
+import importlib
+import os
+import tomllib
+
+from sbmb.errors import ConfigError
+
+BOARDS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "boards")
+
+
+def board_names():
+    return sorted(f[:-5] for f in os.listdir(BOARDS_DIR) if f.endswith(".toml"))
+
+
+def board_path(name_or_path):
+    """The TOML file of a board given by name (one of board_names()) or by path."""
+    if os.path.sep in name_or_path or name_or_path.endswith(".toml"):
+        return name_or_path
+    path = os.path.join(BOARDS_DIR, name_or_path + ".toml")
+    if not os.path.exists(path):
+        raise ConfigError("unknown board %r (known: %s, or a path to a board TOML)" % (name_or_path, ", ".join(board_names())))
+    return path
+
+
+def load_board_config(name_or_path):
+    path = board_path(name_or_path)
+    try:
+        with open(path, "rb") as f:
+            config = tomllib.load(f)
+    except FileNotFoundError:
+        raise ConfigError("%s: no such board file" % path) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("%s: not valid TOML: %s" % (path, exc)) from None
+    factory = config.get("factory")
+    if not isinstance(factory, str) or ":" not in factory:
+        raise ConfigError('%s: key "factory" must name the board\'s builder as "module:function"' % path)
+    config["_path"] = path
+    return config
+
+
+def open_board(name_or_path, **options):
+    config = load_board_config(name_or_path)
+    module_name, func_name = config["factory"].split(":", 1)
+    try:
+        factory = getattr(importlib.import_module(module_name), func_name)
+    except (ImportError, AttributeError) as exc:
+        raise ConfigError("%s: factory %r cannot be loaded: %s" % (config["_path"], config["factory"], exc)) from None
+    return factory(config, **options)
