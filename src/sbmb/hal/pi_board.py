@@ -53,6 +53,22 @@ def read_sections(board_config, source="pi board"):
     return sections
 
 
+def load_board_file(path=None):
+    """The board TOML as a dict: `path`, or the packaged pi.toml. Syntax errors name the file."""
+    import tomllib
+    from importlib import resources
+
+    if path is None:
+        return tomllib.loads(resources.files("sbmb").joinpath("data/boards/pi.toml").read_text())
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except OSError as exc:
+        raise ConfigError("board file %s: cannot be read (%s)" % (path, exc.strerror))
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("board file %s: %s" % (path, exc))
+
+
 def load_pin_factory(name):
     """A gpiozero pin factory by its entry-point name (lgpio, pigpio, rpigpio, native, mock)."""
     from importlib.metadata import entry_points
@@ -91,17 +107,14 @@ class PiBoard:
         self._closers, self._devices = [], []
 
 
-def open_pi_board(board_config, i2c_bus=None, pin_factory=None, serial_port=None, clock=None, start_imu=True):
-    """Builds and starts every part; on a failure everything opened so far is closed again."""
+def open_outputs(sections, pin_factory, clock):
+    """A PiBoard with the motors and the servo only (no IMU, no Bluetooth), from `read_sections` output."""
     from gpiozero import DigitalOutputDevice, PWMOutputDevice
 
-    s = read_sections(board_config)
-    clock = clock or MonotonicClock()
-    factory = pin_factory or load_pin_factory(s["gpio"]["pin_factory"])
-    devices, closers = [], []
+    devices = []
 
     def output(cls, pin, **kw):
-        device = cls(pin, pin_factory=factory, **kw)
+        device = cls(pin, pin_factory=pin_factory, **kw)
         devices.append(device)
         return device
 
@@ -111,38 +124,49 @@ def open_pi_board(board_config, i2c_bus=None, pin_factory=None, serial_port=None
         in2 = output(DigitalOutputDevice, cfg["in2_pin"])
         return L293DChannel(enable, in1, in2, clock, cfg["dead_time_us"], cfg["reverse"])
 
-    board = PiBoard(clock, None, None, None, None, None, devices, closers)
+    board = PiBoard(clock, None, None, None, None, None, devices, [])
     try:
-        board.wheel_motor = motor(s["wheel_motor"])
-        if s["drive_motor"] is not None:
-            board.drive_motor = motor(s["drive_motor"])
-            board.max_drive_pwm = s["drive_motor"]["max_pwm"]
-        servo_cfg = s["steer_servo"]
-        if servo_cfg is not None:
-            board.steer_servo = Servo(output(PWMOutputDevice, servo_cfg["pin"], frequency=50), clock,
-                                      servo_cfg["min_deg"], servo_cfg["max_deg"], servo_cfg["centre_deg"],
-                                      servo_cfg["rate_deg_s"])
-        bt = s["bluetooth"]
-        if bt is not None and bt["enabled"]:
-            port = serial_port or _open_serial(bt["port"], bt["baud"])
-            closers.append(port.close)
-            limits = servo_cfg or SECTIONS["steer_servo"]
-            protocol = RcProtocol(limits["min_deg"], limits["max_deg"], limits["centre_deg"], bt["step_deg"],
-                                  bt["speed"], bt["link_timeout_s"])
-            board.commands = RcLink(port, clock, protocol)
-        if i2c_bus is None:
-            i2c_bus = SMBusI2C(s["i2c"]["bus"], s["i2c"]["timeout_ms"])
-            closers.append(i2c_bus.close)
-        board.imu = MPU9250(i2c_bus, clock, **s["imu"])
-        if start_imu:
-            board.imu.start()
+        board.wheel_motor = motor(sections["wheel_motor"])
+        if sections["drive_motor"] is not None:
+            board.drive_motor = motor(sections["drive_motor"])
+            board.max_drive_pwm = sections["drive_motor"]["max_pwm"]
+        servo = sections["steer_servo"]
+        if servo is not None:
+            board.steer_servo = Servo(output(PWMOutputDevice, servo["pin"], frequency=50), clock, servo["min_deg"],
+                                      servo["max_deg"], servo["centre_deg"], servo["rate_deg_s"])
     except BaseException:
         board.close()
         raise
     return board
 
 
-def _open_serial(port, baud):
+def open_pi_board(board_config, i2c_bus=None, pin_factory=None, serial_port=None, clock=None):
+    """Builds every part and starts the IMU; on a failure everything opened so far is closed again."""
+    s = read_sections(board_config)
+    clock = clock or MonotonicClock()
+    board = open_outputs(s, pin_factory or load_pin_factory(s["gpio"]["pin_factory"]), clock)
+    try:
+        bt = s["bluetooth"]
+        if bt is not None and bt["enabled"]:
+            port = serial_port or open_serial(bt["port"], bt["baud"])
+            board._closers.append(port.close)
+            limits = s["steer_servo"] or SECTIONS["steer_servo"]
+            protocol = RcProtocol(limits["min_deg"], limits["max_deg"], limits["centre_deg"], bt["step_deg"],
+                                  bt["speed"], bt["link_timeout_s"])
+            board.commands = RcLink(port, clock, protocol)
+        if i2c_bus is None:
+            i2c_bus = SMBusI2C(s["i2c"]["bus"], s["i2c"]["timeout_ms"])
+            board._closers.append(i2c_bus.close)
+        board.imu = MPU9250(i2c_bus, clock, **s["imu"])
+        board.imu.start()
+    except BaseException:
+        board.close()
+        raise
+    return board
+
+
+def open_serial(port, baud):
+    """A pyserial port that never blocks (timeout 0); ConfigError names the port when it cannot open."""
     import serial
 
     try:
