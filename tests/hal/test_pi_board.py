@@ -2,14 +2,13 @@
 
 import os
 import time
-import tomllib
-from importlib import resources
 
 import pytest
 import serial
 from gpiozero.pins.mock import MockFactory, MockPWMPin
 
 from imu_fixtures import ACC_CHIP, constant_source, emulated, read_every
+from sbmb import boards
 from sbmb.errors import ConfigError, SensorFault
 from sbmb.hal.bluetooth import apply_to_outputs
 from sbmb.hal.i2c_smbus import SMBusI2C
@@ -19,7 +18,7 @@ from sbmb.sim.emulated_mpu9250 import EmulatedMPU9250
 
 
 def pi_config():
-    return tomllib.loads(resources.files("sbmb").joinpath("data/boards/pi.toml").read_text())
+    return boards.load_board_config("pi")
 
 
 class SMBusOverChip:
@@ -126,3 +125,17 @@ def test_bad_board_files_name_the_key(edit, words):
 def test_driver_settings_in_the_packaged_file_are_valid():
     clock, chip = emulated()
     MPU9250(chip, clock, **pi_config()["imu"]).start()
+
+
+def test_open_board_by_name_builds_the_pi_board(parts):
+    clock, chip, factory, _, port = parts
+    board = boards.open_board("pi", i2c_bus=chip, pin_factory=factory, serial_port=port, clock=clock)
+    assert board.imu.state == "run" and board.commands is not None
+    board.close()
+
+
+def test_errors_name_the_board_file(tmp_path):
+    path = tmp_path / "my-pi.toml"
+    path.write_text('factory = "sbmb.hal.pi_board:open_pi_board"\n[servo]\npin = 3\n')
+    with pytest.raises(ConfigError, match="my-pi.toml: unknown section or key 'servo'"):
+        boards.open_board(str(path), pin_factory=MockFactory(pin_class=MockPWMPin))

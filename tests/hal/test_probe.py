@@ -8,7 +8,7 @@ from gpiozero.pins.mock import MockFactory, MockPWMPin
 
 from imu_fixtures import constant_source, emulated
 from sbmb.commands.probe import MOTOR_PULSE_PWM, probe
-from sbmb.hal.pi_board import load_board_file
+from sbmb.boards import load_board_config
 
 
 @pytest.fixture
@@ -23,7 +23,7 @@ def pty_port():
 
 def run_probe(chip, clock, port, motors=False, factory=None):
     lines = []
-    failures = probe(load_board_file(), motors=motors, i2c_bus=chip, pin_factory=factory, serial_port=port,
+    failures = probe(load_board_config("pi"), motors=motors, i2c_bus=chip, pin_factory=factory, serial_port=port,
                      clock=clock, out=lines.append)
     return failures, "\n".join(lines)
 
@@ -80,7 +80,7 @@ def test_probe_without_hardware_reports_and_counts_failures(capsys):
     from sbmb.commands import probe as probe_command
 
     lines = []
-    failures = probe_command.probe(load_board_file(), out=lines.append)
+    failures = probe_command.probe(load_board_config("pi"), out=lines.append)
     text = "\n".join(lines)
     assert failures == 2
     assert "I2C      FAIL" in text and "serial   FAIL" in text and "/dev/serial0" in text

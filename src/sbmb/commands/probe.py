@@ -12,7 +12,8 @@ from sbmb.core.clock import MonotonicClock
 from sbmb.errors import SensorFault, UserError
 from sbmb.hal.i2c_smbus import SMBusI2C
 from sbmb.hal.mpu9250 import PARTS, WHO_AM_I, MPU9250
-from sbmb.hal.pi_board import load_board_file, load_pin_factory, open_outputs, open_serial, read_sections
+from sbmb.boards import load_board_config
+from sbmb.hal.pi_board import load_pin_factory, open_outputs, open_serial, read_sections
 
 NAME = "probe"
 HELP = "check the Pi board's devices (IMU, magnetometer, serial port; motors only with --motors)"
@@ -32,7 +33,7 @@ def add_arguments(parser):
 
 
 def run(args):
-    return probe(load_board_file(args.config), motors=args.motors)
+    return probe(load_board_config(args.config or args.board), motors=args.motors)
 
 
 def probe(board_config, motors=False, i2c_bus=None, pin_factory=None, serial_port=None, clock=None, out=print):

@@ -13,7 +13,7 @@ from sbmb.hal.mpu9250 import SETTINGS as IMU_SETTINGS
 from sbmb.hal.mpu9250 import MPU9250
 from sbmb.hal.servo import Servo
 
-TOP_LEVEL = ("name", "factory", "description")
+TOP_LEVEL = ("name", "factory", "description", "_path")  # _path: added by sbmb.boards
 SECTIONS = {
     "gpio": {"pin_factory": "lgpio"},
     "i2c": {"bus": 1, "timeout_ms": 20},
@@ -29,8 +29,9 @@ SECTIONS = {
 OPTIONAL = ("drive_motor", "steer_servo", "bluetooth")
 
 
-def read_sections(board_config, source="pi board"):
+def read_sections(board_config):
     """{section: settings with defaults}; unknown keys and sections raise ConfigError naming them."""
+    source = board_config.get("_path", "pi board")
     for key, value in board_config.items():
         if key in SECTIONS:
             if not isinstance(value, dict):
@@ -51,22 +52,6 @@ def read_sections(board_config, source="pi board"):
         merged.update(board_config.get(name, {}))
         sections[name] = merged
     return sections
-
-
-def load_board_file(path=None):
-    """The board TOML as a dict: `path`, or the packaged pi.toml. Syntax errors name the file."""
-    import tomllib
-    from importlib import resources
-
-    if path is None:
-        return tomllib.loads(resources.files("sbmb").joinpath("data/boards/pi.toml").read_text())
-    try:
-        with open(path, "rb") as f:
-            return tomllib.load(f)
-    except OSError as exc:
-        raise ConfigError("board file %s: cannot be read (%s)" % (path, exc.strerror))
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("board file %s: %s" % (path, exc))
 
 
 def load_pin_factory(name):
@@ -140,20 +125,22 @@ def open_outputs(sections, pin_factory, clock):
     return board
 
 
-def open_pi_board(board_config, i2c_bus=None, pin_factory=None, serial_port=None, clock=None):
-    """Builds every part and starts the IMU; on a failure everything opened so far is closed again."""
+def open_pi_board(board_config, i2c_bus=None, pin_factory=None, serial_port=None, clock=None, port=None):
+    """Builds every part and starts the IMU; on a failure everything opened so far is closed again.
+
+    `port` replaces the [bluetooth] serial port (`sbmb run --port`)."""
     s = read_sections(board_config)
     clock = clock or MonotonicClock()
     board = open_outputs(s, pin_factory or load_pin_factory(s["gpio"]["pin_factory"]), clock)
     try:
         bt = s["bluetooth"]
         if bt is not None and bt["enabled"]:
-            port = serial_port or open_serial(bt["port"], bt["baud"])
-            board._closers.append(port.close)
+            serial_port = serial_port or open_serial(port or bt["port"], bt["baud"])
+            board._closers.append(serial_port.close)
             limits = s["steer_servo"] or SECTIONS["steer_servo"]
             protocol = RcProtocol(limits["min_deg"], limits["max_deg"], limits["centre_deg"], bt["step_deg"],
                                   bt["speed"], bt["link_timeout_s"])
-            board.commands = RcLink(port, clock, protocol)
+            board.commands = RcLink(serial_port, clock, protocol)
         if i2c_bus is None:
             i2c_bus = SMBusI2C(s["i2c"]["bus"], s["i2c"]["timeout_ms"])
             board._closers.append(i2c_bus.close)
