@@ -12,7 +12,7 @@ Kinds (magcal's 'eye', 'diag', 'sym', 'auto'):
 A symmetric W is the unique positive-definite solution: a rotation of the output cannot be seen
 from norms, so none is fitted (as in Magneto and magcal).
 
-Method: an algebraic quadric fit (homogeneous linear least squares, SVD) gives the start, then
+Method: an algebraic quadric fit (homogeneous linear least squares on normalised data) gives the start, then
 Levenberg-Marquardt minimises the calibrated-space distance r_i = |W (raw_i - c)| - 1.
 """
 
@@ -75,7 +75,7 @@ def _algebraic_start(kind, raw):
         design = np.column_stack([x * x, y * y, z * z, 2 * x, 2 * y, 2 * z, one])
     else:
         design = np.column_stack([x * x, y * y, z * z, 2 * x * y, 2 * x * z, 2 * y * z, 2 * x, 2 * y, 2 * z, one])
-    v = np.linalg.svd(design, full_matrices=False)[2][-1]
+    v = np.linalg.eigh(design.T @ design)[1][:, 0]  # the unit v minimising |design v|
     if kind == "hard_iron":
         quad = v[0] * np.eye(3)
     elif kind == "diagonal":

@@ -6,6 +6,8 @@ Jacobian with unit-norm columns (how well the data pin the parameters down; larg
 left some unseen).
 """
 
+import math
+
 import numpy as np
 
 from sbmb.errors import UserError
@@ -95,9 +97,9 @@ def check_ellipsoid_data(raw, min_points, unit, what, advice_points):
                    ROTATE_ABOUT[axis], axis)
             )
     centred = raw - raw.mean(axis=0)
-    _, spreads, axes = np.linalg.svd(centred, full_matrices=False)
-    if spreads[2] < PLANE_RATIO * spreads[0]:
-        normal = axes[2]
+    variances, axes = np.linalg.eigh(centred.T @ centred)  # ascending: the first axis is the flattest
+    if math.sqrt(max(variances[0], 0.0) / variances[2]) < PLANE_RATIO:
+        normal = axes[:, 0]
         k = int(np.argmax(np.abs(normal)))
         others = [a for a in AXES if a != AXES[k]]
         raise UserError(
@@ -123,7 +125,7 @@ def fit_quality(raw, calibrated, radius, fit):
     """Quality figures (a dict of floats) of an EllipsoidFit; `radius` is the calibrated norm target."""
     residual = fit.residuals * radius
     columns = fit.jacobian / np.linalg.norm(fit.jacobian, axis=0)  # scale-free: unit columns
-    singular = np.linalg.svd(columns, compute_uv=False)
+    eigenvalues = np.linalg.eigvalsh(columns.T @ columns)            # squared singular values
     calibrated = np.asarray(calibrated, float)
     return {
         "points": int(len(raw)),
@@ -132,5 +134,5 @@ def fit_quality(raw, calibrated, radius, fit):
         "norm_spread_before_pct": norm_spread_pct(raw),
         "norm_spread_after_pct": norm_spread_pct(calibrated),
         "coverage_pct": coverage_pct(calibrated),
-        "condition_number": float(singular[0] / singular[-1]),
+        "condition_number": float(np.sqrt(eigenvalues[-1] / eigenvalues[0])),
     }

@@ -7,6 +7,7 @@ HELP = "run a benchmark and print our figures beside the peers' (as ratios)"
 
 BENCH_MODULES = (
     "sbmb.bench.imu_read",
+    "sbmb.bench.calibration",
 )
 
 
