@@ -11,6 +11,7 @@ import sys
 from sbmb.errors import UserError
 
 COMMAND_MODULES = (
+    "sbmb.commands.run",
     "sbmb.commands.probe",
     "sbmb.commands.calibrate",
 )

@@ -1,0 +1,31 @@
+"""`sbmb run` end to end on the sim board (virtual clock): the same loop, log and summary as on the Pi."""
+
+import argparse
+
+import pytest
+
+from sbmb.commands import run as run_command
+from sbmb.errors import ConfigError
+
+
+def parse(*argv):
+    parser = argparse.ArgumentParser()
+    run_command.add_arguments(parser)
+    return parser.parse_args(argv)
+
+
+def test_run_on_the_sim_board_balances_and_logs_every_step(tmp_path, capsys):
+    log = tmp_path / "logs" / "run.csv"
+    assert run_command.run(parse("--board", "sim", "--duration", "3", "--log", str(log))) == 0
+    rows = log.read_text().splitlines()
+    assert rows[0].startswith("t_s,state,lean_deg")
+    assert len(rows) == 1 + 400  # 1 s calibration + 3 s at 100 Hz
+    last = rows[-1].split(",")
+    assert last[1] == "armed" and abs(float(last[2])) < 0.5  # balancing, upright, at the end
+    out = capsys.readouterr().out
+    assert "sbmb run: duration reached (3.0 s)" in out and "400 steps, 0 overruns" in out
+
+
+def test_a_controller_needing_an_encoder_is_refused_on_a_board_without_one(tmp_path):
+    with pytest.raises(ConfigError, match="needs a wheel encoder"):
+        run_command.run(parse("--board", "sim", "--controller", "lqr-encoder", "--log", str(tmp_path / "r.csv")))

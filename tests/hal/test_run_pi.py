@@ -1,0 +1,145 @@
+"""`sbmb run` on the pi board built from emulated parts: faults stop every motor, the log is flushed,
+Bluetooth drives only while balancing. The chip is held at a fixed 2 deg lean (open loop), so the
+controller keeps the wheel motor on until something stops it."""
+
+import math
+import os
+import time
+
+import pytest
+import serial
+from gpiozero.pins.mock import MockFactory, MockPWMPin
+
+from sbmb.boards import load_board_config
+from sbmb.commands.run import StopFlag, ride
+from sbmb.control.controllers import make_controller
+from sbmb.control.gains import design_gains
+from sbmb.core.balance import TELEMETRY_COLUMNS
+from sbmb.core.clock import VirtualClock
+from sbmb.core.telemetry import CsvLog
+from sbmb.fusion.registry import make_estimator
+from sbmb.hal.pi_board import open_pi_board
+from sbmb.params import load_params
+from sbmb.sim.emulated_mpu9250 import EmulatedMPU9250
+
+G = 9.80665
+LEAN = math.radians(2.0)
+WHEEL_PINS = (12, 5, 6)
+DRIVE_PINS = (16, 20, 21)
+
+
+class Rig:
+    def __init__(self, tmp_path, events=()):
+        """events: (t_s, action(rig)) run once when the chip is first read at or after t_s."""
+        self.clock = VirtualClock()
+        self.events = sorted(events, key=lambda e: e[0])
+        self.chip = EmulatedMPU9250(self.clock, self.source)
+        self.factory = MockFactory(pin_class=MockPWMPin)
+        self.master, slave = os.openpty()
+        self.slave = slave
+        self.port = serial.Serial(os.ttyname(slave), 9600, timeout=0)
+        self.board = open_pi_board(load_board_config("pi"), i2c_bus=self.chip, pin_factory=self.factory,
+                                   serial_port=self.port, clock=self.clock)
+        self.t0_us = self.clock.now_us()
+        self.log_path = str(tmp_path / "run.csv")
+        self.stop_flag = StopFlag()
+        self.wheel_duties = []
+
+    def source(self, t_s):
+        while self.events and t_s - getattr(self, "t0_us", 0) / 1e6 >= self.events[0][0]:
+            self.events.pop(0)[1](self)
+        if hasattr(self, "board"):
+            self.wheel_duties.append(self.board.wheel_motor.enable.value)
+        return (0.0, 0.0, 0.0), (G * math.sin(LEAN), 0.0, G * math.cos(LEAN)), (20.0, 5.0, -40.0)
+
+    def ride(self, duration_s):
+        params = load_params()
+        log = CsvLog(self.log_path, TELEMETRY_COLUMNS, flush_every=1)
+        try:
+            return ride(self.board, params, make_estimator("kalman2"),
+                        make_controller("lqr-fast", params, design_gains(params)), log, duration_s,
+                        stop_flag=self.stop_flag)
+        finally:
+            log.close()
+
+    def pins_off(self, pins):
+        return all(not self.factory.pin(p).state for p in pins)
+
+    def close(self):
+        self.board.close()
+        os.close(self.master)
+        os.close(self.slave)
+        self.factory.close()
+
+
+@pytest.fixture
+def rig_factory(tmp_path):
+    rigs = []
+
+    def make(events=()):
+        rigs.append(Rig(tmp_path, events))
+        return rigs[-1]
+    yield make
+    for rig in rigs:
+        rig.close()
+
+
+@pytest.mark.parametrize("fault, words", [
+    (lambda rig: setattr(rig.chip, "oserror_every", 1), "errno 121"),
+    (lambda rig: setattr(rig.chip, "hang_us", 1000000), "errno 110"),
+    (lambda rig: setattr(rig.chip, "stuck_drdy", True), "data-ready"),
+    (lambda rig: setattr(rig.chip, "mag_overflow_samples", 10**6), "overflow"),
+])
+def test_a_persistent_fault_stops_every_motor(rig_factory, fault, words):
+    rig = rig_factory([(2.0, fault)])
+    os.write(rig.master, b"F")
+    result = rig.ride(10.0)
+    assert result["reason"].startswith("sensor fault") and words in result["reason"]
+    assert max(rig.wheel_duties) > 0.1  # the wheel motor was running before the fault
+    assert rig.pins_off(WHEEL_PINS) and rig.pins_off(DRIVE_PINS)
+    assert result["imu"]["faults"] == 1
+
+
+def test_intermittent_errors_are_ridden_through(rig_factory):
+    rig = rig_factory([(1.5, lambda r: setattr(r.chip, "oserror_every", 7))])
+    result = rig.ride(3.0)
+    assert result["reason"] == "duration reached (3.0 s)"
+    assert result["imu"]["io_recovered"] > 50 and result["imu"]["faults"] == 0
+    assert rig.pins_off(WHEEL_PINS)
+
+
+def test_telemetry_rows_are_on_disk_while_the_run_goes_on(rig_factory):
+    seen = []
+    rig = rig_factory([(1.5, lambda r: seen.append(open(r.log_path).read().count("\n")))])
+    rig.ride(2.0)
+    assert seen and seen[0] >= 150  # header + every row up to 1.5 s, nothing waiting in a buffer
+
+
+def test_sigterm_flag_ends_the_run_with_motors_off(rig_factory):
+    rig = rig_factory([(2.0, lambda r: r.stop_flag.set(15, None))])
+    result = rig.ride(10.0)
+    assert result["reason"] == "stopped by signal 15"
+    assert rig.pins_off(WHEEL_PINS) and rig.pins_off(DRIVE_PINS)
+
+
+def test_bluetooth_drives_only_while_armed(rig_factory):
+    duties = {}
+
+    def look(label):
+        def action(r):
+            r.board.commands.poll()
+            duties[label] = (r.board.commands.protocol.direction, r.factory.pin(16).state)
+        return action
+
+    def send_forward(r):
+        os.write(r.master, b"F")
+        deadline = time.monotonic() + 5
+        while not r.port.in_waiting and time.monotonic() < deadline:
+            time.sleep(0.001)
+
+    # The link times out after 0.5 s of silence, so each look follows a fresh "F".
+    rig = rig_factory([(0.7, send_forward), (0.8, look("calibrating")), (1.3, send_forward),
+                       (1.5, look("armed")), (2.5, look("link lost"))])
+    rig.ride(3.0)
+    assert duties == {"calibrating": (1, 0), "armed": (1, 1.0), "link lost": (0, 0)}
+    assert rig.pins_off(DRIVE_PINS)
