@@ -13,6 +13,10 @@ from sbmb.errors import UserError
 COMMAND_MODULES = (
     "sbmb.commands.run",
     "sbmb.commands.probe",
+    "sbmb.commands.sim",
+    "sbmb.commands.model",
+    "sbmb.commands.envelope",
+    "sbmb.commands.bench",
     "sbmb.commands.calibrate",
 )
 

@@ -22,7 +22,8 @@ def _one_of(*choices):
 
 
 # section -> key -> (kind, required, check). kind: float, int, str, "vec3", "mat3".
-# Required keys are the bike's physical, unit-bearing values; the rest fall back to DEFAULT_CONFIG.
+# Required keys are the bike's physical, unit-bearing values; the rest fall back to DEFAULT_CONFIG, or
+# to None (derived from other values) where DEFAULT_CONFIG leaves them out.
 SCHEMA = {
     "bike": {
         "l1_m": (float, True, _POSITIVE),
@@ -41,6 +42,7 @@ SCHEMA = {
         "free_run_current_a": (float, True, _NON_NEGATIVE),
         "stall_current_a": (float, True, _POSITIVE),
         "stall_torque_kg_cm": (float, True, _POSITIVE),
+        "resistance_ohm": (float, False, _POSITIVE),
         "torque_constant_from": (str, False, _one_of("back_emf", "stall_torque")),
         "inductance_h": (float, False, _POSITIVE),
         "viscous_friction_n_m_s": (float, False, _NON_NEGATIVE),
@@ -109,7 +111,8 @@ class Params:
             setattr(self, name, Section(name, values))
 
     def as_dict(self):
-        return {name: dict(values) for name, values in self._sections.items()}
+        """The values given or defaulted (derived ones, None, left out), as a TOML file would hold them."""
+        return {name: {k: v for k, v in values.items() if v is not None} for name, values in self._sections.items()}
 
     def replace(self, **changes):
         """A copy with changes given as section__key=value (checked like a file)."""
@@ -160,6 +163,9 @@ def _validate(data, path, complete=False):
                 value = _typed(given[key], kind, where)
             elif required:
                 raise ConfigError("%s is missing (a %s value is required)" % (where, _describe(kind)))
+            elif complete or key not in defaults.get(section, {}):
+                values[key] = None  # optional and derived from other values when absent
+                continue
             else:
                 value = _typed(defaults[section][key], kind, where)
             if not check(value):

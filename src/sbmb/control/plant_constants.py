@@ -16,7 +16,7 @@ class PlantConstants:
     inertia_total_kg_m2  It = I1 + m1 l1^2 + I2 + m2 (l1+l2)^2 + I3 + m3 (l1+l2)^2 (frame about pivot A)
     gravity_torque_n_m   M g = (m1 l1 + (m2 + m3)(l1 + l2)) g: torque per unit sin(lean)
     wheel_inertia_kg_m2  I2
-    resistance_ohm       R = U_nominal / I_stall
+    resistance_ohm       R = U_nominal / I_stall (or the configured measured value)
     k_e_v_s              back-EMF constant (U - R I_free) / w_free
     k_t_n_m_a            torque constant: k_e (thesis) or stall torque / stall current
     """
@@ -29,7 +29,7 @@ class PlantConstants:
         )
         self.gravity_torque_n_m = (b.m1_kg * b.l1_m + (b.m2_kg + b.m3_kg) * lw) * b.g_m_s2
         self.wheel_inertia_kg_m2 = b.i2_kg_m2
-        self.resistance_ohm = m.nominal_voltage_v / m.stall_current_a
+        self.resistance_ohm = m.resistance_ohm if m.resistance_ohm is not None else m.nominal_voltage_v / m.stall_current_a
         free_speed = m.free_run_speed_rpm * RPM_TO_RAD_S
         self.free_run_speed_rad_s = free_speed
         self.k_e_v_s = (m.nominal_voltage_v - self.resistance_ohm * m.free_run_current_a) / free_speed

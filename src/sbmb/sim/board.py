@@ -8,7 +8,8 @@ import math
 
 from sbmb.control.plant_constants import PlantConstants
 from sbmb.core.clock import VirtualClock
-from sbmb.sim.imu_model import ImuErrorModel, body_kinematics
+from sbmb.sim.imu_model import ImuErrorModel
+from sbmb.sim.kinematics import body_kinematics
 from sbmb.sim.plant import Plant
 
 ENCODER_COUNTS_PER_REV = 1440  # quadrature counts per wheel revolution of the optional encoder
@@ -100,7 +101,7 @@ class SimBoard:
         self._pushes.sort()
 
     def true_imu_motion(self):
-        """True (gyr, specific force, mag) in the body frame at the IMU (see sim.imu_model.body_kinematics)."""
+        """True (gyr, specific force, mag) in the body frame at the IMU (see sim.kinematics.body_kinematics)."""
         x = self.plant.x
         return body_kinematics(
             x[0], x[1], self.plant.lean_acceleration(), self.params.imu.height_m,

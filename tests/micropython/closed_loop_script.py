@@ -1,0 +1,96 @@
+# Runs the real-time core (loop, supervisor, balance step, estimators, controllers) on a pure-Python
+# plant. Executed under MicroPython and CPython by test_core_under_micropython.py; prints one line per
+# controller with the final state, so the two interpreters can be compared.
+import math
+
+from sbmb.control.pid import ThesisPID
+from sbmb.control.plant_constants import PlantConstants
+from sbmb.control.state_feedback import StateFeedback
+from sbmb.control.wheel_speed import WheelSpeedEstimator
+from sbmb.core.balance import BalanceLoop
+from sbmb.core.clock import VirtualClock
+from sbmb.core.loop import FixedRateLoop
+from sbmb.core.messages import ImuSample
+from sbmb.core.supervisor import Supervisor
+from sbmb.fusion.complementary import ComplementaryFilter
+from sbmb.fusion.kalman2 import Kalman2
+from sbmb.sim.kinematics import body_kinematics
+from sbmb.sim.plant import Plant
+
+
+class Bag:
+    def __init__(self, **kw):
+        for k in kw:
+            setattr(self, k, kw[k])
+
+
+PARAMS = Bag(
+    bike=Bag(l1_m=0.03, l2_m=0.04, m1_kg=0.5, m2_kg=0.1, m3_kg=0.08, i1_kg_m2=1e-4, i2_kg_m2=46.263e-4,
+             i3_kg_m2=0.004, g_m_s2=9.81),
+    motor=Bag(nominal_voltage_v=6.0, free_run_speed_rpm=1363.0, free_run_current_a=0.08, stall_current_a=0.9,
+              stall_torque_kg_cm=0.8, torque_constant_from="back_emf", resistance_ohm=None, inductance_h=2e-3,
+              viscous_friction_n_m_s=1.07e-5, static_friction_n_m=1.53e-3),
+    actuator=Bag(supply_voltage_v=6.0, pwm_max=255),
+)
+GAINS = (-342.18, -37.379, -0.94072)  # lqr-fast at 100 Hz (sbmb model)
+
+
+class Motor:
+    def __init__(self, plant):
+        self.plant = plant
+        self.pwm = 0
+
+    def set_pwm(self, pwm):
+        self.pwm = pwm
+        self.plant.set_voltage(pwm * 6.0 / 255)
+
+    def stop(self):
+        self.set_pwm(0)
+
+
+class Imu:
+    def __init__(self, board):
+        self.board = board
+
+    def read(self):
+        p = self.board.plant
+        gyr, acc, _ = body_kinematics(p.x[0], p.x[1], p.lean_acceleration(), 0.07, 9.81, (20.0, 1.0, 45.0))
+        bias = 0.0174533  # a 1 deg/s roll-gyro bias, calibrated away at start
+        return ImuSample(self.board.clock.now_us() * 1e-6, (gyr[0] + bias, gyr[1], gyr[2]), acc, None)
+
+
+class Board:
+    def __init__(self, lean_deg):
+        c = PlantConstants(PARAMS)
+        self.plant = Plant(c, 3, 1000.0, (math.radians(lean_deg), 0.0, 0.0))
+        self.plant.held = True
+        self.clock = VirtualClock()
+        self.clock.add_listener(self.advance)
+        self.imu = Imu(self)
+        self.wheel_motor = Motor(self.plant)
+        self.wheel_encoder = None
+
+    def advance(self, t0_us, t1_us):
+        if t0_us >= 500000:
+            self.plant.held = False
+        self.plant.advance((t1_us - t0_us) * 1e-6)
+
+
+def run(name):
+    board = Board(4.0)
+    c = PlantConstants(PARAMS)
+    if name == "pid":
+        controller, estimator = ThesisPID(), ComplementaryFilter()
+    else:
+        wheel = WheelSpeedEstimator(c.k_t_n_m_a, c.k_e_v_s, c.resistance_ohm, c.wheel_inertia_kg_m2)
+        controller, estimator = StateFeedback(GAINS, 6.0, wheel), Kalman2()
+    sup = Supervisor(math.radians(8.0), math.radians(25.0))
+    balance = BalanceLoop(board, estimator, controller, sup, 6.0, 255, calibration_s=0.5)
+    stats = FixedRateLoop(board.clock, 10000).run(balance.step, 550)
+    x = board.plant.x
+    print("%s %s %d %.9f %.9f %.9f %d" % (name, sup.state, stats.iterations, math.degrees(x[0]), x[2],
+                                           math.degrees(balance.lean_rad), board.wheel_motor.pwm))
+
+
+run("lqr-fast")
+run("pid")
