@@ -122,8 +122,9 @@ class BalanceLoop:
         return False
 
     def _write_log(self, t_s):
+        """One telemetry row; its time is counted from the end of the calibration (negative before)."""
         wheel = getattr(self.controller, "wheel_speed_rad_s", 0.0)
-        row = [t_s, self.supervisor.state, math.degrees(self.lean_rad), math.degrees(self.lean_rate_rad_s),
+        row = [t_s - self.calibration_s, self.supervisor.state, math.degrees(self.lean_rad), math.degrees(self.lean_rate_rad_s),
                math.degrees(self.target_rad), wheel, self.pwm, self.voltage_v]
         if self.truth is not None:
             row.extend(self.truth())
