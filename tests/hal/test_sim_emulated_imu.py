@@ -39,3 +39,15 @@ def test_faults_injected_into_the_emulated_chip_reach_the_driver():
     board.clock.advance_us(10000)
     board.imu.read()
     assert board.imu.counters["io_recovered"] >= 1
+
+
+def test_the_simulated_bike_balances_through_the_driver():
+    """`sbmb sim --imu emulated`: same recovery as with the model's samples."""
+    from sbmb.sim.scenario import Scenario, simulate
+
+    params = load_params()
+    results = {imu: simulate(params, Scenario(duration_s=6.0, imu=imu)).metrics for imu in ("model", "emulated")}
+    emulated, model = results["emulated"], results["model"]
+    assert emulated["recovered"] and emulated["stop_reason"] == "duration reached (6.0 s)"
+    assert emulated["settling_time_s"] == pytest.approx(model["settling_time_s"], abs=0.05)
+    assert abs(emulated["steady_lean_deg"]) < 0.2

@@ -26,6 +26,8 @@ def add_arguments(parser):
     parser.add_argument("--push", type=float, default=0.05, metavar="NM",
                         help="push torque on the frame [N m], 0 for none (default 0.05, for 0.05 s)")
     parser.add_argument("--ideal-sensors", action="store_true", help="a perfect IMU (no noise, bias or misalignment)")
+    parser.add_argument("--imu", default="model", choices=("model", "emulated"),
+                        help="emulated: read the IMU through the real MPU-9250 driver over the emulated chip")
     parser.add_argument("--out", default="out", metavar="DIR", help="output folder for sim.csv, sim.png, gains.json (default out)")
     parser.add_argument("--no-plot", action="store_true", help="skip the PNG plot")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON (keys documented in the README)")
@@ -36,6 +38,7 @@ def run(args):
     scenario = Scenario(
         controller=args.controller, estimator=args.filter, lean_deg=args.lean, duration_s=args.duration,
         seed=args.seed, push_at_s=args.push_at, push_torque_n_m=args.push, ideal_sensors=args.ideal_sensors,
+        imu=args.imu,
     )
     os.makedirs(args.out, exist_ok=True)
     csv_path = os.path.join(args.out, "sim.csv")

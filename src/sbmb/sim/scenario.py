@@ -16,17 +16,19 @@ from sbmb.core.supervisor import Supervisor
 from sbmb.core.telemetry import CsvLog
 from sbmb.fusion.registry import make_estimator
 from sbmb.sim.board import SimBoard
+from sbmb.sim.emulated_imu import use_emulated_imu
 
 SETTLE_BAND_DEG = 0.5
 LOG_COLUMNS = TELEMETRY_COLUMNS + ("true_lean_deg", "true_wheel_speed_rad_s")
 
 
 class Scenario:
-    """What to simulate. Push: torque [N m] on the frame (positive increases the lean)."""
+    """What to simulate. Push: torque [N m] on the frame (positive increases the lean).
+    imu: "model" (the error model's samples) or "emulated" (the real driver over the emulated chip)."""
 
     def __init__(self, controller="lqr-fast", estimator="kalman2", lean_deg=3.0, duration_s=20.0, seed=0,
                  push_at_s=3.0, push_torque_n_m=0.1, push_duration_s=0.05, ideal_sensors=False,
-                 estimator_settings=None):
+                 estimator_settings=None, imu="model"):
         self.controller = controller
         self.estimator = estimator
         self.estimator_settings = estimator_settings or {}
@@ -37,6 +39,7 @@ class Scenario:
         self.push_torque_n_m = push_torque_n_m
         self.push_duration_s = push_duration_s
         self.ideal_sensors = ideal_sensors
+        self.imu = imu
 
 
 class Recorder:
@@ -77,6 +80,8 @@ def simulate(params, scenario, csv_path=None, gains=None):
     cal_s = params.loop.calibration_s
     board = SimBoard(params, seed=scenario.seed, lean_deg=scenario.lean_deg, ideal_sensors=scenario.ideal_sensors,
                      encoder=scenario.controller in NEEDS_ENCODER, hold_until_s=cal_s)
+    if scenario.imu == "emulated":
+        use_emulated_imu(board)
     if scenario.push_torque_n_m and scenario.push_at_s is not None and scenario.push_at_s < scenario.duration_s:
         board.schedule_push(cal_s + scenario.push_at_s, scenario.push_torque_n_m, scenario.push_duration_s)
     supervisor = Supervisor(math.radians(params.supervisor.arm_max_lean_deg), math.radians(params.supervisor.fall_lean_deg))
