@@ -50,4 +50,5 @@ def test_the_simulated_bike_balances_through_the_driver():
     emulated, model = results["emulated"], results["model"]
     assert emulated["recovered"] and emulated["stop_reason"] == "duration reached (6.0 s)"
     assert emulated["settling_time_s"] == pytest.approx(model["settling_time_s"], abs=0.05)
-    assert abs(emulated["steady_lean_deg"]) < 0.2
+    assert emulated["steady_lean_deg"] == pytest.approx(model["steady_lean_deg"], abs=0.05)
+    assert emulated["rms_voltage_v"] == pytest.approx(model["rms_voltage_v"], rel=0.02)
