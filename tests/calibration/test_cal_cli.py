@@ -15,8 +15,14 @@ COLUMNS = ["t", "gyr_x", "gyr_y", "gyr_z", "acc_x", "acc_y", "acc_z", "mag_x", "
 
 
 def sbmb_json(capsys, *argv):
+    report, _ = sbmb_json_and_progress(capsys, *argv)
+    return report
+
+
+def sbmb_json_and_progress(capsys, *argv):
     assert main(list(argv) + ["--json"]) == 0
-    return json.loads(capsys.readouterr().out)
+    captured = capsys.readouterr()
+    return json.loads(captured.out), captured.err
 
 
 def record_log(path, sensor, moved=False):
@@ -37,9 +43,14 @@ def record_log(path, sensor, moved=False):
 
 def test_live_sim_calibration_of_all_three_sensors_into_one_file(tmp_path, capsys):
     out = str(tmp_path / "cal.json")
-    gyro = sbmb_json(capsys, "calibrate", "gyro", "--board", "sim", "--demo-distortion", "--out", out)
-    accel = sbmb_json(capsys, "calibrate", "accel", "--demo-distortion", "--out", out)
-    mag = sbmb_json(capsys, "calibrate", "mag", "--demo-distortion", "--out", out, "--kind", "full")
+    png = tmp_path / "gyro.png"
+    gyro, progress = sbmb_json_and_progress(capsys, "calibrate", "gyro", "--board", "sim", "--demo-distortion",
+                                            "--out", out, "--plot", str(png))
+    assert "] 100%  hold still" in progress and png.read_bytes()[:4] == b"\x89PNG"
+    accel, progress = sbmb_json_and_progress(capsys, "calibrate", "accel", "--demo-distortion", "--out", out)
+    assert "turn to a new orientation and hold still" in progress and "] 100%" in progress
+    mag, progress = sbmb_json_and_progress(capsys, "calibrate", "mag", "--demo-distortion", "--out", out, "--kind", "full")
+    assert "rotate about X (+Z along the field)" in progress and "] 100%" in progress
     assert np.degrees(gyro["bias"]) == pytest.approx([1.0, -0.5, 0.3], abs=0.02)
     assert accel["B"] == pytest.approx(DEMO_DISTORTION["sensor_model__accel_bias_m_s2"], abs=0.01)
     assert np.array(accel["M"]).shape == (3, 3) and accel["kind"] == "full"

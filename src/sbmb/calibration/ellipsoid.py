@@ -98,19 +98,19 @@ def _algebraic_start(kind, raw):
 class EllipsoidFit:
     """Result of `fit_ellipsoid`: kind, offset c, matrix W, residuals r_i and the Jacobian at the solution."""
 
-    def __init__(self, kind, offset, matrix, residuals, jacobian, iterations):
+    def __init__(self, kind, offset, matrix, residuals, jacobian):
         self.kind = kind
         self.offset = offset
         self.matrix = matrix
         self.residuals = residuals
         self.jacobian = jacobian
-        self.iterations = iterations
 
     def calibrate(self, raw):
         """W (raw - c) for an (n, 3) array: points on the unit sphere."""
         return (np.asarray(raw, float) - self.offset) @ self.matrix.T
 
     def bic(self):
+        """Bayesian information criterion n ln(RSS / n) + k ln n: lower is better, k the parameter count."""
         n = len(self.residuals)
         rss = max(float(self.residuals @ self.residuals), 1e-300)
         return n * math.log(rss / n) + PARAMETER_COUNT[self.kind] * math.log(n)
@@ -122,26 +122,25 @@ def _refine(kind, offset, matrix, raw, max_iterations=100):
     r, jac = residuals_and_jacobian(kind, params, raw)
     cost = r @ r
     damping = 1e-3
-    iterations = 0
-    for iterations in range(1, max_iterations + 1):
+    for _ in range(max_iterations):
         normal = jac.T @ jac
-        gradient = jac.T @ r
-        step = np.linalg.solve(normal + damping * np.diag(np.diag(normal)), -gradient)
+        step = np.linalg.solve(normal + damping * np.diag(np.diag(normal)), -(jac.T @ r))
         r_new, jac_new = residuals_and_jacobian(kind, params + step, raw)
         cost_new = r_new @ r_new
         if cost_new < cost:
             params, r, jac = params + step, r_new, jac_new
-            converged = cost - cost_new <= 1e-15 * max(cost, 1e-300) or np.abs(step).max() <= 1e-13 * np.abs(params).max()
+            small_gain = cost - cost_new <= 1e-15 * cost
+            small_step = np.abs(step).max() <= 1e-13 * np.abs(params).max()
             cost = cost_new
             damping = max(damping / 10.0, 1e-12)
-            if converged:
+            if small_gain or small_step:
                 break
         else:
             damping *= 10.0
-            if damping > 1e12:
+            if damping > 1e12:  # no step downhill is left: at the minimum to machine precision
                 break
     w = np.tensordot(params[3:], _matrix_basis(kind), axes=1)
-    return EllipsoidFit(kind, params[:3], w, r, jac, iterations)
+    return EllipsoidFit(kind, params[:3], w, r, jac)
 
 
 def fit_ellipsoid(raw, kind="full"):
