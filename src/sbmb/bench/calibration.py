@@ -25,10 +25,14 @@ HELP = "ellipsoid fits vs scipy least_squares and the truth; norm spreads; compa
 BROAD_TRIALS = ("02_undisturbed_slow_rotation_B", "07_undisturbed_fast_rotation_B", "21_undisturbed_fast_combined")
 
 
-def add_arguments(parser):
-    from sbmb.bench.broad import default_folder
+def default_broad_folder():
+    """../shared/data/broad beside the checkout."""
+    checkout = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+    return os.path.join(os.path.dirname(checkout), "shared", "data", "broad")
 
-    parser.add_argument("--broad", default=default_folder(), help="folder of BROAD .mat trials (default %(default)s)")
+
+def add_arguments(parser):
+    parser.add_argument("--broad", default=default_broad_folder(), help="folder of BROAD .mat trials (default %(default)s)")
 
 
 def _directions(n, rng):
