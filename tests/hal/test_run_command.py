@@ -1,6 +1,8 @@
 """`sbmb run` end to end on the sim board (virtual clock): the same loop, log and summary as on the Pi."""
 
 import argparse
+import os
+import re
 
 import pytest
 
@@ -29,3 +31,9 @@ def test_run_on_the_sim_board_balances_and_logs_every_step(tmp_path, capsys):
 def test_a_controller_needing_an_encoder_is_refused_on_a_board_without_one(tmp_path):
     with pytest.raises(ConfigError, match="needs a wheel encoder"):
         run_command.run(parse("--board", "sim", "--controller", "lqr-encoder", "--log", str(tmp_path / "r.csv")))
+
+
+def test_time_in_the_log_name_becomes_the_start_time(tmp_path):
+    assert run_command.run(parse("--board", "sim", "--duration", "0.5", "--log", str(tmp_path / "run-{time}.csv"))) == 0
+    names = os.listdir(tmp_path)
+    assert len(names) == 1 and re.fullmatch(r"run-\d{8}-\d{6}\.csv", names[0])

@@ -10,6 +10,7 @@ Exit code: 0 when the run ended (duration, signal, fall), 3 after a sensor fault
 import math
 import os
 import signal
+import time
 
 from sbmb.boards import load_board_config, open_board
 from sbmb.control.controllers import CONTROLLERS, NEEDS_ENCODER, make_controller
@@ -38,7 +39,7 @@ def add_arguments(parser):
     parser.add_argument("--gains", metavar="JSON", help="gains file (default: designed now from the configuration)")
     parser.add_argument("--calibration", metavar="JSON", help="IMU calibration file (sbmb calibrate)")
     parser.add_argument("--log", default=os.path.join("out", "run.csv"), metavar="CSV",
-                        help="telemetry CSV (default out/run.csv)")
+                        help="telemetry CSV (default out/run.csv); {time} in the name becomes the UTC start time")
 
 
 class StopFlag:
@@ -62,14 +63,15 @@ def run(args):
         from sbmb.calibration.apply import load_calibration
 
         calibration = load_calibration(args.calibration)
-    directory = os.path.dirname(args.log)
+    log_path = args.log.replace("{time}", time.strftime("%Y%m%d-%H%M%S", time.gmtime()))
+    directory = os.path.dirname(log_path)
     if directory:
         os.makedirs(directory, exist_ok=True)
     board = open_board(args.board, **options)
     try:
         if args.controller in NEEDS_ENCODER and board.wheel_encoder is None:
             raise ConfigError("controller %r needs a wheel encoder; board %r has none" % (args.controller, args.board))
-        log = CsvLog(args.log, TELEMETRY_COLUMNS, flush_every=1)
+        log = CsvLog(log_path, TELEMETRY_COLUMNS, flush_every=1)
         try:
             result = ride(board, params, make_estimator(args.filter), make_controller(args.controller, params, gains),
                           log, args.duration, calibration)
@@ -77,7 +79,7 @@ def run(args):
             log.close()
     finally:
         board.close()
-    print(format_summary(result, args.log))
+    print(format_summary(result, log_path))
     return EXIT_SENSOR_FAULT if result["reason"].startswith("sensor fault") else 0
 
 
