@@ -1,7 +1,10 @@
 """Recovery envelope of a controller: the largest lean from rest it brings back and holds.
 
 A run from lean L counts as recovered when the bike did not fall, ends within 0.5 deg of upright, and
-its steady lean (mean over the run's last fifth) is within `steady_limit_deg`, after holding for hold_s.
+its steady lean (mean over the run's last fifth) is within `steady_limit_deg`, after holding for hold_s
+(criterion "hold"); or merely did not fall within hold_s (criterion "survive", for controllers that
+never settle, like the thesis PID). The supervisor's arming limit is lifted to just below its fall
+limit here: the envelope measures the controller, not the arming policy.
 """
 
 from sbmb.control.gains import design_gains
@@ -11,26 +14,32 @@ from sbmb.sim.scenario import Scenario, simulate
 STEADY_LIMIT_DEG = 0.3
 
 
-def holds(params, controller, lean_deg, hold_s, ideal, seed=0, gains=None, estimator="kalman2"):
+def _arm_anywhere(params):
+    return params.replace(supervisor__arm_max_lean_deg=0.999 * params.supervisor.fall_lean_deg)
+
+
+def holds(params, controller, lean_deg, hold_s, ideal, seed=0, gains=None, estimator="kalman2", criterion="hold"):
     """(recovered?, metrics) for one run from lean_deg at rest, no push."""
     s = Scenario(controller=controller, estimator=estimator, lean_deg=lean_deg, duration_s=hold_s, seed=seed,
                  push_torque_n_m=0.0, ideal_sensors=ideal)
-    m = simulate(params, s, gains=gains).metrics
+    m = simulate(_arm_anywhere(params), s, gains=gains).metrics
+    if criterion == "survive":
+        return not m["stop_reason"].startswith("fell"), m
     ok = m["recovered"] and m["steady_lean_deg"] is not None and abs(m["steady_lean_deg"]) <= STEADY_LIMIT_DEG
     return ok, m
 
 
 def max_recoverable_lean_deg(params, controller, hold_s, ideal, tolerance_deg=0.002, seed=0, gains=None,
-                             estimator="kalman2"):
+                             estimator="kalman2", criterion="hold"):
     """Largest initial lean [deg] recovered (bisection); 0.0 when even 0.1 deg is not held."""
     gains = gains if gains is not None else design_gains(params)
     lo = 0.1
-    if not holds(params, controller, lo, hold_s, ideal, seed, gains, estimator)[0]:
+    if not holds(params, controller, lo, hold_s, ideal, seed, gains, estimator, criterion)[0]:
         return 0.0
-    hi = 1.05 * static_limit_deg(params)
+    hi = min(1.05 * static_limit_deg(params), 0.99 * params.supervisor.fall_lean_deg)
     while hi - lo > tolerance_deg:
         mid = 0.5 * (lo + hi)
-        if holds(params, controller, mid, hold_s, ideal, seed, gains, estimator)[0]:
+        if holds(params, controller, mid, hold_s, ideal, seed, gains, estimator, criterion)[0]:
             lo = mid
         else:
             hi = mid

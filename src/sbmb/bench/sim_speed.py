@@ -1,0 +1,54 @@
+"""`sbmb bench sim`: how fast the full loop simulates (plant RK4 at 1 kHz, sensor model, estimator,
+controller, supervisor at 100 Hz), against the 200x real-time target."""
+
+import statistics
+import tempfile
+import time
+
+from sbmb.control.gains import design_gains
+from sbmb.params import load_params
+from sbmb.sim.scenario import Scenario, simulate
+
+NAME = "sim"
+HELP = "simulation speed of the full loop (x real time) beside the 200x target"
+TARGET_X_REAL_TIME = 200.0
+
+
+def add_arguments(parser):
+    parser.add_argument("--config", help="bike configuration TOML (default: the thesis prototype)")
+    parser.add_argument("--duration", type=float, default=60.0, metavar="S", help="simulated seconds per run (default 60)")
+    parser.add_argument("--repeat", type=int, default=5, metavar="N", help="runs per case (default 5; the best counts)")
+
+
+def _time_runs(params, gains, scenario, repeat, with_log):
+    walls = []
+    for _ in range(repeat):
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            simulate(params, scenario, csv_path=(tmp + "/sim.csv") if with_log else None, gains=gains)
+            walls.append(time.perf_counter() - t0)
+    return walls
+
+
+def run(args):
+    params = load_params(args.config)
+    gains = design_gains(params)
+    simulated = params.loop.calibration_s + args.duration
+    cases = [
+        ("lqr-fast, kalman2, error model", Scenario(duration_s=args.duration, push_torque_n_m=0.0), False),
+        ("  same, with the CSV log", Scenario(duration_s=args.duration, push_torque_n_m=0.0), True),
+        ("lqr, complementary, error model", Scenario(controller="lqr", estimator="complementary",
+                                                     duration_s=args.duration, push_torque_n_m=0.0), False),
+    ]
+    if params.sim.plant == "3state":
+        cases.append(("lqr-fast, 4-state plant (current, friction)", Scenario(duration_s=args.duration, push_torque_n_m=0.0), False))
+    print("sbmb bench sim: %.0f s simulated per run (%.1f s calibration + %.0f s), loop %.0f Hz, plant RK4 %.0f Hz, best of %d"
+          % (simulated, params.loop.calibration_s, args.duration, params.loop.rate_hz, params.loop.physics_rate_hz, args.repeat))
+    print("%-44s %10s %10s %12s %10s" % ("case", "best [s]", "median [s]", "x real time", "/ target"))
+    for label, scenario, with_log in cases:
+        p = params.replace(sim__plant="4state") if "4-state" in label else params
+        walls = _time_runs(p, gains, scenario, args.repeat, with_log)
+        speed = simulated / min(walls)
+        print("%-44s %10.3f %10.3f %12.0f %10.2f" % (label, min(walls), statistics.median(walls), speed, speed / TARGET_X_REAL_TIME))
+    print("target: %.0fx real time (60 s simulated in <= 0.3 s)" % TARGET_X_REAL_TIME)
+    return 0
