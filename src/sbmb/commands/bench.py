@@ -6,6 +6,8 @@ NAME = "bench"
 HELP = "run a benchmark and print our figures beside the peers' (as ratios)"
 
 BENCH_MODULES = (
+    "sbmb.bench.sim_speed",
+    "sbmb.bench.control",
     "sbmb.bench.imu_read",
     "sbmb.bench.calibration",
 )
