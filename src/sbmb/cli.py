@@ -18,6 +18,7 @@ COMMAND_MODULES = (
     "sbmb.commands.envelope",
     "sbmb.commands.bench",
     "sbmb.commands.calibrate",
+    "sbmb.commands.fuse",
 )
 
 

@@ -10,6 +10,7 @@ BENCH_MODULES = (
     "sbmb.bench.control",
     "sbmb.bench.imu_read",
     "sbmb.bench.calibration",
+    "sbmb.bench.fusion",
 )
 
 

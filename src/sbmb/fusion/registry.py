@@ -1,12 +1,25 @@
 """Estimators by name, for `--filter NAME` options."""
 
 from sbmb.errors import ConfigError
+from sbmb.fusion.accel_tilt import AccelTilt
+from sbmb.fusion.ahrs import Ahrs6, ErrorStateAhrs
+from sbmb.fusion.bike import BikeAhrs
+from sbmb.fusion.compass import TiltCompass
 from sbmb.fusion.complementary import ComplementaryFilter
+from sbmb.fusion.gyro_integration import GyroIntegration
 from sbmb.fusion.kalman2 import Kalman2
+from sbmb.fusion.quaternion_complementary import QuaternionComplementary
 
 ESTIMATORS = {
+    "accel": AccelTilt,
+    "gyro": GyroIntegration,
+    "compass": TiltCompass,
     "complementary": ComplementaryFilter,
+    "qcomplementary": QuaternionComplementary,
     "kalman2": Kalman2,
+    "ahrs6": Ahrs6,
+    "ahrs9": ErrorStateAhrs,
+    "bike": BikeAhrs,
 }
 
 

@@ -1,0 +1,271 @@
+"""Quaternion AHRS: error-state Kalman filter with gyro-bias states, 6D (acc) or 9D (acc + mag).
+
+The reference model is MATLAB's ahrsfilter (the thesis's 3-D Kalman filter), which has 12 error
+states. So has this one, all in the world frame NED except the bias:
+    dtheta (3) attitude error, rad:   R_true = (I + [dtheta]x) R_est
+    db     (3) gyro bias error, rad/s (body)
+    a      (3) linear acceleration, m/s^2 (first-order Gauss-Markov: std lin_acc_std, time lin_acc_tau)
+    d      (3) magnetic disturbance, uT (Gauss-Markov: std mag_dist_std, time mag_dist_tau)
+The attitude and bias errors share a full 6x6 covariance; the cross-covariances between them and the
+two disturbance processes are neglected (each disturbance keeps its own per-axis variance), so the
+disturbances act as adaptive, coloured measurement noise and the update costs O(6^2), not O(12^2).
+
+Predict:  q <- q * exp((w - b) dt);   dtheta <- dtheta - R db dt  (F = [[I, -R dt], [0, I]]).
+Gravity:  z = LP(R acc) - (0, 0, -g) = (g dtheta_y + a_x, -g dtheta_x + a_y, a_z) + noise, fused as
+          scalar updates (x, y) — each H has a single attitude entry, so the updates are cheap.
+          LP: a first-order low-pass (acc_lowpass_tau) of the specific force in the estimated world
+          frame, turned along with every correction; linear accelerations average out there.
+          Linear-acceleration rejection: the noise grows with (|acc| - g)^2 and an innovation beyond
+          `gate` sigmas is down-weighted to the gate (a knock moves the estimate a little, not a lot).
+Heading:  only about the vertical: the field in the world frame, less the disturbance estimate,
+          must point north: z = B_h * atan2(m_y, m_x) = -B_h dtheta_z + d_y + noise.
+          Magnetic-disturbance rejection: when the field's norm or dip angle leaves the reference by
+          more than mag_norm_tol / mag_dip_tol the heading update is skipped (gyro only); a new field
+          that persists for mag_new_time is accepted as the new reference.
+Noise settings are densities, so the filter behaves the same at 100 Hz and 1 kHz.
+Rules for bad samples: sbmb.fusion.samples.
+"""
+
+import math
+
+from sbmb.fusion import mat3
+from sbmb.fusion import quaternion as quat
+from sbmb.fusion.samples import MAX_DT_DEFAULT, acc_ok, dt_ok, finite3, mag_ok
+from sbmb.fusion.settings import resolve_settings
+
+_ZERO3 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+class ErrorStateAhrs:
+    """9D quaternion AHRS (set use_mag=False, or use Ahrs6, for 6D)."""
+
+    SETTINGS = {
+        "use_mag": (True, "— fuse the magnetometer (9D); False: 6D, yaw from the gyro alone"),
+        "gravity": (9.81, "m/s^2 — local gravity"),
+        "gyro_noise": (0.005, "rad/s/sqrt(Hz) — gyro white-noise density"),
+        "gyro_bias_walk": (1e-4, "rad/s^2/sqrt(Hz) — gyro bias random-walk density"),
+        "acc_noise": (0.05, "m/s^2/sqrt(Hz) — accelerometer noise density as a gravity reference"),
+        "lin_acc_std": (0.5, "m/s^2 — linear-acceleration disturbance, standard deviation"),
+        "lin_acc_tau": (0.05, "s — linear-acceleration disturbance, correlation time"),
+        "acc_lowpass_tau": (1.0, "s — low-pass of the specific force in the world frame (0: off)"),
+        "acc_reject": (0.0, "m/s^2 — ||acc| - g| at which the accelerometer noise is doubled (0: off)"),
+        "gate": (3.0, "sigma — innovations beyond this are down-weighted to it"),
+        "mag_noise": (2.0, "uT/sqrt(Hz) — magnetometer noise density"),
+        "mag_dist_std": (1.0, "uT — magnetic disturbance, standard deviation"),
+        "mag_dist_tau": (0.05, "s — magnetic disturbance, correlation time"),
+        "mag_norm_tol": (0.1, "1 — relative field-norm change treated as a disturbance"),
+        "mag_dip_tol": (0.175, "rad — dip-angle change treated as a disturbance (10 deg)"),
+        "mag_new_time": (20.0, "s — a disturbed field lasting this long becomes the new reference"),
+        "mag_ref_tau": (30.0, "s — time constant of the reference field's norm/dip tracking"),
+        "p0_attitude": (0.01, "rad^2 — initial attitude variance"),
+        "p0_bias": (3e-4, "(rad/s)^2 — initial gyro-bias variance (1 deg/s is 3e-4)"),
+        "max_dt": (MAX_DT_DEFAULT, "s — a longer step is a gap: restart from acc/mag"),
+    }
+
+    def __init__(self, **settings):
+        self.settings = resolve_settings(type(self), settings)
+        s = self.settings
+        self._use_mag = s["use_mag"]
+        self._g = s["gravity"]
+        self.reset()
+
+    def reset(self):
+        s = self.settings
+        self.quaternion = (1.0, 0.0, 0.0, 0.0)
+        self.gyro_bias = (0.0, 0.0, 0.0)
+        self.roll = self.pitch = self.yaw = 0.0
+        self.lin_acc = (0.0, 0.0, 0.0)  # m/s^2, world NED
+        self.mag_disturbance = (0.0, 0.0, 0.0)  # uT, world NED
+        self.mag_disturbed = False
+        self._p_lin = [s["lin_acc_std"] ** 2] * 3
+        self._p_dist = [s["mag_dist_std"] ** 2] * 3
+        self._cov_att = mat3.diagonal(s["p0_attitude"])
+        self._cov_att_bias = _ZERO3
+        self._cov_bias = mat3.diagonal(s["p0_bias"])
+        self._f_lowpass = (0.0, 0.0, -self._g)  # m/s^2, world frame (estimated)
+        self._mag_ref = None  # (horizontal, vertical) [uT] in the world frame
+        self._candidate = None
+        self._started = False
+
+    def _start(self, acc, mag):
+        use_mag = self._use_mag and mag_ok(mag)
+        self.quaternion = quat.from_acc_mag(acc, mag if use_mag else None)
+        if use_mag:
+            self._adopt_mag_reference(quat.rotate(self.quaternion, mag))
+        self._started = True
+
+    def _adopt_mag_reference(self, m_world):
+        self._mag_ref = (math.sqrt(m_world[0] ** 2 + m_world[1] ** 2), m_world[2])
+        self._candidate = None  # (norm [uT], dip [rad], time steady [s]) of a disturbed field
+        self.mag_disturbed = False
+
+    def update(self, gyr, acc, mag, dt):
+        """One sample: gyr [rad/s], acc [m/s^2], mag [uT] or None, all body FRD; dt [s]."""
+        if not dt_ok(dt) or not finite3(gyr):
+            return
+        if not self._started or dt > self.settings["max_dt"]:
+            if acc_ok(acc):
+                self._start(acc, mag)
+                self._publish()
+            return
+        self._predict(gyr, dt)
+        rot = quat.to_matrix(self.quaternion)
+        correction = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # dtheta (world), db (body)
+        if acc_ok(acc):
+            self._gravity_update(rot, self._acc_for_gravity(acc, gyr, rot, dt), dt, correction)
+        if self._use_mag and mag_ok(mag):
+            self._heading_update(rot, mag, dt, correction)
+        self._inject(correction)
+        self._publish()
+
+    def _acc_for_gravity(self, acc, gyr, rot, dt):
+        """The specific force to compare with gravity; the bike-aware filter removes kinematics here."""
+        return acc
+
+    def _predict(self, gyr, dt):
+        s = self.settings
+        b = self.gyro_bias
+        self.quaternion = quat.integrate_gyro(self.quaternion, gyr[0] - b[0], gyr[1] - b[1], gyr[2] - b[2], dt)
+        g_mat = mat3.scaled(quat.to_matrix(self.quaternion), -dt)  # d(dtheta)/d(db) over the step
+        cross = self._cov_att_bias
+        new_cross = _add(cross, mat3.mul(g_mat, self._cov_bias))
+        # A' = A + G C^T + C' G^T  with C' = C + G B (= F P F^T, attitude block)
+        x = mat3.mul_transposed(cross, g_mat)
+        y = mat3.mul_transposed(new_cross, g_mat)
+        q_att = s["gyro_noise"] ** 2 * dt
+        a = self._cov_att
+        self._cov_att = (a[0] + x[0] + y[0] + q_att, a[1] + x[3] + y[1], a[2] + x[6] + y[2],
+                         a[3] + x[1] + y[3], a[4] + x[4] + y[4] + q_att, a[5] + x[7] + y[5],
+                         a[6] + x[2] + y[6], a[7] + x[5] + y[7], a[8] + x[8] + y[8] + q_att)
+        self._cov_att_bias = new_cross
+        q_bias = s["gyro_bias_walk"] ** 2 * dt
+        c = self._cov_bias
+        self._cov_bias = (c[0] + q_bias, c[1], c[2], c[3], c[4] + q_bias, c[5], c[6], c[7], c[8] + q_bias)
+
+    def _gravity_update(self, rot, acc, dt, corr):
+        s = self.settings
+        g = self._g
+        f = mat3.vec(rot, acc)  # specific force in the world frame
+        norm_error = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]) - g
+        tau = s["acc_lowpass_tau"]
+        if tau > 0.0:  # linear accelerations average out in the world frame (velocity stays bounded)
+            k = dt / (tau + dt)
+            lp = self._f_lowpass
+            f = (lp[0] + k * (f[0] - lp[0]), lp[1] + k * (f[1] - lp[1]), lp[2] + k * (f[2] - lp[2]))
+            self._f_lowpass = f
+        decay = math.exp(-dt / s["lin_acc_tau"])
+        walk = s["lin_acc_std"] ** 2 * (1.0 - decay * decay)
+        lin = self.lin_acc
+        p_lin = self._p_lin
+        lin = [decay * lin[0], decay * lin[1], decay * lin[2]]
+        for i in range(3):
+            p_lin[i] = decay * decay * p_lin[i] + walk
+        r = s["acc_noise"] ** 2 / dt
+        if s["acc_reject"] > 0.0:
+            r *= 1.0 + (norm_error / s["acc_reject"]) ** 2
+        # x: z = g dtheta_y + a_x;  y: z = -g dtheta_x + a_y
+        self._scalar_update(1, g, f[0] - lin[0], p_lin, 0, lin, r, corr)
+        self._scalar_update(0, -g, f[1] - lin[1], p_lin, 1, lin, r, corr)
+        # vertical: only the linear acceleration sees it (first order)
+        innovation = f[2] + g - lin[2]
+        k = p_lin[2] / (p_lin[2] + r)
+        lin[2] += k * innovation
+        p_lin[2] -= k * p_lin[2]
+        self.lin_acc = (lin[0], lin[1], lin[2])
+
+    def _heading_update(self, rot, mag, dt, corr):
+        s = self.settings
+        m = mat3.vec(rot, mag)  # field in the world frame
+        if self._mag_ref is None:
+            self._adopt_mag_reference(m)
+        horizontal = math.sqrt(m[0] * m[0] + m[1] * m[1])
+        norm = math.sqrt(horizontal * horizontal + m[2] * m[2])
+        ref_h, ref_v = self._mag_ref
+        ref_norm = math.sqrt(ref_h * ref_h + ref_v * ref_v)
+        dip_error = math.atan2(m[2], horizontal) - math.atan2(ref_v, ref_h)
+        if abs(norm - ref_norm) > s["mag_norm_tol"] * ref_norm or abs(dip_error) > s["mag_dip_tol"]:
+            self.mag_disturbed = True
+            self._track_new_field(m, horizontal, norm, dt)
+            return
+        self.mag_disturbed = False
+        self._candidate = None
+        k_ref = dt / s["mag_ref_tau"]
+        self._mag_ref = (ref_h + k_ref * (horizontal - ref_h), ref_v + k_ref * (m[2] - ref_v))
+        decay = math.exp(-dt / s["mag_dist_tau"])
+        walk = s["mag_dist_std"] ** 2 * (1.0 - decay * decay)
+        d = self.mag_disturbance
+        p_dist = self._p_dist
+        d = [decay * d[0], decay * d[1], decay * d[2]]
+        for i in range(3):
+            p_dist[i] = decay * decay * p_dist[i] + walk
+        r = s["mag_noise"] ** 2 / dt
+        my, mx = m[1] - d[1], m[0] - d[0]
+        innovation = ref_h * math.atan2(my, mx)
+        self._scalar_update(2, -ref_h, innovation, p_dist, 1, d, r, corr)
+        for i in (0, 2):  # along north and down only the disturbance sees it (heading-only update)
+            ref = ref_h if i == 0 else ref_v
+            k = p_dist[i] / (p_dist[i] + r)
+            d[i] += k * (m[i] - ref - d[i])
+            p_dist[i] -= k * p_dist[i]
+        self.mag_disturbance = (d[0], d[1], d[2])
+
+    def _track_new_field(self, m, horizontal, norm, dt):
+        """A disturbed field whose norm and dip stay put for mag_new_time becomes the reference
+        (a homogeneous new field, e.g. indoors); one that keeps changing (a magnet on the IMU, moving
+        iron) never does."""
+        s = self.settings
+        cand = self._candidate
+        dip = math.atan2(m[2], horizontal)
+        if cand is None or abs(norm - cand[0]) > s["mag_norm_tol"] * cand[0] or abs(dip - cand[1]) > s["mag_dip_tol"]:
+            self._candidate = (norm, dip, 0.0)
+            return
+        k = dt / s["mag_ref_tau"]
+        self._candidate = (cand[0] + k * (norm - cand[0]), cand[1] + k * (dip - cand[1]), cand[2] + dt)
+        if cand[2] + dt >= s["mag_new_time"]:
+            self._adopt_mag_reference(m)
+
+    def _scalar_update(self, k, h, innovation, p_dist, dist_axis, dist, r, corr):
+        """Fuses z = h dtheta_k + dist[dist_axis] + noise(r); accumulates the correction in corr."""
+        a = self._cov_att
+        c = self._cov_att_bias
+        col_att = (a[k], a[3 + k], a[6 + k])
+        col_bias = (c[3 * k], c[3 * k + 1], c[3 * k + 2])
+        y = innovation - h * corr[k]
+        p_d = p_dist[dist_axis]
+        s_total = h * h * a[4 * k] + p_d + r
+        gate = self.settings["gate"]
+        if y * y > gate * gate * s_total:  # outlier: inflate the noise to put y at the gate
+            s_total = y * y / (gate * gate)
+        gain = h * y / s_total
+        for i in range(3):
+            corr[i] += gain * col_att[i]
+            corr[3 + i] += gain * col_bias[i]
+        dist[dist_axis] += p_d * y / s_total
+        p_dist[dist_axis] = p_d - p_d * p_d / s_total
+        f = h * h / s_total
+        self._cov_att = mat3.minus_outer(a, col_att, col_att, f)
+        self._cov_att_bias = mat3.minus_outer(c, col_att, col_bias, f)
+        self._cov_bias = mat3.minus_outer(self._cov_bias, col_bias, col_bias, f)
+
+    def _inject(self, corr):
+        if corr[0] == 0.0 and corr[1] == 0.0 and corr[2] == 0.0 and corr[3] == 0.0:
+            return
+        dq = quat.from_rotation_vector(corr[0], corr[1], corr[2])
+        self.quaternion = quat.normalize(quat.multiply(dq, self.quaternion))
+        self._f_lowpass = quat.rotate(dq, self._f_lowpass)  # the filtered force turns with the frame
+        b = self.gyro_bias
+        self.gyro_bias = (b[0] + corr[3], b[1] + corr[4], b[2] + corr[5])
+
+    def _publish(self):
+        self.roll, self.pitch, self.yaw = quat.to_euler(self.quaternion)
+
+
+def _add(a, b):
+    return tuple([a[i] + b[i] for i in range(9)])
+
+
+class Ahrs6(ErrorStateAhrs):
+    """6D quaternion AHRS (gyro + accelerometer); yaw from the gyro alone."""
+
+    SETTINGS = dict(ErrorStateAhrs.SETTINGS)
+    SETTINGS["use_mag"] = (False, ErrorStateAhrs.SETTINGS["use_mag"][1])
