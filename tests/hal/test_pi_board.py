@@ -139,3 +139,16 @@ def test_errors_name_the_board_file(tmp_path):
     path.write_text('factory = "sbmb.hal.pi_board:open_pi_board"\n[servo]\npin = 3\n')
     with pytest.raises(ConfigError, match="my-pi.toml: unknown section or key 'servo'"):
         boards.open_board(str(path), pin_factory=MockFactory(pin_class=MockPWMPin))
+
+
+def test_a_missing_gpio_backend_is_a_clear_error():
+    pytest.importorskip("gpiozero")
+    try:
+        import lgpio  # noqa: F401
+        pytest.skip("lgpio is installed here")
+    except ImportError:
+        pass
+    from sbmb.hal.pi_board import load_pin_factory
+
+    with pytest.raises(ConfigError, match="pin_factory = 'lgpio' needs lgpio: on Pi OS apt install python3-lgpio"):
+        load_pin_factory("lgpio")

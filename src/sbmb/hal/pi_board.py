@@ -60,7 +60,16 @@ def load_pin_factory(name):
 
     for entry in entry_points(group="gpiozero_pin_factories"):
         if entry.name == name:
-            return entry.load()()
+            try:
+                factory_class = entry.load()
+            except ImportError as exc:
+                raise ConfigError("pi board: [gpio] pin_factory = %r needs %s: on Pi OS apt install python3-lgpio "
+                                  "(tools/install-pi.sh)" % (name, exc.name))
+            try:
+                return factory_class()
+            except Exception as exc:  # each backend raises its own error type
+                raise ConfigError("pi board: [gpio] pin_factory = %r cannot start (%s): not a Raspberry Pi, or no "
+                                  "access to /dev/gpiochip* (join the gpio group)" % (name, exc))
     raise ConfigError("pi board: [gpio] pin_factory = %r is not installed; install the pi extra "
                       "(pip install 'sbmb[pi]') or pick one of lgpio, pigpio, rpigpio" % name)
 
