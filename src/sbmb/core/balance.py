@@ -79,8 +79,7 @@ class BalanceLoop:
         else:
             self.board.wheel_motor.stop()
             self.pwm, self.voltage_v = 0, 0.0
-        period_s = dt_s if dt_s > 0.0 else 0.0
-        self.controller.observe_applied(self.voltage_v, self.lean_rate_rad_s, period_s)
+        self.controller.observe_applied(self.voltage_v, self.lean_rate_rad_s, dt_s)
         if self.log is not None:
             self._write_log(t_s)
         if self.supervisor.reason:

@@ -6,7 +6,6 @@ metrics. Times are counted from the release (the calibration hold is at negative
 """
 
 import math
-import os
 
 from sbmb.control.controllers import NEEDS_ENCODER, make_controller
 from sbmb.control.gains import design_gains
@@ -146,9 +145,3 @@ def _metrics(scenario, recorder, stats, reason):
         metrics["push_settling_time_s"] = settling_time_s(t, lean, push_at, end)
     return metrics
 
-
-def write_gains_next_to(path, gains):
-    """Stores the gains used (JSON) beside a log, so a hardware run can apply the same numbers."""
-    from sbmb.control.gains import save_gains
-
-    save_gains(os.path.join(os.path.dirname(path) or ".", "gains.json"), gains)
