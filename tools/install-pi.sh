@@ -5,7 +5,8 @@
 #
 # What it does:
 #  1. enables I2C (at 400 kHz) and the UART on GPIO14/15 without the serial console; turns off the
-#     on-board Bluetooth so /dev/serial0 is the full PL011 UART for the HC-05 (a reboot applies these);
+#     on-board Bluetooth so /dev/serial0 is the full PL011 UART for the HC-05; hardware PWM on GPIO12
+#     and GPIO13 (the wheel motor's EN and the servo); a reboot applies these;
 #  2. installs python3-venv and python3-lgpio from Debian, and sbmb[pi] into /opt/sbmb/venv;
 #  3. creates the system user sbmb in the groups i2c, gpio, dialout (I2C, GPIO, serial port access);
 #  4. puts the configuration in /etc/sbmb (kept if already there) and telemetry in /var/lib/sbmb;
@@ -47,6 +48,7 @@ run raspi-config nonint do_serial_hw 0
 run raspi-config nonint do_serial_cons 1
 add_config_line "dtparam=i2c_arm_baudrate=400000"
 add_config_line "dtoverlay=disable-bt"
+add_config_line "dtoverlay=pwm-2chan,pin=12,func=4,pin2=13,func2=4"   # hardware PWM: wheel EN, servo
 run systemctl disable --now hciuart.service || true
 
 echo "== 2. software"

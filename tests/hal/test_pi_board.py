@@ -7,6 +7,7 @@ import pytest
 import serial
 from gpiozero.pins.mock import MockFactory, MockPWMPin
 
+from sysfs_fixtures import make_pwm_root, read_channel
 from imu_fixtures import ACC_CHIP, constant_source, emulated, read_every
 from sbmb import boards
 from sbmb.errors import ConfigError, SensorFault
@@ -41,12 +42,13 @@ class SMBusOverChip:
 
 
 @pytest.fixture
-def parts():
+def parts(tmp_path):
     clock, chip = emulated()
+    pwm_root = make_pwm_root(tmp_path)
     factory = MockFactory(pin_class=MockPWMPin)
     master, slave = os.openpty()
     port = serial.Serial(os.ttyname(slave), 9600, timeout=0)
-    yield clock, chip, factory, master, port
+    yield clock, chip, factory, master, port, pwm_root
     port.close()
     os.close(master)
     os.close(slave)
@@ -54,9 +56,10 @@ def parts():
 
 
 def open_board(parts, config=None, chip=None):
-    clock, default_chip, factory, _, port = parts
+    clock, default_chip, factory, _, port, pwm_root = parts
     bus = SMBusI2C(smbus=SMBusOverChip(chip or default_chip))
-    return open_pi_board(config or pi_config(), i2c_bus=bus, pin_factory=factory, serial_port=port, clock=clock)
+    return open_pi_board(config or pi_config(), i2c_bus=bus, pin_factory=factory, serial_port=port, clock=clock,
+                         pwm_root=pwm_root)
 
 
 def test_board_reads_the_imu_in_the_body_frame_through_the_smbus_adapter(parts):
@@ -77,10 +80,10 @@ def test_adapter_splits_reads_longer_than_an_smbus_block(parts):
 
 
 def test_motors_servo_and_bluetooth_on_the_configured_pins(parts):
-    clock, _, factory, master, _ = parts
+    clock, _, factory, master, _, pwm_root = parts
     board = open_board(parts)
     board.wheel_motor.set_pwm(-102)
-    assert factory.pin(12).state == pytest.approx(0.4) and factory.pin(12).frequency == 1000
+    assert read_channel(pwm_root, 0) == (1000000, 400000, 1)  # wheel EN on the PWM block, 1 kHz
     assert (factory.pin(5).state, factory.pin(6).state) == (False, True)
     os.write(master, b"5FRRR")
     deadline = time.monotonic() + 5
@@ -92,10 +95,22 @@ def test_motors_servo_and_bluetooth_on_the_configured_pins(parts):
     assert factory.pin(16).state == pytest.approx(128 / 255)
     assert (factory.pin(20).state, factory.pin(21).state) == (True, False)
     assert board.steer_servo.angle_deg == 93.0
-    assert factory.pin(13).state * 20000 == pytest.approx(544 + 93 * 1856 / 180)
+    assert read_channel(pwm_root, 1) == (20000000, round((544 + 93 * 1856 / 180) * 1000), 1)
     board.close()
-    for pin in (12, 5, 6, 16, 20, 21, 13):
+    for pin in (5, 6, 16, 20, 21):
         assert not factory.pin(pin).state
+    assert read_channel(pwm_root, 0) == (1000000, 0, 0) and read_channel(pwm_root, 1) == (20000000, 0, 0)
+
+
+def test_gpiozero_pwm_when_hardware_pwm_is_off(parts):
+    clock, _, factory, _, _, _ = parts
+    config = pi_config()
+    config["wheel_motor"]["hardware_pwm"] = config["steer_servo"]["hardware_pwm"] = False
+    board = open_board(parts, config=config)
+    board.wheel_motor.set_pwm(51)
+    assert factory.pin(12).state == pytest.approx(0.2) and factory.pin(12).frequency == 1000
+    assert factory.pin(13).frequency == 50 and factory.pin(13).state * 20000 == pytest.approx(1472.0)
+    board.close()
 
 
 def test_a_failing_imu_closes_everything_it_opened(parts):
@@ -112,14 +127,14 @@ def test_a_failing_imu_closes_everything_it_opened(parts):
     (lambda c: c["imu"].update(accel_range_g=5), "accel_range_g = 5"),
     (lambda c: c["gpio"].update(pin_factory="nosuch"), "pin_factory = 'nosuch' is not installed"),
 ])
-def test_bad_board_files_name_the_key(edit, words):
+def test_bad_board_files_name_the_key(edit, words, tmp_path):
     config = pi_config()
     edit(config)
     clock, chip = emulated()
     factory = None if config["gpio"]["pin_factory"] == "nosuch" else MockFactory(pin_class=MockPWMPin)
     config["bluetooth"]["enabled"] = False
     with pytest.raises(ConfigError, match=words):
-        open_pi_board(config, i2c_bus=chip, pin_factory=factory, clock=clock)
+        open_pi_board(config, i2c_bus=chip, pin_factory=factory, clock=clock, pwm_root=make_pwm_root(tmp_path))
 
 
 def test_driver_settings_in_the_packaged_file_are_valid():
@@ -128,8 +143,9 @@ def test_driver_settings_in_the_packaged_file_are_valid():
 
 
 def test_open_board_by_name_builds_the_pi_board(parts):
-    clock, chip, factory, _, port = parts
-    board = boards.open_board("pi", i2c_bus=chip, pin_factory=factory, serial_port=port, clock=clock)
+    clock, chip, factory, _, port, pwm_root = parts
+    board = boards.open_board("pi", i2c_bus=chip, pin_factory=factory, serial_port=port, clock=clock,
+                              pwm_root=pwm_root)
     assert board.imu.state == "run" and board.commands is not None
     board.close()
 

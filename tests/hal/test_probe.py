@@ -7,6 +7,7 @@ import serial
 from gpiozero.pins.mock import MockFactory, MockPWMPin
 
 from imu_fixtures import constant_source, emulated
+from sysfs_fixtures import duty, make_pwm_root, read_channel
 from sbmb.commands.probe import MOTOR_PULSE_PWM, probe
 from sbmb.boards import load_board_config
 
@@ -21,10 +22,10 @@ def pty_port():
     os.close(slave)
 
 
-def run_probe(chip, clock, port, motors=False, factory=None):
+def run_probe(chip, clock, port, motors=False, factory=None, pwm_root=None):
     lines = []
     failures = probe(load_board_config("pi"), motors=motors, i2c_bus=chip, pin_factory=factory, serial_port=port,
-                     clock=clock, out=lines.append)
+                     clock=clock, out=lines.append, pwm_root=pwm_root)
     return failures, "\n".join(lines)
 
 
@@ -50,15 +51,25 @@ def test_probe_says_when_the_alignment_is_right(pty_port):
     assert failures == 0 and "(2.1 deg off): level and upright as expected" in text
 
 
-def test_probe_with_motors_pulses_each_motor_then_coasts(pty_port):
+def test_probe_with_motors_pulses_each_motor_then_coasts(pty_port, tmp_path):
     clock, chip = emulated()
     factory = MockFactory(pin_class=MockPWMPin)
-    failures, text = run_probe(chip, clock, pty_port[1], motors=True, factory=factory)
+    pwm_root = make_pwm_root(tmp_path)
+    wheel_duties, servo_pulses_us = [], set()
+
+    def watch(t0_us, t1_us):  # the hardware-PWM channels, whenever the probe waits
+        if read_channel(pwm_root, 0)[0]:
+            wheel_duties.append(round(duty(pwm_root, 0), 6))
+        if read_channel(pwm_root, 1)[0]:
+            servo_pulses_us.add(round(duty(pwm_root, 1) * 20000, 1))
+    clock.add_listener(watch)
+    failures, text = run_probe(chip, clock, pty_port[1], motors=True, factory=factory, pwm_root=pwm_root)
     assert failures == 0, text
-    for enable_pin in (12, 16):
-        duties = [s.state for s in factory.pin(enable_pin).states]
-        assert duties == [0, pytest.approx(MOTOR_PULSE_PWM / 255), 0, pytest.approx(MOTOR_PULSE_PWM / 255), 0]
-    servo_pulses_us = {round(s.state * 20000, 1) for s in factory.pin(13).states}
+    pulse = round(MOTOR_PULSE_PWM / 255, 6)
+    assert [d for i, d in enumerate(wheel_duties) if i == 0 or d != wheel_duties[i - 1]][:3] == [pulse, 0, pulse]
+    assert read_channel(pwm_root, 0)[1:] == (0, 0)  # off and disabled at the end
+    drive = [s.state for s in factory.pin(16).states]
+    assert drive == [0, pytest.approx(MOTOR_PULSE_PWM / 255), 0, pytest.approx(MOTOR_PULSE_PWM / 255), 0]
     assert {1368.9, 1575.1} <= servo_pulses_us  # 80 and 100 deg reached
     assert "wheel motor pulsed" in text and "servo    ok" in text
 

@@ -10,6 +10,7 @@ import pytest
 import serial
 from gpiozero.pins.mock import MockFactory, MockPWMPin
 
+from sysfs_fixtures import duty, make_pwm_root
 from sbmb.boards import load_board_config
 from sbmb.commands.run import StopFlag, ride
 from sbmb.control.controllers import make_controller
@@ -24,7 +25,7 @@ from sbmb.sim.emulated_mpu9250 import EmulatedMPU9250
 
 G = 9.80665
 LEAN = math.radians(2.0)
-WHEEL_PINS = (12, 5, 6)
+WHEEL_PINS = (5, 6)  # and EN on hardware PWM channel 0
 DRIVE_PINS = (16, 20, 21)
 
 
@@ -38,8 +39,9 @@ class Rig:
         self.master, slave = os.openpty()
         self.slave = slave
         self.port = serial.Serial(os.ttyname(slave), 9600, timeout=0)
+        self.pwm_root = make_pwm_root(tmp_path)
         self.board = open_pi_board(load_board_config("pi"), i2c_bus=self.chip, pin_factory=self.factory,
-                                   serial_port=self.port, clock=self.clock)
+                                   serial_port=self.port, clock=self.clock, pwm_root=self.pwm_root)
         self.t0_us = self.clock.now_us()
         self.log_path = str(tmp_path / "run.csv")
         self.stop_flag = StopFlag()
@@ -63,7 +65,8 @@ class Rig:
             log.close()
 
     def pins_off(self, pins):
-        return all(not self.factory.pin(p).state for p in pins)
+        wheel_enable_off = pins != WHEEL_PINS or duty(self.pwm_root, 0) == 0
+        return wheel_enable_off and all(not self.factory.pin(p).state for p in pins)
 
     def close(self):
         self.board.close()

@@ -14,6 +14,7 @@ from sbmb.hal.i2c_smbus import SMBusI2C
 from sbmb.hal.mpu9250 import PARTS, WHO_AM_I, MPU9250
 from sbmb.boards import load_board_config
 from sbmb.hal.pi_board import load_pin_factory, open_outputs, open_serial, read_sections
+from sbmb.hal.sysfs_pwm import SYSFS_PWM
 
 NAME = "probe"
 HELP = "check the Pi board's devices (IMU, magnetometer, serial port; motors only with --motors)"
@@ -36,7 +37,8 @@ def run(args):
     return probe(load_board_config(args.config or args.board), motors=args.motors)
 
 
-def probe(board_config, motors=False, i2c_bus=None, pin_factory=None, serial_port=None, clock=None, out=print):
+def probe(board_config, motors=False, i2c_bus=None, pin_factory=None, serial_port=None, clock=None, out=print,
+          pwm_root=SYSFS_PWM):
     s = read_sections(board_config)
     clock = clock or MonotonicClock()
     failures = 0
@@ -45,10 +47,10 @@ def probe(board_config, motors=False, i2c_bus=None, pin_factory=None, serial_por
             i2c_bus = SMBusI2C(s["i2c"]["bus"], s["i2c"]["timeout_ms"])
         except UserError as exc:
             out("I2C      FAIL  %s" % exc)
-            return 1 + _probe_rest(s, motors, pin_factory, serial_port, clock, out)
+            return 1 + _probe_rest(s, motors, pin_factory, serial_port, clock, out, pwm_root)
     out("I2C      ok    bus %s" % s["i2c"]["bus"])
     failures += _probe_imu(s["imu"], i2c_bus, clock, out)
-    return failures + _probe_rest(s, motors, pin_factory, serial_port, clock, out)
+    return failures + _probe_rest(s, motors, pin_factory, serial_port, clock, out, pwm_root)
 
 
 def _probe_imu(settings, bus, clock, out):
@@ -96,7 +98,7 @@ def _probe_imu(settings, bus, clock, out):
     return 0
 
 
-def _probe_rest(s, motors, pin_factory, serial_port, clock, out):
+def _probe_rest(s, motors, pin_factory, serial_port, clock, out, pwm_root):
     failures = 0
     bt = s["bluetooth"]
     if bt is not None and bt["enabled"]:
@@ -114,7 +116,7 @@ def _probe_rest(s, motors, pin_factory, serial_port, clock, out):
         out("motors   not moved (pass --motors to pulse each motor briefly; lift the bike first)")
         return failures
     try:
-        board = open_outputs(s, pin_factory or load_pin_factory(s["gpio"]["pin_factory"]), clock)
+        board = open_outputs(s, pin_factory or load_pin_factory(s["gpio"]["pin_factory"]), clock, pwm_root)
     except UserError as exc:
         out("motors   FAIL  %s" % exc)
         return failures + 1

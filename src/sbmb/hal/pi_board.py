@@ -1,7 +1,8 @@
 """The Raspberry Pi board (board contract, docs/architecture.md) from a parsed `pi` board TOML.
 
 Parts can be handed in instead of the real ones (tests, other buses): `i2c_bus` (MicroPython-shaped
-bus), `pin_factory` (a gpiozero pin factory), `serial_port` (a pyserial-like port), `clock`.
+bus), `pin_factory` (a gpiozero pin factory), `serial_port` (a pyserial-like port), `clock`, `pwm_root`
+(where the sysfs PWM chips are, for sections with hardware_pwm = true).
 """
 
 from sbmb.core.clock import MonotonicClock
@@ -12,6 +13,7 @@ from sbmb.hal.l293d import L293DChannel
 from sbmb.hal.mpu9250 import SETTINGS as IMU_SETTINGS
 from sbmb.hal.mpu9250 import MPU9250
 from sbmb.hal.servo import Servo
+from sbmb.hal.sysfs_pwm import SYSFS_PWM, SysfsPWM
 
 TOP_LEVEL = ("name", "factory", "description", "_path")  # _path: added by sbmb.boards
 SECTIONS = {
@@ -19,10 +21,11 @@ SECTIONS = {
     "i2c": {"bus": 1, "timeout_ms": 20},
     "imu": dict((key, value[0]) for key, value in IMU_SETTINGS.items()),
     "wheel_motor": {"enable_pin": 12, "in1_pin": 5, "in2_pin": 6, "pwm_hz": 1000, "dead_time_us": 500,
-                    "reverse": False},
+                    "reverse": False, "hardware_pwm": False, "pwm_chip": 0, "pwm_channel": 0},
     "drive_motor": {"enable_pin": 16, "in1_pin": 20, "in2_pin": 21, "pwm_hz": 1000, "dead_time_us": 500,
-                    "reverse": False, "max_pwm": 255},
-    "steer_servo": {"pin": 13, "min_deg": 40.0, "max_deg": 140.0, "centre_deg": 90.0, "rate_deg_s": 120.0},
+                    "reverse": False, "max_pwm": 255, "hardware_pwm": False, "pwm_chip": 0, "pwm_channel": 0},
+    "steer_servo": {"pin": 13, "min_deg": 40.0, "max_deg": 140.0, "centre_deg": 90.0, "rate_deg_s": 120.0,
+                    "hardware_pwm": False, "pwm_chip": 0, "pwm_channel": 1},
     "bluetooth": {"enabled": True, "port": "/dev/serial0", "baud": 9600, "link_timeout_s": 0.5,
                   "step_deg": 1.0, "speed": 1.0},
 }
@@ -101,8 +104,10 @@ class PiBoard:
         self._closers, self._devices = [], []
 
 
-def open_outputs(sections, pin_factory, clock):
-    """A PiBoard with the motors and the servo only (no IMU, no Bluetooth), from `read_sections` output."""
+def open_outputs(sections, pin_factory, clock, pwm_root=SYSFS_PWM):
+    """A PiBoard with the motors and the servo only (no IMU, no Bluetooth), from `read_sections` output.
+
+    A section with `hardware_pwm = true` drives its PWM pin through sysfs (`pwm_root`) instead of gpiozero."""
     from gpiozero import DigitalOutputDevice, PWMOutputDevice
 
     devices = []
@@ -112,8 +117,15 @@ def open_outputs(sections, pin_factory, clock):
         devices.append(device)
         return device
 
+    def pwm_output(cfg, pin, frequency_hz):
+        if not cfg["hardware_pwm"]:
+            return output(PWMOutputDevice, pin, frequency=frequency_hz)
+        device = SysfsPWM(cfg["pwm_chip"], cfg["pwm_channel"], frequency_hz, pwm_root)
+        devices.append(device)
+        return device
+
     def motor(cfg):
-        enable = output(PWMOutputDevice, cfg["enable_pin"], frequency=cfg["pwm_hz"])
+        enable = pwm_output(cfg, cfg["enable_pin"], cfg["pwm_hz"])
         in1 = output(DigitalOutputDevice, cfg["in1_pin"])
         in2 = output(DigitalOutputDevice, cfg["in2_pin"])
         return L293DChannel(enable, in1, in2, clock, cfg["dead_time_us"], cfg["reverse"])
@@ -126,7 +138,7 @@ def open_outputs(sections, pin_factory, clock):
             board.max_drive_pwm = sections["drive_motor"]["max_pwm"]
         servo = sections["steer_servo"]
         if servo is not None:
-            board.steer_servo = Servo(output(PWMOutputDevice, servo["pin"], frequency=50), clock, servo["min_deg"],
+            board.steer_servo = Servo(pwm_output(servo, servo["pin"], 50), clock, servo["min_deg"],
                                       servo["max_deg"], servo["centre_deg"], servo["rate_deg_s"])
     except BaseException:
         board.close()
@@ -134,13 +146,14 @@ def open_outputs(sections, pin_factory, clock):
     return board
 
 
-def open_pi_board(board_config, i2c_bus=None, pin_factory=None, serial_port=None, clock=None, port=None):
+def open_pi_board(board_config, i2c_bus=None, pin_factory=None, serial_port=None, clock=None, port=None,
+                  pwm_root=SYSFS_PWM):
     """Builds every part and starts the IMU; on a failure everything opened so far is closed again.
 
     `port` replaces the [bluetooth] serial port (`sbmb run --port`)."""
     s = read_sections(board_config)
     clock = clock or MonotonicClock()
-    board = open_outputs(s, pin_factory or load_pin_factory(s["gpio"]["pin_factory"]), clock)
+    board = open_outputs(s, pin_factory or load_pin_factory(s["gpio"]["pin_factory"]), clock, pwm_root)
     try:
         bt = s["bluetooth"]
         if bt is not None and bt["enabled"]:
