@@ -75,7 +75,8 @@ def test_board_reads_the_imu_in_the_body_frame_through_the_smbus_adapter(parts):
 def test_adapter_splits_reads_longer_than_an_smbus_block(parts):
     smbus = SMBusOverChip(parts[1])
     bus = SMBusI2C(smbus=smbus)
-    data = bus.readfrom_mem(0x68, 0x00, 118)
+    data = bytearray(118)
+    bus.readfrom_mem_into(0x68, 0x00, data)
     assert data[0x75] == 0x71 and len(data) == 118 and smbus.largest_read == 32
 
 

@@ -36,11 +36,6 @@ def compose(outer, inner):
     return tuple((inner[j][0], s * inner[j][1]) for j, s in outer)
 
 
-def apply(alignment, v):
-    """Body-frame vector from a chip-frame vector `v`."""
-    return tuple(s * v[i] for i, s in alignment)
-
-
 def _determinant(alignment):
     m = [[0, 0, 0], [0, 0, 0], [0, 0, 0]]
     for row, (col, sign) in enumerate(alignment):

@@ -142,8 +142,6 @@ class RcLink:
         events.extend(self.protocol.check_link(self.clock.now_us()))
         return events
 
-    def close(self):
-        self.port.close()
 
 
 def apply_to_outputs(protocol, drive_motor, steer_servo, max_drive_pwm=255):

@@ -40,11 +40,6 @@ class SMBusI2C:
             buf[done:done + size] = bytes(data)
             done += size
 
-    def readfrom_mem(self, address, reg, n):
-        buf = bytearray(n)
-        self.readfrom_mem_into(address, reg, buf)
-        return bytes(buf)
-
     def writeto_mem(self, address, reg, buf):
         self.smbus.write_i2c_block_data(address, reg, list(buf))
 

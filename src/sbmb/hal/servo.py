@@ -48,9 +48,6 @@ class Servo:
         self.angle_deg += step
         self._write()
 
-    def centre(self):
-        self.set_angle_deg(self.centre_deg)
-
     def pulse_us(self):
         return self.pulse_us_at_0 + self.angle_deg * self.us_per_deg
 
