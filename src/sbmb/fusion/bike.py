@@ -38,6 +38,7 @@ class BikeAhrs(ErrorStateAhrs):
     def reset(self):
         ErrorStateAhrs.reset(self)
         self.speed = 0.0  # m/s, last forward speed given
+        self._has_speed = False
         self._dspeed = 0.0
         self._last_rate = None
         self._drate = (0.0, 0.0, 0.0)
@@ -45,9 +46,11 @@ class BikeAhrs(ErrorStateAhrs):
     def update(self, gyr, acc, mag, dt, speed=None):
         """As ErrorStateAhrs.update; speed [m/s] is the bike's forward speed (None: unknown, 0)."""
         if dt > 0.0 and speed is not None and speed - speed == 0.0:
-            k = dt / (self.settings["speed_tau"] + dt)
-            self._dspeed += k * ((speed - self.speed) / dt - self._dspeed)
+            if self._has_speed:
+                k = dt / (self.settings["speed_tau"] + dt)
+                self._dspeed += k * ((speed - self.speed) / dt - self._dspeed)
             self.speed = speed
+            self._has_speed = True
         ErrorStateAhrs.update(self, gyr, acc, mag, dt)
 
     def _acc_for_gravity(self, acc, gyr, rot, dt):

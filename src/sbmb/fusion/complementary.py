@@ -7,6 +7,7 @@ alpha near 0 trusts the gyroscope; the accelerometer only corrects its drift.
 
 import math
 
+from sbmb.fusion.samples import acc_ok, dt_ok, finite3
 from sbmb.fusion.settings import resolve_settings
 from sbmb.fusion.tilt import pitch_from_acc, roll_from_acc
 
@@ -36,9 +37,8 @@ class ComplementaryFilter:
 
     def update(self, gyr, acc, mag, dt):
         """One sample: gyr (rad/s, body FRD), acc (m/s^2 specific force), mag ignored, dt [s]."""
-        ax, ay, az = acc
-        if ax == 0.0 and ay == 0.0 and az == 0.0:
-            return
+        if not acc_ok(acc) or not finite3(gyr) or not (dt > 0.0 or not self._started) or dt == float("inf"):
+            return  # rules for bad samples: sbmb.fusion.samples
         roll_acc = roll_from_acc(acc)
         pitch_acc = pitch_from_acc(acc)
         if not self._started:

@@ -9,6 +9,7 @@ Update with the accelerometer tilt angle z [rad]:
 
 import math
 
+from sbmb.fusion.samples import acc_ok, dt_ok, finite3
 from sbmb.fusion.settings import resolve_settings
 from sbmb.fusion.tilt import pitch_from_acc, roll_from_acc
 
@@ -101,10 +102,8 @@ class Kalman2:
 
         A zero or non-finite accelerometer vector, or dt <= 0, skips the sample.
         """
-        ax, ay, az = acc
-        norm2 = ax * ax + ay * ay + az * az
-        if not norm2 > 0.0 or norm2 == float("inf"):
-            return
+        if not acc_ok(acc) or not finite3(gyr) or dt != dt or dt == float("inf"):
+            return  # rules for bad samples: sbmb.fusion.samples
         roll_acc = roll_from_acc(acc)
         pitch_acc = pitch_from_acc(acc)
         if not self._started:

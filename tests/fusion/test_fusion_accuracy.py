@@ -1,0 +1,111 @@
+"""Noise-free data gives ~0 error; bias converges; linear acceleration and magnetic disturbances
+are rejected; the bike-aware filter beats the generic one on a ride."""
+
+import numpy as np
+import pytest
+
+from fusion_data import dataset, rms_errors, run
+from sbmb.bench.fusion_metrics import euler_zyx
+from sbmb.bench.synthetic_imu import GYRO_BIAS
+from sbmb.fusion.registry import ESTIMATORS
+
+THREE_D = ("gyro", "compass", "qcomplementary", "ahrs6", "ahrs9")
+
+
+@pytest.fixture(scope="module")
+def rotation():
+    return dataset("rotation3d", 100.0, noise=False, moving=False, duration_s=10.0)
+
+
+@pytest.mark.parametrize("name", THREE_D)
+def test_noise_free_all_angle_rotation_is_exact(name, rotation):
+    _, q = run(name, rotation)
+    err = rms_errors(rotation, q, settle_s=0.0)  # degrees
+    assert err["inclination"] < 1e-5 and err["heading"] < 1e-5
+
+
+@pytest.mark.parametrize("name", ["accel", "complementary", "kalman2"])
+def test_noise_free_roll_only_motion_is_exact_for_tilt_filters(name):
+    data = dataset("bike", 100.0, noise=False, moving=False, duration_s=10.0)
+    # keep only the roll of the bike path: a pure roll about body x
+    from sbmb.bench import synthetic_imu as s
+    roll = np.radians(12.0) * np.sin(2 * np.pi * 0.5 * data["t"])
+    q = np.stack([np.cos(roll / 2), np.sin(roll / 2), 0 * roll, 0 * roll], 1)
+    data["quat"] = q
+    rate = np.gradient(roll, data["t"])
+    rel = s.quat_multiply(s.quat_conjugate(q[:-1]), q[1:])
+    data["gyr"] = np.vstack([[[rate[0], 0, 0]], s.quat_to_rotvec(rel) * 100.0])
+    data["acc"] = np.stack([0 * roll, -9.81 * np.sin(roll), -9.81 * np.cos(roll)], 1)
+    _, est_q = run(name, data)
+    err = rms_errors(data, est_q, settle_s=0.0)
+    assert err["roll"] < 1e-6 and err["pitch"] < 1e-6
+
+
+def test_noise_free_bike_ride_bike_filter_small_error():
+    # the residual is the causal (backward-difference) rate derivative of the lever arm
+    data = dataset("bike", 100.0, noise=False, duration_s=30.0)
+    _, q = run("bike", data)
+    assert rms_errors(data, q)["roll"] < 0.2
+
+
+def test_every_registered_estimator_runs_from_imu_samples_alone():
+    data = dataset("bike", 100.0, duration_s=3.0)
+    for name in ESTIMATORS:
+        est, q = run(name, data, use_speed=False)
+        assert np.all(np.isfinite(q)), name
+
+
+@pytest.mark.parametrize("name,axes", [("ahrs9", 3), ("ahrs6", 2), ("kalman2", 2)])
+def test_gyro_bias_converges_at_rest(name, axes):
+    data = dataset("rest_knocks", 100.0, duration_s=50.0)
+    est, _ = run(name, data)
+    error = np.abs(np.array(est.gyro_bias[:axes]) - GYRO_BIAS[:axes])
+    assert np.all(error < np.radians(0.05)), (est.gyro_bias, GYRO_BIAS)
+
+
+def test_linear_acceleration_knocks_are_rejected():
+    data = dataset("rest_knocks", 100.0, duration_s=40.0)
+    _, q_ahrs = run("ahrs9", data)
+    _, q_acc = run("accel", data)
+    ahrs, accel = rms_errors(data, q_ahrs), rms_errors(data, q_acc)
+    assert ahrs["inclination"] < 0.5 and accel["inclination"] > 4 * ahrs["inclination"]
+
+
+def test_magnetic_disturbance_is_rejected():
+    data = dataset("rest_knocks", 100.0, duration_s=40.0)
+    disturbed = (data["t"] > 15.0) & (data["t"] < 25.0)
+    data["mag"][disturbed] += np.array([25.0, -20.0, 10.0])  # uT, e.g. a motor or a steel beam
+    _, q_ahrs = run("ahrs9", data)
+    _, q_compass = run("compass", data)
+    before = (data["t"] > 10.0) & (data["t"] < 15.0)
+    true_yaw = euler_zyx(data["quat"])[:, 2]
+
+    def rms_yaw_change_deg(q):
+        error = np.degrees((euler_zyx(q)[:, 2] - true_yaw + np.pi) % (2 * np.pi) - np.pi)
+        return np.sqrt(np.mean((error[disturbed] - np.mean(error[before])) ** 2))
+
+    assert rms_yaw_change_deg(q_ahrs) < 2.0
+    assert est_disturbed_flag_seen(data, disturbed)
+    assert rms_yaw_change_deg(q_compass) > 4.0  # the compass follows the disturbance
+
+
+def est_disturbed_flag_seen(data, disturbed):
+    """ahrs9 flags the disturbed samples (norm/dip check) and only those."""
+    from sbmb.fusion.registry import make_estimator
+    est = make_estimator("ahrs9")
+    flags = []
+    for k in range(len(data["t"])):
+        est.update(tuple(data["gyr"][k]), tuple(data["acc"][k]), tuple(data["mag"][k]), 0.01)
+        flags.append(est.mag_disturbed)
+    flags = np.array(flags)
+    return flags[disturbed].mean() > 0.99 and flags[~disturbed & (data["t"] > 1.0)].mean() < 0.01
+
+
+def test_bike_filter_removes_turn_and_lever_arm_accelerations():
+    data = dataset("bike", 100.0, duration_s=60.0)
+    _, q_bike = run("bike", data)
+    _, q_generic = run("ahrs9", data)
+    _, q_no_speed = run("bike", data, use_speed=False)
+    bike, generic, no_speed = (rms_errors(data, q)["roll"] for q in (q_bike, q_generic, q_no_speed))
+    assert bike < 0.8 and bike < generic / 3
+    assert no_speed > 2 * bike  # without the speed input it degrades to the generic behaviour
