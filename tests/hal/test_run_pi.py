@@ -87,6 +87,14 @@ def rig_factory(tmp_path):
         rig.close()
 
 
+def send_forward(rig):
+    """The app's "F", through the pty; returns once the serial port has it."""
+    os.write(rig.master, b"F")
+    deadline = time.monotonic() + 5
+    while not rig.port.in_waiting and time.monotonic() < deadline:
+        time.sleep(0.001)
+
+
 @pytest.mark.parametrize("fault, words", [
     (lambda rig: setattr(rig.chip, "oserror_every", 1), "errno 121"),
     (lambda rig: setattr(rig.chip, "hang_us", 1000000), "errno 110"),
@@ -94,11 +102,12 @@ def rig_factory(tmp_path):
     (lambda rig: setattr(rig.chip, "mag_overflow_samples", 10**6), "overflow"),
 ])
 def test_a_persistent_fault_stops_every_motor(rig_factory, fault, words):
-    rig = rig_factory([(2.0, fault)])
-    os.write(rig.master, b"F")
+    drive_before = []
+    rig = rig_factory([(1.8, send_forward), (1.95, lambda r: drive_before.append(r.factory.pin(16).state)),
+                       (2.0, fault)])
     result = rig.ride(10.0)
     assert result["reason"].startswith("sensor fault") and words in result["reason"]
-    assert max(rig.wheel_duties) > 0.1  # the wheel motor was running before the fault
+    assert max(rig.wheel_duties) > 0.1 and drive_before == [1.0]  # both motors ran before the fault
     assert rig.pins_off(WHEEL_PINS) and rig.pins_off(DRIVE_PINS)
     assert result["imu"]["faults"] == 1
 
@@ -133,12 +142,6 @@ def test_bluetooth_drives_only_while_armed(rig_factory):
             r.board.commands.poll()
             duties[label] = (r.board.commands.protocol.direction, r.factory.pin(16).state)
         return action
-
-    def send_forward(r):
-        os.write(r.master, b"F")
-        deadline = time.monotonic() + 5
-        while not r.port.in_waiting and time.monotonic() < deadline:
-            time.sleep(0.001)
 
     # The link times out after 0.5 s of silence, so each look follows a fresh "F".
     rig = rig_factory([(0.7, send_forward), (0.8, look("calibrating")), (1.3, send_forward),
