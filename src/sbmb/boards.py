@@ -7,9 +7,9 @@ The object returned follows the board contract of docs/architecture.md.
 
 import importlib
 import os
-import tomllib
 
 from sbmb.errors import ConfigError
+from sbmb.tomlfile import read_toml
 
 BOARDS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "boards")
 
@@ -30,13 +30,7 @@ def board_path(name_or_path):
 
 def load_board_config(name_or_path):
     path = board_path(name_or_path)
-    try:
-        with open(path, "rb") as f:
-            config = tomllib.load(f)
-    except FileNotFoundError:
-        raise ConfigError("%s: no such board file" % path) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("%s: not valid TOML: %s" % (path, exc)) from None
+    config = read_toml(path, "board file")
     factory = config.get("factory")
     if not isinstance(factory, str) or ":" not in factory:
         raise ConfigError('%s: key "factory" must name the board\'s builder as "module:function"' % path)

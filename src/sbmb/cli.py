@@ -28,12 +28,17 @@ def build_parser():
         description="Self-balancing reaction-wheel bicycle: simulate, design, calibrate, run.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for name in COMMAND_MODULES:
-        module = importlib.import_module(name)
-        cmd = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)
-        module.add_arguments(cmd)
-        cmd.set_defaults(_run=module.run)
+    add_module_parsers(sub, COMMAND_MODULES, "_run")
     return parser
+
+
+def add_module_parsers(subparsers, module_names, run_key):
+    """One sub-parser per module (its NAME, HELP, add_arguments); the module's run goes to run_key."""
+    for name in module_names:
+        module = importlib.import_module(name)
+        cmd = subparsers.add_parser(module.NAME, help=module.HELP, description=module.HELP)
+        module.add_arguments(cmd)
+        cmd.set_defaults(**{run_key: module.run})
 
 
 def main(argv=None):

@@ -6,9 +6,9 @@ Every error names the file, the key and what was expected.
 
 import math
 import os
-import tomllib
 
 from sbmb.errors import ConfigError
+from sbmb.tomlfile import read_toml
 
 DEFAULT_CONFIG = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "bike.toml")
 
@@ -126,19 +126,11 @@ class Params:
 def load_params(path=None):
     """Loads and checks a configuration file (default: the thesis prototype)."""
     path = DEFAULT_CONFIG if path is None else path
-    try:
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
-    except FileNotFoundError:
-        raise ConfigError("%s: no such configuration file" % path) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("%s: not valid TOML: %s" % (path, exc)) from None
-    return Params(_validate(data, path), path)
+    return Params(_validate(read_toml(path), path), path)
 
 
 def _defaults():
-    with open(DEFAULT_CONFIG, "rb") as f:
-        return tomllib.load(f)
+    return read_toml(DEFAULT_CONFIG)
 
 
 def _validate(data, path, complete=False):

@@ -1,7 +1,5 @@
 """`sbmb bench NAME`: benchmarks that print our figures beside the peers' and the physical limits."""
 
-import importlib
-
 NAME = "bench"
 HELP = "run a benchmark and print our figures beside the peers' (as ratios)"
 
@@ -15,12 +13,9 @@ BENCH_MODULES = (
 
 
 def add_arguments(parser):
-    sub = parser.add_subparsers(dest="bench", metavar="BENCH", required=True)
-    for name in BENCH_MODULES:
-        module = importlib.import_module(name)
-        cmd = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)
-        module.add_arguments(cmd)
-        cmd.set_defaults(_bench=module.run)
+    from sbmb.cli import add_module_parsers
+
+    add_module_parsers(parser.add_subparsers(dest="bench", metavar="BENCH", required=True), BENCH_MODULES, "_bench")
 
 
 def run(args):

@@ -1,0 +1,16 @@
+"""Reading a TOML file with errors that name the file."""
+
+import tomllib
+
+from sbmb.errors import ConfigError
+
+
+def read_toml(path, what="configuration file"):
+    """The parsed TOML at path; ConfigError says which file is absent or malformed and where."""
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except FileNotFoundError:
+        raise ConfigError("%s: no such %s" % (path, what)) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("%s: not valid TOML: %s" % (path, exc)) from None
