@@ -85,6 +85,7 @@ class ErrorStateAhrs:
         self._f_lowpass = (0.0, 0.0, -self._g)  # m/s^2, world frame (estimated)
         self._mag_ref = None  # (horizontal, vertical) [uT] in the world frame
         self._candidate = None
+        self._markov_cache = {}
         self._started = False
 
     def _start(self, acc, mag):
@@ -108,8 +109,7 @@ class ErrorStateAhrs:
                 self._start(acc, mag)
                 self._publish()
             return
-        self._predict(gyr, dt)
-        rot = quat.to_matrix(self.quaternion)
+        rot = self._predict(gyr, dt)
         correction = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # dtheta (world), db (body)
         if acc_ok(acc):
             self._gravity_update(rot, self._acc_for_gravity(acc, gyr, rot, dt), dt, correction)
@@ -126,7 +126,8 @@ class ErrorStateAhrs:
         s = self.settings
         b = self.gyro_bias
         self.quaternion = quat.integrate_gyro(self.quaternion, gyr[0] - b[0], gyr[1] - b[1], gyr[2] - b[2], dt)
-        g_mat = mat3.scaled(quat.to_matrix(self.quaternion), -dt)  # d(dtheta)/d(db) over the step
+        rot = quat.to_matrix(self.quaternion)
+        g_mat = mat3.scaled(rot, -dt)  # d(dtheta)/d(db) over the step
         cross = self._cov_att_bias
         new_cross = _add(cross, mat3.mul(g_mat, self._cov_bias))
         # A' = A + G C^T + C' G^T  with C' = C + G B (= F P F^T, attitude block)
@@ -141,6 +142,7 @@ class ErrorStateAhrs:
         q_bias = s["gyro_bias_walk"] ** 2 * dt
         c = self._cov_bias
         self._cov_bias = (c[0] + q_bias, c[1], c[2], c[3], c[4] + q_bias, c[5], c[6], c[7], c[8] + q_bias)
+        return rot
 
     def _gravity_update(self, rot, acc, dt, corr):
         s = self.settings
@@ -153,8 +155,7 @@ class ErrorStateAhrs:
             lp = self._f_lowpass
             f = (lp[0] + k * (f[0] - lp[0]), lp[1] + k * (f[1] - lp[1]), lp[2] + k * (f[2] - lp[2]))
             self._f_lowpass = f
-        decay = math.exp(-dt / s["lin_acc_tau"])
-        walk = s["lin_acc_std"] ** 2 * (1.0 - decay * decay)
+        decay, walk = self._markov("lin_acc", dt)
         lin = self.lin_acc
         p_lin = self._p_lin
         lin = [decay * lin[0], decay * lin[1], decay * lin[2]]
@@ -191,8 +192,7 @@ class ErrorStateAhrs:
         self._candidate = None
         k_ref = dt / s["mag_ref_tau"]
         self._mag_ref = (ref_h + k_ref * (horizontal - ref_h), ref_v + k_ref * (m[2] - ref_v))
-        decay = math.exp(-dt / s["mag_dist_tau"])
-        walk = s["mag_dist_std"] ** 2 * (1.0 - decay * decay)
+        decay, walk = self._markov("mag_dist", dt)
         d = self.mag_disturbance
         p_dist = self._p_dist
         d = [decay * d[0], decay * d[1], decay * d[2]]
@@ -208,6 +208,19 @@ class ErrorStateAhrs:
             d[i] += k * (m[i] - ref - d[i])
             p_dist[i] -= k * p_dist[i]
         self.mag_disturbance = (d[0], d[1], d[2])
+
+    def _markov(self, name, dt):
+        """(decay, added variance) over dt of the Gauss-Markov process `name` (cached per dt)."""
+        key = (name, dt)
+        cached = self._markov_cache.get(key)
+        if cached is None:
+            s = self.settings
+            decay = math.exp(-dt / s[name + "_tau"])
+            cached = (decay, s[name + "_std"] ** 2 * (1.0 - decay * decay))
+            if len(self._markov_cache) > 16:  # dt jitters: keep the cache small
+                self._markov_cache = {}
+            self._markov_cache[key] = cached
+        return cached
 
     def _track_new_field(self, m, horizontal, norm, dt):
         """A disturbed field whose norm and dip stay put for mag_new_time becomes the reference
@@ -237,9 +250,12 @@ class ErrorStateAhrs:
         if y * y > gate * gate * s_total:  # outlier: inflate the noise to put y at the gate
             s_total = y * y / (gate * gate)
         gain = h * y / s_total
-        for i in range(3):
-            corr[i] += gain * col_att[i]
-            corr[3 + i] += gain * col_bias[i]
+        corr[0] += gain * col_att[0]
+        corr[1] += gain * col_att[1]
+        corr[2] += gain * col_att[2]
+        corr[3] += gain * col_bias[0]
+        corr[4] += gain * col_bias[1]
+        corr[5] += gain * col_bias[2]
         dist[dist_axis] += p_d * y / s_total
         p_dist[dist_axis] = p_d - p_d * p_d / s_total
         f = h * h / s_total
