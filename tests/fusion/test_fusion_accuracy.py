@@ -67,7 +67,8 @@ def test_linear_acceleration_knocks_are_rejected():
     data = dataset("rest_knocks", 100.0, duration_s=40.0)
     _, q_ahrs = run("ahrs9", data)
     _, q_acc = run("accel", data)
-    ahrs, accel = rms_errors(data, q_ahrs), rms_errors(data, q_acc)
+    # from 10 s on: the knocks, not the start-up bias convergence, are what this measures
+    ahrs, accel = rms_errors(data, q_ahrs, settle_s=10.0), rms_errors(data, q_acc, settle_s=10.0)
     assert ahrs["inclination"] < 0.5 and accel["inclination"] > 4 * ahrs["inclination"]
 
 

@@ -44,7 +44,7 @@ class ErrorStateAhrs:
         "gravity": (9.81, "m/s^2 — local gravity"),
         "gyro_noise": (0.005, "rad/s/sqrt(Hz) — gyro white-noise density"),
         "gyro_bias_walk": (1e-4, "rad/s^2/sqrt(Hz) — gyro bias random-walk density"),
-        "acc_noise": (0.17, "m/s^2/sqrt(Hz) — accelerometer noise density as a gravity reference"),
+        "acc_noise": (0.16, "m/s^2/sqrt(Hz) — accelerometer noise density as a gravity reference"),
         "lin_acc_std": (0.15, "m/s^2 — linear-acceleration disturbance, standard deviation"),
         "lin_acc_tau": (0.05, "s — linear-acceleration disturbance, correlation time"),
         "acc_lowpass_tau": (1.0, "s — low-pass of the specific force in the world frame (0: off)"),
@@ -58,7 +58,7 @@ class ErrorStateAhrs:
         "mag_new_time": (20.0, "s — a disturbed field lasting this long becomes the new reference"),
         "mag_ref_tau": (30.0, "s — time constant of the reference field's norm/dip tracking"),
         "p0_attitude": (0.01, "rad^2 — initial attitude variance"),
-        "p0_bias": (3e-4, "(rad/s)^2 — initial gyro-bias variance (1 deg/s is 3e-4)"),
+        "p0_bias": (3e-5, "(rad/s)^2 — initial gyro-bias variance (0.3 deg/s: what is left after the start-up gyro calibration)"),
         "max_dt": (MAX_DT_DEFAULT, "s — a longer step is a gap: restart from acc/mag"),
     }
 
