@@ -71,10 +71,12 @@ def _entries(data, ours_labels):
     return rows
 
 
-def evaluate(data, ours_labels, mask):
-    """{label: (is_ours, is_9d, errors dict, us)} for every estimator on data."""
+def evaluate(data, ours_labels, mask, skip=()):
+    """{label: (is_ours, is_9d, errors dict, us)} for every estimator on data (but those in skip)."""
     results = {}
     for label, is_ours, is9, run in _entries(data, ours_labels):
+        if label in skip:
+            continue
         q, us = run(data)
         results[label] = (is_ours, is9, fusion_metrics.errors(q, data["quat"], mask), us)
     return results
@@ -101,10 +103,14 @@ def frame_check():
     """Every estimator on noise-free pure rotation; prints the largest inclination error."""
     data = synthetic_imu.make_dataset("rotation3d", 100.0, noise=False, moving=False, duration_s=20.0)
     mask = data["t"] >= SETTLE_S
-    labels = ("qcomplementary 9D", "kalman2", "ahrs6", "ahrs9", "bike", "gyro")
-    results = evaluate(data, labels, mask)
+    labels = ("gyro", "compass", "qcomplementary 9D", "ahrs6", "ahrs9", "bike")
+    results = evaluate(data, labels, mask, skip=("filterpy 2-state",))
     print("== frame check: noise-free all-angle rotation, 100 Hz (inclination / heading RMS, deg; ~0 expected)")
     print("   " + ", ".join("%s %.3f/%.3f" % (k, v[2]["inclination"], v[2]["heading"]) for k, v in results.items()))
+    print("   (a wrong frame mapping shows as tens of degrees. Left: Madgwick, Mahony and imufusion integrate\n"
+          "   the gyro to first order (~0.3 deg); bike assumes the IMU sits above a contact line, which a\n"
+          "   rotation about the IMU itself breaks. The per-axis 2-state filters, kalman2 and filterpy,\n"
+          "   cannot follow all-angle rotation; tests/fusion checks them on roll-only motion.)")
 
 
 def run(args):
