@@ -67,7 +67,7 @@ uint8_t frame_next(frame_parser_t *p, frame_t *out)
             return 0;
         for (i = 1; i < total - 2; i++)
             crc = crc16_update(crc, p->buf[i]);
-        if ((uint8_t)crc != p->buf[total - 2] || (uint8_t)(crc >> 8) != p->buf[total - 1]) {
+        if ((uint8_t)(crc >> 8) != p->buf[total - 2] || (uint8_t)crc != p->buf[total - 1]) {
             p->bad_crc++;
             drop_front(p, 1);
             continue;
@@ -92,7 +92,7 @@ uint8_t frame_encode(uint8_t *dst, uint8_t type, uint8_t seq, const uint8_t *pay
     memcpy(dst + FRAME_HEADER, payload, len);
     for (i = 1; i < FRAME_HEADER + len; i++)
         crc = crc16_update(crc, dst[i]);
-    dst[FRAME_HEADER + len] = (uint8_t)crc;
-    dst[FRAME_HEADER + len + 1] = (uint8_t)(crc >> 8);
+    dst[FRAME_HEADER + len] = (uint8_t)(crc >> 8); /* high byte first: LEN..CRC is one codeword */
+    dst[FRAME_HEADER + len + 1] = (uint8_t)crc;
     return FRAME_HEADER + len + 2;
 }

@@ -1,4 +1,4 @@
-/* Bridge protocol frames (docs/protocol.md): SYNC LEN TYPE SEQ PAYLOAD[LEN] CRC16(lo,hi).
+/* Bridge protocol frames (docs/protocol.md): SYNC LEN TYPE SEQ PAYLOAD[LEN] CRC16(hi,lo).
  * Plain C, no Arduino: compiled for the AVR and for the host tests alike. */
 #ifndef SBMB_FRAME_H
 #define SBMB_FRAME_H

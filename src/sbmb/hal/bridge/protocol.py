@@ -1,6 +1,7 @@
 """The Pi <-> Nano bridge protocol codec (docs/protocol.md). MicroPython-safe.
 
-Frame: SYNC(0xA5) LEN TYPE SEQ PAYLOAD[LEN] CRC16(lo, hi); CRC-16/CCITT-FALSE over LEN..PAYLOAD.
+Frame: SYNC(0xA5) LEN TYPE SEQ PAYLOAD[LEN] CRC16(hi, lo); CRC-16/CCITT-FALSE over LEN..PAYLOAD, sent
+high byte first so that LEN..CRC is one CRC codeword (every burst error of up to 16 bits is caught).
 `FrameDecoder` finds frames in a byte stream and resynchronises after garbage; `decode_payload`
 turns a frame's payload into a tuple of fields and rejects unknown types and wrong lengths.
 """
@@ -104,7 +105,7 @@ def encode_frame(msg_type, seq, payload=b""):
         raise ProtocolError("payload of %d bytes exceeds the %d-byte maximum" % (n, MAX_PAYLOAD))
     body = bytes((n, msg_type & 0xFF, seq & 0xFF)) + bytes(payload)
     crc = crc16(body)
-    return bytes((SYNC,)) + body + bytes((crc & 0xFF, crc >> 8))
+    return bytes((SYNC,)) + body + bytes((crc >> 8, crc & 0xFF))
 
 
 def encode(msg_type, seq, *fields):
@@ -198,7 +199,7 @@ class FrameDecoder:
             total = HEADER_LEN + n + CRC_LEN
             if len(buf) < total:
                 break
-            crc = buf[total - 2] | (buf[total - 1] << 8)
+            crc = (buf[total - 2] << 8) | buf[total - 1]
             if crc16(memoryview(buf)[1:total - 2]) != crc:
                 self.bad_crc += 1
                 buf = buf[1:]

@@ -1,0 +1,142 @@
+"""Drives firmware/arduino/simavr_harness (the bridge firmware in simavr) from Python.
+
+`build_firmware(build_dir)` runs the firmware Makefile (Debian AVR toolchain + libsimavr) and returns
+the paths. `Harness` starts the simulator, holds it until asked, and parses its replies and events
+(docs in sbmb_simavr.c). `HarnessClock` is the board clock for lockstep runs: sleeping steps the
+simulated AVR (and listeners such as a plant) instead of waiting, so simulated time is the only time.
+"""
+
+import os
+import subprocess
+
+FIRMWARE_DIR = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", "..", "..", "firmware", "arduino"))
+
+
+def build_firmware(build_dir, jobs=2):
+    """Builds both sketches and the harness into build_dir; returns {"bridge", "rc", "harness", "size"}."""
+    proc = subprocess.run(["make", "-s", "-j%d" % jobs, "-C", FIRMWARE_DIR, "BUILD=%s" % build_dir, "all"],
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError("firmware build failed:\n%s\n%s" % (proc.stdout[-4000:], proc.stderr[-4000:]))
+    return {"bridge": os.path.join(build_dir, "sbmb_bridge.elf"), "rc": os.path.join(build_dir, "rc_standalone.elf"),
+            "harness": os.path.join(build_dir, "sbmb_simavr"), "size": proc.stdout}
+
+
+class Harness:
+    """One simulated Nano. `events` collects (kind, args..., t_us) tuples as they arrive."""
+
+    def __init__(self, harness_path, elf_path, link=None, stderr=None):
+        argv = [harness_path, elf_path] + (["--link", link] if link else [])
+        self.proc = subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                     stderr=stderr if stderr is not None else subprocess.DEVNULL,
+                                     text=True, bufsize=1)
+        self.events = []
+        self.t_us = 0.0
+        first = self.proc.stdout.readline().split()
+        if not first or first[0] != "pty":
+            raise RuntimeError("harness did not start: %r" % first)
+        self.port = first[1]
+
+    def command(self, line):
+        """Sends one command and returns its reply line (events before it go to `events`)."""
+        self.proc.stdin.write(line + "\n")
+        self.proc.stdin.flush()
+        while True:
+            reply = self.proc.stdout.readline()
+            if not reply:
+                raise RuntimeError("harness exited (after %r)" % line)
+            words = reply.split()
+            kind = words[0]
+            if kind in ("at", "ok", "state", "pty", "error", "crash"):
+                if kind == "error":
+                    raise RuntimeError("harness: %s" % reply.strip())
+                if kind == "crash":
+                    raise RuntimeError("firmware crashed in simavr: %s" % reply.strip())
+                if kind == "at":
+                    self.t_us = float(words[1])
+                return words
+            self.events.append(_parse_event(words))
+
+    def step(self, us):
+        self.command("step %.4f" % us)
+        return self.t_us
+
+    def run_until(self, t_us):
+        if t_us > self.t_us:
+            self.step(t_us - self.t_us)
+
+    def state(self):
+        words = self.command("state")
+        self.t_us = float(words[1])
+        out = {}
+        for item in words[2:]:
+            key, value = item.split("=")
+            out[key] = float(value) if "." in value else int(value)
+        return out
+
+    def set_imu(self, acc, temp, gyr):
+        """Chip-frame counts of the accelerometer (3), temperature and gyroscope (3)."""
+        self.command("imu %d %d %d %d %d %d %d" % (tuple(acc) + (temp,) + tuple(gyr)))
+
+    def set_mag(self, mag, st2=0x10):
+        self.command("mag %d %d %d %d" % (tuple(mag) + (st2,)))
+
+    def chip(self, present):
+        self.command("chip %s" % ("on" if present else "off"))
+
+    def rc(self, data):
+        self.command("rc %s" % bytes(data).hex())
+
+    def unplug(self):
+        self.command("unplug")
+
+    def plug(self):
+        self.port = self.command("plug")[1]
+        return self.port
+
+    def take_events(self, kind=None):
+        events, self.events = self.events, []
+        return [e for e in events if kind is None or e[0] == kind]
+
+    def close(self):
+        if self.proc.poll() is None:
+            try:
+                self.proc.stdin.write("quit\n")
+                self.proc.stdin.flush()
+                self.proc.wait(timeout=5)
+            except (OSError, subprocess.TimeoutExpired):
+                self.proc.kill()
+                self.proc.wait()
+
+
+def _parse_event(words):
+    out = [words[0]]
+    for w in words[1:]:
+        try:
+            out.append(float(w) if "." in w else int(w))
+        except ValueError:
+            out.append(w)
+    return tuple(out)
+
+
+class HarnessClock:
+    """Simulated time of a Harness [us]; `sleep_until_us` runs listeners (t0, t1) then the AVR to t1."""
+
+    def __init__(self, harness, max_step_us=None):
+        self.harness = harness
+        self.max_step_us = max_step_us
+        self._listeners = []
+
+    def add_listener(self, advance):
+        self._listeners.append(advance)
+
+    def now_us(self):
+        return int(self.harness.t_us)
+
+    def sleep_until_us(self, t_us):
+        while self.harness.t_us < t_us:
+            t0 = self.harness.t_us
+            t1 = t_us if self.max_step_us is None else min(t_us, t0 + self.max_step_us)
+            for advance in self._listeners:
+                advance(t0, t1)
+            self.harness.step(t1 - t0)
