@@ -113,9 +113,29 @@ def frame_check():
           "   cannot follow all-angle rotation; tests/fusion checks them on roll-only motion.)")
 
 
+def update_cost():
+    """us per update() alone (best of 3 over a 100 Hz ride), ours; the tables' figures add reading
+    the quaternion, as the peers' do."""
+    data = synthetic_imu.make_dataset("bike", 100.0, duration_s=60.0)
+    gyr, acc, mag = data["gyr"].tolist(), data["acc"].tolist(), data["mag"].tolist()
+    figures = []
+    for label, name, _ in OURS:
+        best = float("inf")
+        for _ in range(3):
+            est = make_estimator(name)
+            start = time.perf_counter()
+            for k in range(len(gyr)):
+                est.update(gyr[k], acc[k], mag[k], 0.01)
+            best = min(best, (time.perf_counter() - start) / len(gyr) * 1e6)
+        figures.append("%s %.1f" % (name, best))
+    print("\n== cost of update() alone, CPython, us/sample (targets: ahrs9 <= 30, kalman2 <= 3)")
+    print("   " + ", ".join(figures))
+
+
 def run(args):
     start = time.perf_counter()
     frame_check()
+    update_cost()
     sets = SYNTHETIC if not args.quick else tuple(s for s in SYNTHETIC if s[1] == 100.0)
     ours_labels = [label for label, _, _ in OURS]
     for name, rate in sets:
