@@ -15,13 +15,15 @@ Gravity:  z = LP(R acc) - (0, 0, -g) = (g dtheta_y + a_x, -g dtheta_x + a_y, a_z
           scalar updates (x, y) — each H has a single attitude entry, so the updates are cheap.
           LP: a first-order low-pass (acc_lowpass_tau) of the specific force in the estimated world
           frame, turned along with every correction; linear accelerations average out there.
-          Linear-acceleration rejection: the noise grows with (|acc| - g)^2 and an innovation beyond
-          `gate` sigmas is down-weighted to the gate (a knock moves the estimate a little, not a lot).
+          Linear-acceleration rejection: the LP, the linear-acceleration state (it takes its share of
+          each innovation), an innovation beyond `gate` sigmas down-weighted to the gate (a knock
+          moves the estimate a little, not a lot) and, if acc_reject > 0, noise growing with
+          (|acc| - g)^2 (the bike filter uses that against motor vibration).
 Heading:  only about the vertical: the field in the world frame, less the disturbance estimate,
           must point north: z = B_h * atan2(m_y, m_x) = -B_h dtheta_z + d_y + noise.
           Magnetic-disturbance rejection: when the field's norm or dip angle leaves the reference by
           more than mag_norm_tol / mag_dip_tol the heading update is skipped (gyro only); a new field
-          that persists for mag_new_time is accepted as the new reference.
+          whose norm and dip stay steady for mag_new_time is accepted as the new reference.
 Noise settings are densities, so the filter behaves the same at 100 Hz and 1 kHz.
 Rules for bad samples: sbmb.fusion.samples.
 """

@@ -119,14 +119,6 @@ def heading_from_mag(roll, pitch, mx, my, mz):
     return math.atan2(-yh, xh)
 
 
-def is_finite3(v):
-    """True if v is a 3-sequence of finite numbers."""
-    for c in v:
-        if not (c - c == 0.0):  # False for nan and +-inf
-            return False
-    return True
-
-
 def to_matrix(q):
     """Rotation matrix (body->world) of a unit quaternion, row-major 9-tuple."""
     w, x, y, z = q
