@@ -19,7 +19,7 @@ import numpy as np
 
 GRAVITY = 9.81  # m/s^2
 FIELD_NED = np.array([18.0, 0.9, 45.0])  # uT, a mid-European field (dip about 68 deg)
-BIKE_IMU_HEIGHT = 0.10  # m above the wheels' contact line
+BIKE_IMU_HEIGHT = 0.07  # m above the wheels' contact line (bike.toml)
 DURATION_S = {"bike": 120.0, "rest_knocks": 60.0, "rotation3d": 60.0}
 
 GYRO_NOISE_DENSITY = 1.75e-4  # rad/s/sqrt(Hz) (MPU-9250: 0.01 deg/s/sqrt(Hz))

@@ -31,7 +31,7 @@ class BikeAhrs(ErrorStateAhrs):
         "acc_lowpass_tau": (0.0, ErrorStateAhrs.SETTINGS["acc_lowpass_tau"][1]),
         "acc_reject": (1.0, ErrorStateAhrs.SETTINGS["acc_reject"][1]),
         "p0_bias": (3e-4, "(rad/s)^2 — initial gyro-bias variance (1 deg/s; the clean gravity reference learns it)"),
-        "imu_height": (0.10, "m — height of the IMU above the wheels' contact line"),
+        "imu_height": (0.07, "m — height of the IMU above the wheels' contact line (bike.toml [imu] height_m)"),
         "rate_tau": (0.02, "s — low-pass time constant of the gyro-rate derivative"),
         "speed_tau": (0.1, "s — low-pass time constant of the speed derivative"),
     })
