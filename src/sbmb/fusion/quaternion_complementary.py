@@ -1,12 +1,14 @@
 """Quaternion complementary filter: the thesis's eq. 4.5 idea on the full attitude.
 
 Each sample: q <- q * exp((w - b) dt); then small rotations about world axes pull it towards
-- the accelerometer: the measured 'down' R acc/|acc| is turned towards -z(world) by the fraction
-  dt / tau_acc of the angle between them (weight lowered when |acc| is far from g),
+- the accelerometer: the measured 'down' R acc/|acc| (low-passed in the world frame, where linear
+  accelerations average out) is turned towards -z(world) by the fraction dt / tau_acc of the angle
+  between them (weight lowered when |acc| is far from g),
 - the magnetometer (if use_mag): the horizontal field is turned towards north by dt / tau_mag of
   the heading error (rotation about the vertical only, so the field never tilts the estimate),
 and the gyro bias integrates the same corrections (gain bias_gain). A first-order filter like
-eq. 4.5 (alpha = dt / tau_acc), but in 3-D and free of Euler-angle singularities.
+eq. 4.5 (alpha = dt / tau_acc), but in 3-D and free of Euler-angle singularities. No
+magnetic-disturbance detection: use ahrs9 where the field may be disturbed.
 Rules for bad samples: sbmb.fusion.samples.
 """
 
@@ -28,6 +30,7 @@ class QuaternionComplementary:
         "bias_gain": (0.02, "1/s — gyro-bias integral gain (per unit correction rate)"),
         "gravity": (9.81, "m/s^2 — local gravity"),
         "acc_reject": (1.5, "m/s^2 — ||acc| - g| at which the accelerometer weight is halved"),
+        "acc_lowpass_tau": (1.0, "s — low-pass of the specific force in the world frame (0: off)"),
         "max_dt": (MAX_DT_DEFAULT, "s — a longer step is a gap: restart from acc/mag"),
     }
 
@@ -39,6 +42,7 @@ class QuaternionComplementary:
         self.quaternion = (1.0, 0.0, 0.0, 0.0)
         self.gyro_bias = (0.0, 0.0, 0.0)
         self.roll = self.pitch = self.yaw = 0.0
+        self._f_lowpass = None  # m/s^2, world frame (estimated)
         self._started = False
 
     def update(self, gyr, acc, mag, dt):
@@ -61,12 +65,21 @@ class QuaternionComplementary:
             fx, fy, fz = mat3.vec(rot, acc)
             norm = math.sqrt(fx * fx + fy * fy + fz * fz)
             weight = dt / s["tau_acc"] / (1.0 + ((norm - s["gravity"]) / s["acc_reject"]) ** 2)
+            lp = self._f_lowpass
+            if s["acc_lowpass_tau"] > 0.0 and lp is not None:
+                k = dt / (s["acc_lowpass_tau"] + dt)  # linear accelerations average out in the world frame
+                fx, fy, fz = lp[0] + k * (fx - lp[0]), lp[1] + k * (fy - lp[1]), lp[2] + k * (fz - lp[2])
+                norm = math.sqrt(fx * fx + fy * fy + fz * fz)
+            self._f_lowpass = (fx, fy, fz)
             # measured down (f/|f|) x target down (0, 0, -1): axis and sine of the tilt error
             ex, ey = -fy / norm * weight, fx / norm * weight
         if use_mag:
             mx, my, _ = mat3.vec(rot, mag)
             ez = -math.atan2(my, mx) * dt / s["tau_mag"]
-        q = quat.normalize(quat.multiply(quat.from_rotation_vector(ex, ey, ez), q))
+        correction = quat.from_rotation_vector(ex, ey, ez)
+        q = quat.normalize(quat.multiply(correction, q))
+        if self._f_lowpass is not None:
+            self._f_lowpass = quat.rotate(correction, self._f_lowpass)  # it turns with the frame
         # bias: b -= k R^T e / dt (the correction rate, back in the body frame)
         k = s["bias_gain"]
         cx = rot[0] * ex + rot[3] * ey + rot[6] * ez
