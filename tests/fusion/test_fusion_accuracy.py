@@ -110,3 +110,18 @@ def test_bike_filter_removes_turn_and_lever_arm_accelerations():
     bike, generic, no_speed = (rms_errors(data, q)["roll"] for q in (q_bike, q_generic, q_no_speed))
     assert bike < 0.8 and bike < generic / 3
     assert no_speed > 2 * bike  # without the speed input it degrades to the generic behaviour
+
+
+def test_rest_detection_is_on_at_rest_and_off_on_a_ride():
+    from sbmb.fusion.registry import make_estimator
+
+    def rest_fraction(data):
+        est = make_estimator("ahrs9")
+        flags = []
+        for k in range(len(data["t"])):
+            est.update(tuple(data["gyr"][k]), tuple(data["acc"][k]), tuple(data["mag"][k]), 1.0 / data["rate_hz"])
+            flags.append(est.at_rest)
+        return np.mean(flags)
+
+    assert rest_fraction(dataset("rest_knocks", 100.0, duration_s=30.0)) > 0.5
+    assert rest_fraction(dataset("bike", 100.0, duration_s=30.0)) == 0.0

@@ -24,6 +24,8 @@ Heading:  only about the vertical: the field in the world frame, less the distur
           Magnetic-disturbance rejection: when the field's norm or dip angle leaves the reference by
           more than mag_norm_tol / mag_dip_tol the heading update is skipped (gyro only); a new field
           whose norm and dip stay steady for mag_new_time is accepted as the new reference.
+Rest:     when the low-passed rate (bias removed) and the accelerometer stay still for rest_time, the
+          low-passed gyro measures the bias directly (z = w_lp - b = db + noise), as vqf does.
 Noise settings are densities, so the filter behaves the same at 100 Hz and 1 kHz.
 Rules for bad samples: sbmb.fusion.samples.
 """
@@ -59,6 +61,10 @@ class ErrorStateAhrs:
         "mag_dip_tol": (0.35, "rad — dip-angle change treated as a disturbance (20 deg; includes tilt error)"),
         "mag_new_time": (20.0, "s — a disturbed field lasting this long becomes the new reference"),
         "mag_ref_tau": (30.0, "s — time constant of the reference field's norm/dip tracking"),
+        "rest_rate": (0.035, "rad/s — at rest the low-passed rate (bias removed) stays below this (2 deg/s)"),
+        "rest_acc": (0.2, "m/s^2 — ... and the accelerometer within this of its low-pass"),
+        "rest_time": (1.5, "s — ... for this long; then the gyro measures its own bias"),
+        "rest_tau": (0.5, "s — low-pass time constant of the rest detector"),
         "p0_attitude": (0.01, "rad^2 — initial attitude variance"),
         "p0_bias": (3e-5, "(rad/s)^2 — initial gyro-bias variance (0.3 deg/s: what is left after the start-up gyro calibration)"),
         "max_dt": (MAX_DT_DEFAULT, "s — a longer step is a gap: restart from acc/mag"),
@@ -88,6 +94,10 @@ class ErrorStateAhrs:
         self._mag_ref = None  # (horizontal, vertical) [uT] in the world frame
         self._candidate = None
         self._markov_cache = {}
+        self._rest_gyr = None  # low-passed gyro [rad/s] and acc [m/s^2] of the rest detector
+        self._rest_acc = None
+        self._rest_time = 0.0
+        self.at_rest = False
         self._started = False
 
     def _start(self, acc, mag):
@@ -117,6 +127,8 @@ class ErrorStateAhrs:
             self._gravity_update(rot, self._acc_for_gravity(acc, gyr, rot, dt), dt, correction)
         if self._use_mag and mag_ok(mag):
             self._heading_update(rot, mag, dt, correction)
+        if acc_ok(acc) and self._detect_rest(gyr, acc, dt):
+            self._rest_bias_update(dt, correction)
         self._inject(correction)
         self._publish()
 
@@ -210,6 +222,47 @@ class ErrorStateAhrs:
             d[i] += k * (m[i] - ref - d[i])
             p_dist[i] -= k * p_dist[i]
         self.mag_disturbance = (d[0], d[1], d[2])
+
+    def _detect_rest(self, gyr, acc, dt):
+        """True once the low-passed rate (less bias) and the accelerometer have been still for rest_time."""
+        s = self.settings
+        k = dt / (s["rest_tau"] + dt)
+        g, a = self._rest_gyr, self._rest_acc
+        if g is None:
+            g, a = gyr, acc
+        g = (g[0] + k * (gyr[0] - g[0]), g[1] + k * (gyr[1] - g[1]), g[2] + k * (gyr[2] - g[2]))
+        a = (a[0] + k * (acc[0] - a[0]), a[1] + k * (acc[1] - a[1]), a[2] + k * (acc[2] - a[2]))
+        self._rest_gyr, self._rest_acc = g, a
+        b = self.gyro_bias
+        rate2 = (g[0] - b[0]) ** 2 + (g[1] - b[1]) ** 2 + (g[2] - b[2]) ** 2
+        jolt2 = (acc[0] - a[0]) ** 2 + (acc[1] - a[1]) ** 2 + (acc[2] - a[2]) ** 2
+        if rate2 < s["rest_rate"] ** 2 and jolt2 < s["rest_acc"] ** 2:
+            self._rest_time += dt
+        else:
+            self._rest_time = 0.0
+        self.at_rest = self._rest_time >= s["rest_time"]
+        return self.at_rest
+
+    def _rest_bias_update(self, dt, corr):
+        """At rest the low-passed gyro is the bias: z_i = w_lp_i - b_i = db_i + noise, i = x, y, z."""
+        r = self.settings["gyro_noise"] ** 2 / dt
+        for i in range(3):
+            a, c, bb = self._cov_att, self._cov_att_bias, self._cov_bias
+            col_att = (c[i], c[3 + i], c[6 + i])
+            col_bias = (bb[i], bb[3 + i], bb[6 + i])
+            s_total = bb[4 * i] + r
+            y = self._rest_gyr[i] - self.gyro_bias[i] - corr[3 + i]
+            gain = y / s_total
+            corr[0] += gain * col_att[0]
+            corr[1] += gain * col_att[1]
+            corr[2] += gain * col_att[2]
+            corr[3] += gain * col_bias[0]
+            corr[4] += gain * col_bias[1]
+            corr[5] += gain * col_bias[2]
+            f = 1.0 / s_total
+            self._cov_att = mat3.minus_outer(a, col_att, col_att, f)
+            self._cov_att_bias = mat3.minus_outer(c, col_att, col_bias, f)
+            self._cov_bias = mat3.minus_outer(bb, col_bias, col_bias, f)
 
     def _markov(self, name, dt):
         """(decay, added variance) over dt of the Gauss-Markov process `name` (cached per dt)."""
