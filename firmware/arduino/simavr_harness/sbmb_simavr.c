@@ -401,6 +401,9 @@ static int poll_stdin(void)
     return poll(&p, 1, 0) > 0;
 }
 
+/* A sleeping AVR jumps to its next timer event; this one makes "step" end on time. */
+static avr_cycle_count_t step_end(avr_t *a, avr_cycle_count_t when, void *param) { return 0; }
+
 /* Runs until `until` cycles (or forever when running freely); returns 0 on quit. */
 static int run_until(avr_cycle_count_t until, int free_running)
 {
@@ -408,6 +411,8 @@ static int run_until(avr_cycle_count_t until, int free_running)
     uint64_t services = 0;
     int running = free_running;
     double wall0 = wall_us(), sim0 = now_us();
+    if (!free_running && until > avr->cycle)
+        avr_cycle_timer_register(avr, until - avr->cycle, step_end, NULL);
     while (free_running ? running : avr->cycle < until) {
         int state = avr_run(avr);
         if (state == cpu_Done || state == cpu_Crashed) {
