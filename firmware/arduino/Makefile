@@ -29,7 +29,7 @@ objs = $(patsubst /%,$(BUILD)/obj/%.o,$(abspath $(1)))
 BRIDGE_SRC := $(HERE)sbmb_bridge/sbmb_bridge.ino $(wildcard $(HERE)sbmb_bridge/*.c $(HERE)sbmb_bridge/*.cpp)
 RC_SRC := $(HERE)rc_standalone/rc_standalone.ino $(wildcard $(HERE)rc_standalone/*.c $(HERE)rc_standalone/*.cpp)
 
-.PHONY: all firmware harness clean
+.PHONY: all firmware harness size clean
 all: firmware harness
 firmware: $(BUILD)/sbmb_bridge.elf $(BUILD)/rc_standalone.elf
 harness: $(BUILD)/sbmb_simavr
@@ -48,13 +48,14 @@ $(BUILD)/obj/%.S.o: /%.S
 	$(CC) $(MCU_FLAGS) -x assembler-with-cpp -I$(CORE_DIR) -I$(VARIANT_DIR) -c $< -o $@
 
 # Size check: flash = .text + .data, static RAM = .data + .bss + .noinit.
-define link_and_check
-	$(CC) $(LDFLAGS) $^ -o $@ -lm
-	@avr-size -A $@ | awk -v f=$(FLASH_LIMIT) -v r=$(RAM_LIMIT) -v n=$(notdir $@) ' \
+SIZE_CHECK = avr-size -A $(1) | awk -v f=$(FLASH_LIMIT) -v r=$(RAM_LIMIT) -v n=$$(basename $(1)) ' \
 		$$1==".text"{t=$$2} $$1==".data"{d=$$2} $$1==".bss"{b=$$2} $$1==".noinit"{z=$$2} \
 		END{flash=t+d; ram=d+b+z; printf "%s: flash %d / %d B (%.1f%%), static RAM %d / %d B (%.1f%%)\n", \
 		n, flash, f, 100*flash/f, ram, r, 100*ram/r; if (flash>f || ram>r) {print n ": over the limit" > "/dev/stderr"; exit 1}}' \
-		|| { rm -f $@; exit 1; }
+
+define link_and_check
+	$(CC) $(LDFLAGS) $^ -o $@ -lm
+	@$(call SIZE_CHECK,$@) || { rm -f $@; exit 1; }
 endef
 
 $(BUILD)/sbmb_bridge.elf: $(call objs,$(BRIDGE_SRC) $(CORE_SRC) $(LIB_SRC))
@@ -65,6 +66,9 @@ $(BUILD)/rc_standalone.elf: $(call objs,$(RC_SRC) $(CORE_SRC))
 $(BUILD)/sbmb_simavr: $(HERE)simavr_harness/sbmb_simavr.c
 	@mkdir -p $(dir $@)
 	gcc -O2 -Wall -I/usr/include/simavr $< -o $@ -lsimavr -lutil
+
+size: firmware
+	@for elf in $(BUILD)/sbmb_bridge.elf $(BUILD)/rc_standalone.elf; do $(call SIZE_CHECK,$$elf) || exit 1; done
 
 clean:
 	rm -rf $(BUILD)

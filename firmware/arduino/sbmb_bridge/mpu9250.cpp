@@ -14,7 +14,6 @@
 #define REG_WHO_AM_I 0x75
 #define AK_WIA 0x00
 #define AK_ST1 0x02
-#define AK_HXL 0x03
 #define AK_CNTL1 0x0A
 #define AK_ASAX 0x10
 
@@ -104,9 +103,9 @@ uint8_t mpu_init(mpu_state_t *s)
 static int16_t be16(const uint8_t *b) { return (int16_t)(((uint16_t)b[0] << 8) | b[1]); }
 static int16_t le16(const uint8_t *b) { return (int16_t)(((uint16_t)b[1] << 8) | b[0]); }
 
-uint8_t mpu_read(mpu_state_t *s, mpu_sample_t *out)
+uint8_t mpu_read_motion(mpu_state_t *s, mpu_sample_t *out)
 {
-    uint8_t raw[14], i, st1 = 0;
+    uint8_t raw[14], i;
     if (!read_regs(s, MPU_ADDR, REG_ACCEL_XOUT_H, raw, 14))
         return 0;
     for (i = 0; i < 3; i++) {
@@ -114,18 +113,22 @@ uint8_t mpu_read(mpu_state_t *s, mpu_sample_t *out)
         out->gyr[i] = be16(raw + 8 + 2 * i);
     }
     out->temp = be16(raw + 6);
+    return 1;
+}
+
+uint8_t mpu_read_mag(mpu_state_t *s, mpu_sample_t *out)
+{
+    uint8_t raw[8], i; /* ST1, X, Y, Z little-endian, ST2 (reading ST2 ends the measurement) */
     out->mag_status = 0;
     out->mag[0] = out->mag[1] = out->mag[2] = 0;
     if (!s->mag_ok)
         return 1;
-    if (!read_regs(s, AK_ADDR, AK_ST1, &st1, 1))
+    if (!read_regs(s, AK_ADDR, AK_ST1, raw, 8))
         return 0;
-    if (st1 & 0x01) {
-        if (!read_regs(s, AK_ADDR, AK_HXL, raw, 7)) /* X, Y, Z little-endian, then ST2 */
-            return 0;
+    if (raw[0] & 0x01) {
         for (i = 0; i < 3; i++)
-            out->mag[i] = le16(raw + 2 * i);
-        out->mag_status = MAG_NEW | (raw[6] & MAG_OVERFLOW);
+            out->mag[i] = le16(raw + 1 + 2 * i);
+        out->mag_status = MAG_NEW | (raw[7] & MAG_OVERFLOW);
     }
     return 1;
 }

@@ -23,7 +23,9 @@ typedef struct {
 /* Wakes the chip, 100 Hz sample rate, DLPF 41 Hz, +-500 deg/s, +-4 g, bypass, AK8963 16-bit 100 Hz.
  * Returns 1 when the accel/gyro part answered with a known WHO_AM_I. */
 uint8_t mpu_init(mpu_state_t *s);
-/* Reads one sample; returns 0 and sets s->last_error when a transfer failed. */
-uint8_t mpu_read(mpu_state_t *s, mpu_sample_t *out);
+/* Read one sample in two transfers (the caller serves the UART in between); each returns 0 and sets
+ * s->last_error when a transfer failed. */
+uint8_t mpu_read_motion(mpu_state_t *s, mpu_sample_t *out);
+uint8_t mpu_read_mag(mpu_state_t *s, mpu_sample_t *out);
 
 #endif

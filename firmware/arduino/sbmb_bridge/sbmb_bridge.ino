@@ -204,6 +204,7 @@ static void imu_lost(void)
 static void poll_imu(void)
 {
     uint32_t now = micros();
+    uint8_t ok;
     if (!mpu.imu_ok) {
         if (millis() - last_imu_init_ms >= IMU_RETRY_MS) {
             last_imu_init_ms = millis();
@@ -221,7 +222,12 @@ static void poll_imu(void)
         imu_missed += behind;
         next_imu_us += (uint32_t)behind * IMU_PERIOD_US;
     }
-    if (mpu_read(&mpu, &sample)) {
+    ok = mpu_read_motion(&mpu, &sample);
+    poll_pi(); // a command that arrived during the transfer is applied now, not after the next one
+    if (ok)
+        ok = mpu_read_mag(&mpu, &sample);
+    poll_pi();
+    if (ok) {
         imu_failures = 0;
         send_imu(now);
     } else {

@@ -343,11 +343,20 @@ static void on_servo_pin(avr_irq_t *irq, uint32_t value, void *param)
     }
 }
 
+/* OCR1A [0.5 us ticks] while OC1A drives D9 (COM1A1 in TCCR1A), else no pulses. */
+static double servo_register_us(void)
+{
+    const int tccr1a = 0x80, ocr1al = 0x88, ocr1ah = 0x89;
+    if (!(avr->data[tccr1a] & 0x80))
+        return 0;
+    return (avr->data[ocr1al] | (avr->data[ocr1ah] << 8)) / 2.0;
+}
+
 static void report_state(void)
 {
     fprintf(ctl, "state %.4f wheel=%d in1=%d in2=%d drive=%d in3=%d in4=%d servo=%.4f period=%.4f led=%d resets=%d\n",
             now_us(), wheel_duty, pin_level[P_IN1], pin_level[P_IN2], drive_duty, pin_level[P_IN3],
-            pin_level[P_IN4], servo_width_us, (double)servo_period / CYCLES_PER_US,
+            pin_level[P_IN4], servo_register_us(), (double)servo_period / CYCLES_PER_US,
             pin_level[P_LED], resets);
 }
 

@@ -14,7 +14,7 @@ FIRMWARE_DIR = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..
 
 def build_firmware(build_dir, jobs=2):
     """Builds both sketches and the harness into build_dir; returns {"bridge", "rc", "harness", "size"}."""
-    proc = subprocess.run(["make", "-s", "-j%d" % jobs, "-C", FIRMWARE_DIR, "BUILD=%s" % build_dir, "all"],
+    proc = subprocess.run(["make", "-s", "-j%d" % jobs, "-C", FIRMWARE_DIR, "BUILD=%s" % build_dir, "all", "size"],
                           capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError("firmware build failed:\n%s\n%s" % (proc.stdout[-4000:], proc.stderr[-4000:]))
