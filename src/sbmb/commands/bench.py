@@ -9,6 +9,7 @@ BENCH_MODULES = (
     "sbmb.bench.imu_read",
     "sbmb.bench.calibration",
     "sbmb.bench.fusion",
+    "sbmb.bench.bridge_latency",
 )
 
 
