@@ -20,7 +20,7 @@ from sbmb.core.loop import FixedRateLoop
 from sbmb.core.supervisor import ARMED, Supervisor
 from sbmb.core.telemetry import CsvLog
 from sbmb.errors import ConfigError
-from sbmb.fusion.registry import ESTIMATORS, make_estimator
+from sbmb.fusion.registry import ESTIMATORS, make_bike_estimator
 from sbmb.hal.bluetooth import apply_to_outputs
 from sbmb.params import load_params
 
@@ -73,7 +73,7 @@ def run(args):
             raise ConfigError("controller %r needs a wheel encoder; board %r has none" % (args.controller, args.board))
         log = CsvLog(log_path, TELEMETRY_COLUMNS, flush_every=1)
         try:
-            result = ride(board, params, make_estimator(args.filter), make_controller(args.controller, params, gains),
+            result = ride(board, params, make_bike_estimator(args.filter, params), make_controller(args.controller, params, gains),
                           log, args.duration, calibration)
         finally:
             log.close()

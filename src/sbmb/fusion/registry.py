@@ -28,3 +28,11 @@ def make_estimator(name, **settings):
     if name not in ESTIMATORS:
         raise ConfigError("unknown estimator %r (known: %s)" % (name, ", ".join(sorted(ESTIMATORS))))
     return ESTIMATORS[name](**settings)
+
+
+def make_bike_estimator(name, params, **settings):
+    """make_estimator with the bike's geometry filled in (the IMU height) where the estimator uses it."""
+    cls = ESTIMATORS.get(name)
+    if cls is not None and "imu_height" in cls.SETTINGS and "imu_height" not in settings:
+        settings["imu_height"] = params.imu.height_m
+    return make_estimator(name, **settings)

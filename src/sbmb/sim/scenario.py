@@ -13,7 +13,7 @@ from sbmb.core.balance import TELEMETRY_COLUMNS, BalanceLoop
 from sbmb.core.loop import FixedRateLoop
 from sbmb.core.supervisor import Supervisor
 from sbmb.core.telemetry import CsvLog
-from sbmb.fusion.registry import make_estimator
+from sbmb.fusion.registry import make_bike_estimator
 from sbmb.sim.board import SimBoard
 from sbmb.sim.emulated_imu import use_emulated_imu
 
@@ -86,7 +86,7 @@ def simulate(params, scenario, csv_path=None, gains=None):
     supervisor = Supervisor(math.radians(params.supervisor.arm_max_lean_deg), math.radians(params.supervisor.fall_lean_deg))
     recorder = Recorder(csv_path)
     balance = BalanceLoop(
-        board, make_estimator(scenario.estimator, **scenario.estimator_settings),
+        board, make_bike_estimator(scenario.estimator, params, **scenario.estimator_settings),
         make_controller(scenario.controller, params, gains), supervisor,
         params.actuator.supply_voltage_v, params.actuator.pwm_max, calibration_s=cal_s,
         log=recorder, truth=board.truth,
