@@ -81,18 +81,18 @@ class BridgeLink:
         """Reads what has arrived; returns the number of valid frames handled."""
         if not self._ensure_port():
             return 0
-        try:
-            waiting = self.port.in_waiting
-            data = self.port.read(waiting if waiting else 1)
-        except Exception as exc:
-            self._port_failed(exc)
-            return 0
-        if not data:
-            return 0
-        frames = self.decoder.feed(data)
-        for msg_type, seq, payload in frames:
-            self._handle(msg_type, seq, payload)
-        return len(frames)
+        handled = 0
+        while True:
+            try:
+                data = self.port.read(max(self.port.in_waiting, 1))
+            except Exception as exc:
+                self._port_failed(exc)
+                return handled
+            if not data:
+                return handled
+            for msg_type, seq, payload in self.decoder.feed(data):
+                self._handle(msg_type, seq, payload)
+                handled += 1
 
     def _handle(self, msg_type, seq, payload):
         try:

@@ -1,0 +1,167 @@
+"""The bridge HAL over real ptys with pyserial, a scripted Nano on the other end, in virtual time."""
+
+import os
+import pty
+import tty
+
+import pytest
+
+from sbmb.boards import load_board_config
+from sbmb.core.clock import VirtualClock
+from sbmb.errors import ConfigError, SensorFault
+from sbmb.hal.bridge import protocol as P
+from sbmb.hal.bridge.board import open_bridge_board
+from sbmb.hal.bridge.link import BridgeLink
+
+
+class FakeNano:
+    """The master side of a pty: answers GET_STATUS and ARM with STATUS, records what the Pi sent."""
+
+    def __init__(self, fw_major=1, flags=P.FLAG_IMU_OK | P.FLAG_MAG_OK):
+        self.master, slave = pty.openpty()
+        tty.setraw(slave)
+        self.slave_fd = slave
+        self.name = os.ttyname(slave)
+        os.set_blocking(self.master, False)
+        self.fw_major = fw_major
+        self.flags = flags
+        self.seq = 0
+        self.decoder = P.FrameDecoder()
+        self.received = []
+        self.silent = False
+
+    def send(self, msg_type, *fields):
+        os.write(self.master, P.encode(msg_type, self.seq, *fields))
+        self.seq = (self.seq + 1) & 0xFF
+
+    def status(self):
+        self.send(P.STATUS, self.fw_major, 0, self.flags, 1, 0x71, 176, 177, 165, *([0] * 8))
+
+    def advance(self, _t0, _t1):
+        try:
+            data = os.read(self.master, 4096)
+        except BlockingIOError:
+            return
+        for msg_type, _seq, payload in self.decoder.feed(data):
+            fields = P.decode_payload(msg_type, payload)
+            self.received.append((msg_type, fields))
+            if msg_type == P.ARM:
+                self.flags = (self.flags & ~P.FLAG_ARMED) | (P.FLAG_ARMED if fields[0] else 0)
+            if msg_type in (P.GET_STATUS, P.ARM) and not self.silent:
+                self.status()
+
+    def close(self):
+        os.close(self.master)
+        os.close(self.slave_fd)
+
+
+@pytest.fixture
+def nano():
+    n = FakeNano()
+    yield n
+    n.close()
+
+
+def clock_for(nano):
+    clock = VirtualClock()
+    clock.add_listener(nano.advance)
+    return clock
+
+
+def test_resync_after_garbage_and_sequence_gaps(nano):
+    link = BridgeLink(nano.name, clock=VirtualClock())
+    frames = [P.encode(P.IMU, seq, 1000 * seq, seq, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0) for seq in (0, 1, 3, 4)]
+    os.write(nano.master, b"\x13\xa5\x40garbage" + frames[0] + frames[1][:6] + frames[2] + frames[3])
+    for _ in range(5):
+        link.poll()
+    assert link.imu_count == 3 and link.imu[1] == 4
+    c = link.counters()
+    assert c["seq_gaps"] == 2 and c["skipped"] > 0 and c["bad_crc"] + c["bad_length"] >= 2
+    link.close()
+
+
+def test_board_handshake_arms_and_imu_converts_to_si(nano):
+    clock = clock_for(nano)
+    board = open_bridge_board(load_board_config("bridge"), port=nano.name, clock=clock)
+    assert (P.ARM, (1,)) in nano.received
+    assert board.imu.asa == pytest.approx((1.1875, 1.19140625, 1.14453125))
+    nano.send(P.IMU, 5000, 8192, 0, 0, 0, 655, 0, 0, 100, 0, 0, P.MAG_NEW)
+    sample = board.imu.read()
+    # thesis alignment ("-y", "-x", "-z"): chip +x is body -y
+    assert sample.acc == pytest.approx((0.0, -9.80665, 0.0))
+    assert sample.gyr == pytest.approx((0.0, -0.17453, 0.0), abs=1e-4)
+    # AK8963 x is chip y, which is body -x
+    assert sample.mag == pytest.approx((-100 * 0.15 * 1.1875, 0.0, 0.0))
+    assert sample.t == pytest.approx(0.005)
+    board.close()
+    nano.advance(0, 0)
+    assert nano.received[-2:] == [(P.SET_OUTPUTS, (0, 0, 9000)), (P.ARM, (0,))]
+
+
+def test_outputs_sent_on_change_and_as_heartbeat(nano):
+    clock = clock_for(nano)
+    board = open_bridge_board(load_board_config("bridge"), port=nano.name, clock=clock)
+    nano.advance(0, 0)
+    nano.received.clear()
+    board.wheel_motor.set_pwm(40)
+    board.wheel_motor.set_pwm(40)  # unchanged: not resent yet
+    board.steer_servo.set_angle_deg(200)  # clamped to the configured 140 deg
+    clock.advance_us(60000)
+    board.wheel_motor.set_pwm(40)  # unchanged, but the heartbeat is due
+    clock.advance_us(1000)
+    outputs = [fields for msg_type, fields in nano.received if msg_type == P.SET_OUTPUTS]
+    assert outputs == [(40, 0, 9000), (40, 0, 14000), (40, 0, 14000)]
+    board.close()
+
+
+def test_imu_timeout_is_a_sensor_fault_in_virtual_time(nano):
+    clock = clock_for(nano)
+    board = open_bridge_board(load_board_config("bridge"), port=nano.name, clock=clock)
+    t0 = clock.now_us()
+    with pytest.raises(SensorFault, match="no IMU frame from the Nano on %s for 50 ms" % nano.name):
+        board.imu.read()
+    assert clock.now_us() - t0 == 50000
+    board.close()
+
+
+def test_handshake_errors_name_the_problem(nano):
+    nano.fw_major = 2
+    with pytest.raises(ConfigError, match="firmware 2.0 .* reflash the Nano"):
+        open_bridge_board(load_board_config("bridge"), port=nano.name, clock=clock_for(nano))
+    nano.silent = True
+    with pytest.raises(SensorFault, match="no STATUS from the Nano .* within 2.0 s"):
+        open_bridge_board(load_board_config("bridge"), port=nano.name, clock=clock_for(nano))
+    with pytest.raises(ConfigError, match="cannot open serial port /nonexistent"):
+        open_bridge_board(load_board_config("bridge"), port="/nonexistent", clock=VirtualClock())
+    config = load_board_config("bridge")
+    config["link"]["bauds"] = 9600
+    with pytest.raises(ConfigError, match=r"\[link\] unknown key 'bauds'"):
+        open_bridge_board(config, port=nano.name, clock=VirtualClock())
+
+
+def test_port_disappears_and_link_reopens_it(tmp_path):
+    first = FakeNano()
+    path = str(tmp_path / "nano")
+    os.symlink(first.name, path)
+    clock = VirtualClock()
+    link = BridgeLink(path, clock=clock, reconnect_s=0.5)
+    first.send(P.IMU, 1, *([0] * 11))
+    link.poll()
+    assert link.imu_count == 1
+    first.close()  # unplugged
+    link.poll()
+    assert not link.connected and link.counters()["port_failures"] == 1
+    second = FakeNano()
+    os.unlink(path)
+    os.symlink(second.name, path)
+    clock.advance_us(100000)
+    link.poll()
+    assert not link.connected  # waits reconnect_s between attempts
+    clock.advance_us(500000)
+    link.poll()
+    assert link.connected and link.reconnects == 1
+    second.send(P.IMU, 0, *([0] * 11))
+    link.poll()
+    assert link.imu_count == 2 and link.rx_seq.gaps == 0  # sequence tracking restarts on reconnect
+    link.close()
+    second.close()
