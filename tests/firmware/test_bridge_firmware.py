@@ -14,7 +14,7 @@ from sbmb.boards import load_board_config
 from sbmb.errors import SensorFault
 from sbmb.hal.bridge import protocol as P
 from sbmb.hal.bridge.board import open_bridge_board
-from sbmb.hal.bridge.simavr_harness import FIRMWARE_DIR, Harness, HarnessClock
+from sbmb.hal.bridge.simavr_harness import FIRMWARE_DIR, HarnessClock
 
 VECTORS = json.load(open(os.path.join(FIRMWARE_DIR, "protocol_vectors.json")))
 BOOT_US = 150000  # MPU reset (100 ms) and set-up
@@ -296,3 +296,16 @@ def test_port_disappears_and_the_link_reconnects(harness, board):
     harness.step(600000)
     sample = board.imu.read()
     assert sample.acc is not None and board.link.reconnects == 1
+
+
+def test_firmware_counts_sequence_gaps(harness):
+    port = open_port(harness)
+    decoder = P.FrameDecoder()
+    harness.step(BOOT_US)
+    before = status_of(harness, port, decoder, seq=1)
+    for seq in (10, 11, 13, 20):
+        port.write(P.encode(P.HEARTBEAT, seq))
+    harness.step(10000)
+    after = status_of(harness, port, decoder, seq=21)
+    assert after["rx_seq_gaps"] - before["rx_seq_gaps"] == 8 + 1 + 6
+    port.close()
