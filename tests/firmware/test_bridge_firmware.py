@@ -8,24 +8,23 @@ import re
 import subprocess
 
 import pytest
-import serial
 
 from sbmb.boards import load_board_config
 from sbmb.errors import SensorFault
 from sbmb.hal.bridge import protocol as P
 from sbmb.hal.bridge.board import open_bridge_board
-from sbmb.hal.bridge.simavr_harness import FIRMWARE_DIR, HarnessClock
+from sbmb.hal.bridge.simavr_harness import FIRMWARE_DIR, HarnessClock, PortSession
 
 VECTORS = json.load(open(os.path.join(FIRMWARE_DIR, "protocol_vectors.json")))
 BOOT_US = 150000  # MPU reset (100 ms) and set-up
 
 
 def open_port(harness):
-    return serial.Serial(harness.port, 115200, timeout=0)
+    return PortSession(harness)
 
 
 def frames_from(port, decoder):
-    return decoder.feed(port.read(1 << 20))
+    return decoder.feed(port.read_all())
 
 
 def status_of(harness, port, decoder, seq=100):
@@ -33,7 +32,7 @@ def status_of(harness, port, decoder, seq=100):
     frames_from(port, decoder)
     port.write(P.encode(P.GET_STATUS, seq))
     for _ in range(20):
-        harness.step(2000)
+        port.step(2000)
         for t, _s, payload in frames_from(port, decoder):
             if t == P.STATUS:
                 return dict(zip(P.field_names(P.STATUS), P.decode_payload(t, payload)))
@@ -43,7 +42,9 @@ def status_of(harness, port, decoder, seq=100):
 @pytest.fixture
 def board(harness):
     config = load_board_config("bridge")
-    b = open_bridge_board(config, port=harness.port, clock=HarnessClock(harness), alignment=("+x", "+y", "+z"))
+    clock = HarnessClock(harness)
+    b = open_bridge_board(config, port=harness.port, clock=clock, alignment=("+x", "+y", "+z"))
+    clock.written = lambda: b.link.tx_bytes
     yield b
     b.close()
 
@@ -99,11 +100,11 @@ def test_board_opens_reads_status_and_arms(harness, board):
 @pytest.mark.parametrize("vector", [v for v in VECTORS["valid"] if v["type"] == P.SET_OUTPUTS], ids=lambda v: v["name"])
 def test_set_outputs_vectors_reach_the_pins(harness, vector):
     port = open_port(harness)
-    harness.step(BOOT_US)
+    port.step(BOOT_US)
     port.write(bytes.fromhex(VECTORS["valid"][3]["hex"]))  # arm
-    harness.step(5000)
+    port.step(5000)
     port.write(bytes.fromhex(vector["hex"]))
-    harness.step(5000)
+    port.step(5000)
     s = harness.state()
     f = vector["fields"]
     assert (s["wheel"], s["in1"], s["in2"]) == (abs(f["wheel_pwm"]), int(f["wheel_pwm"] > 0), int(f["wheel_pwm"] < 0))
@@ -144,16 +145,16 @@ def test_60_s_of_streaming_no_frame_lost_or_misread(harness):
     """6000 samples, each with distinct register values set between two firmware reads."""
     port = open_port(harness)
     decoder = P.FrameDecoder()
-    harness.step(BOOT_US)
+    port.step(BOOT_US)
     frames = [f for f in frames_from(port, decoder) if f[0] == P.IMU]
     t_first = P.decode_payload(P.IMU, frames[-1][2])[0]  # the firmware's read phase [us, its clock = sim time]
     t0 = t_first + 5000  # from now on, change the registers half way between reads
-    harness.run_until(t0)
+    port.run_until(t0)
     seqs, keys = [], []
     for k in range(6000):
         harness.set_imu((k, -k, 8192 + k % 1000), k % 300, (3 * k % 30000, -(k % 20000), 7))
         harness.set_mag((k % 30000, -(k % 30000), 1))
-        harness.run_until(t0 + 10000 * (k + 1))
+        port.run_until(t0 + 10000 * (k + 1))
         for t, seq, payload in frames_from(port, decoder):
             if t != P.IMU:
                 continue
@@ -200,12 +201,12 @@ def test_link_watchdog_stops_and_disarms_until_a_fresh_arm(harness, board):
 def test_garbage_truncated_and_bad_frames_dropped_and_counted(harness):
     port = open_port(harness)
     decoder = P.FrameDecoder()
-    harness.step(BOOT_US)
+    port.step(BOOT_US)
     before = status_of(harness, port, decoder, seq=1)
     for v in VECTORS["invalid"]:
         port.write(bytes.fromhex(v["hex"]))
     port.write(bytes.fromhex(VECTORS["stream"]["hex"]))  # two valid frames inside garbage
-    harness.step(20000)
+    port.step(20000)
     frames_from(port, decoder)
     after = status_of(harness, port, decoder, seq=2)
     assert after["rx_ok"] - before["rx_ok"] == 2 + 1  # the stream's two frames and the GET_STATUS
@@ -220,9 +221,9 @@ def test_fuzz_5000_corrupt_frames_none_accepted_firmware_still_answers(harness):
     rng = random.Random(5)
     port = open_port(harness)
     decoder = P.FrameDecoder()
-    harness.step(BOOT_US)
+    port.step(BOOT_US)
     port.write(P.encode(P.ARM, 0, 1))
-    harness.step(5000)
+    port.step(5000)
     before = status_of(harness, port, decoder, seq=1)
     checker = P.FrameDecoder()
     sent_valid = 0
@@ -249,10 +250,10 @@ def test_fuzz_5000_corrupt_frames_none_accepted_firmware_still_answers(harness):
             batch += P.encode(P.HEARTBEAT, 0)
             sent_valid += 1
             port.write(bytes(batch))
-            harness.step(len(batch) * 95 + 2000)  # the wire time of the batch (93 us per byte in simavr)
+            port.step(len(batch) * 95 + 2000)  # the wire time of the batch (93 us per byte in simavr)
             batch = bytearray()
             frames_from(port, decoder)
-    harness.step(50000)
+    port.step(50000)
     frames_from(port, decoder)
     after = status_of(harness, port, decoder, seq=2)
     assert after["rx_ok"] - before["rx_ok"] == sent_valid + 1
@@ -286,6 +287,7 @@ def test_rc_bytes_are_forwarded_to_the_board(harness, board):
 
 def test_port_disappears_and_the_link_reconnects(harness, board):
     board.imu.read()
+    board.clock.written = None  # the new pty counts from zero
     harness.unplug()
     with pytest.raises(SensorFault):
         for _ in range(10):
@@ -301,11 +303,11 @@ def test_port_disappears_and_the_link_reconnects(harness, board):
 def test_firmware_counts_sequence_gaps(harness):
     port = open_port(harness)
     decoder = P.FrameDecoder()
-    harness.step(BOOT_US)
+    port.step(BOOT_US)
     before = status_of(harness, port, decoder, seq=1)
     for seq in (10, 11, 13, 20):
         port.write(P.encode(P.HEARTBEAT, seq))
-    harness.step(10000)
+    port.step(10000)
     after = status_of(harness, port, decoder, seq=21)
     assert after["rx_seq_gaps"] - before["rx_seq_gaps"] == 8 + 1 + 6
     port.close()

@@ -56,6 +56,7 @@ def test_bike_recovers_from_a_3_degree_lean_through_the_firmware(harness):
     clock.add_listener(coupling.advance)
     board = open_bridge_board(load_board_config("bridge"), port=harness.port, clock=clock,
                               alignment=("+x", "+y", "+z"))  # the error model's chip axes are the body's
+    clock.written = lambda: board.link.tx_bytes
     try:
         sim.hold_until_s = clock.now_us() * 1e-6 + params.loop.calibration_s  # held while the gyro calibrates
         truth = []

@@ -2,16 +2,15 @@
 move the drive motor and the servo with the semantics of sbmb.hal.bluetooth.RcProtocol."""
 
 import pytest
-import serial
 
 from sbmb.hal.bluetooth import RcProtocol
-from sbmb.hal.bridge.simavr_harness import Harness
+from sbmb.hal.bridge.simavr_harness import Harness, PortSession
 
 
 @pytest.fixture
 def rc(firmware):
     h = Harness(firmware["harness"], firmware["rc"])
-    port = serial.Serial(h.port, 9600, timeout=0)
+    port = PortSession(h, baud=9600)
     h.step(20000)
     yield h, port
     port.close()
@@ -20,7 +19,7 @@ def rc(firmware):
 
 def send(h, port, text, after_us=30000):
     port.write(text.encode())
-    h.step(after_us)
+    port.step(after_us)
     return h.state()
 
 

@@ -7,7 +7,9 @@
  * time only moves on "step" or "run", so a test can open the port before anything is sent.
  *
  * Commands (stdin, one per line) and replies (stdout, one line each):
- *   step US            run US microseconds of simulated time -> "at T"
+ *   step US            run US microseconds of simulated time -> "at T OUT" (OUT: bytes written to the
+ *                      pty so far)
+ *   sync N             wait until N bytes in all came from the pty (the kernel may hold some) -> "at T OUT"
  *   run / pause        free-run (polling stdin) / stop -> "at T"
  *   imu AX AY AZ TEMP GX GY GZ     set accel/temperature/gyro registers (chip counts) -> "ok"
  *   mag MX MY MZ [ST2]             set magnetometer counts and ST2 -> "ok"
@@ -74,7 +76,8 @@ static double wall_us(void)
 /* ---------- pty <-> UART0 ---------- */
 static int pty_master = -1, pty_slave = -1;
 static char pty_name[256];
-static uint8_t inbuf[4096];
+static uint8_t inbuf[65536];
+static uint64_t in_total, out_total; /* bytes read from / written to the pty */
 static size_t in_head, in_len;
 static uint8_t *outbuf;
 static size_t out_len;
@@ -100,6 +103,7 @@ static void pty_open(void)
         }
     }
     in_head = in_len = out_len = 0;
+    in_total = out_total = 0;
     fprintf(ctl, "pty %s\n", link_path ? link_path : pty_name);
     fflush(ctl);
 }
@@ -143,6 +147,21 @@ static void on_xon(avr_irq_t *irq, uint32_t value, void *param)
 
 static void on_xoff(avr_irq_t *irq, uint32_t value, void *param) { uart_xon = 0; }
 
+static void pty_read(void)
+{
+    ssize_t n;
+    size_t end = in_head + in_len;
+    if (end == sizeof(inbuf))
+        return;
+    n = read(pty_master, inbuf + end, sizeof(inbuf) - end);
+    if (n > 0) {
+        in_len += n;
+        in_total += n;
+        fprintf(ctl, "rx %zd %.4f\n", n, now_us());
+        uart_feed();
+    }
+}
+
 static void pty_service(void)
 {
     if (pty_master < 0)
@@ -152,16 +171,22 @@ static void pty_service(void)
         if (n > 0) {
             memmove(outbuf, outbuf + n, out_len - n);
             out_len -= n;
+            out_total += n;
         }
     }
-    if (in_len == 0) {
-        ssize_t n = read(pty_master, inbuf, sizeof(inbuf));
-        if (n > 0) {
-            in_head = 0;
-            in_len = n;
-            fprintf(ctl, "rx %zd %.4f\n", n, now_us());
-            uart_feed();
-        }
+    pty_read();
+}
+
+/* Waits (wall time, at most 5 s) until `total` bytes have come from the pty: the kernel may still hold
+ * bytes the other side wrote before it asked us to step. */
+static void pty_sync(uint64_t total)
+{
+    int waited_ms = 0;
+    while (pty_master >= 0 && in_total < total && waited_ms < 5000) {
+        struct pollfd p = {pty_master, POLLIN, 0};
+        if (poll(&p, 1, 10) <= 0)
+            waited_ms += 10;
+        pty_read();
     }
 }
 
@@ -463,7 +488,12 @@ static int handle(char *line, int *running)
         sscanf(line, "%*s %lf", &us);
         if (!run_until(avr->cycle + (avr_cycle_count_t)(us * CYCLES_PER_US + 0.5), 0))
             return 0;
-        fprintf(ctl, "at %.4f\n", now_us());
+        fprintf(ctl, "at %.4f %llu\n", now_us(), (unsigned long long)out_total);
+    } else if (!strcmp(word, "sync")) {
+        unsigned long long total = 0;
+        sscanf(line, "%*s %llu", &total);
+        pty_sync(total);
+        fprintf(ctl, "at %.4f %llu\n", now_us(), (unsigned long long)out_total);
     } else if (!strcmp(word, "run")) {
         fprintf(ctl, "ok\n");
         fflush(ctl);

@@ -7,7 +7,7 @@ import re
 import tempfile
 
 from sbmb.hal.bridge import protocol as P
-from sbmb.hal.bridge.simavr_harness import Harness, build_firmware
+from sbmb.hal.bridge.simavr_harness import Harness, PortSession, build_firmware
 
 NAME = "bridge_latency"
 HELP = "bridge firmware in simavr: flash/RAM use and command-to-PWM latency (simulated time)"
@@ -23,16 +23,14 @@ def add_arguments(parser):
 
 def measure(harness_path, elf_path, frames, seed=0):
     """Latencies [us] from the first byte of each SET_OUTPUTS entering the UART to the wheel's PWM change."""
-    import serial
-
     rng = random.Random(seed)
     h = Harness(harness_path, elf_path)
-    port = serial.Serial(h.port, 115200, timeout=0)
+    port = PortSession(h)
     try:
-        h.step(150000)
+        port.step(150000)
         port.write(P.encode(P.ARM, 0, 1))
-        h.step(5000)
-        port.read(1 << 16)
+        port.step(5000)
+        port.read_all()
         latencies = []
         previous = 0
         for i in range(frames):
@@ -43,12 +41,12 @@ def measure(harness_path, elf_path, frames, seed=0):
                 pwm = rng.randint(1, 255) * rng.choice((1, -1))
             previous = pwm
             port.write(P.set_outputs((i + 1) & 0xFF, pwm, 0, 90))
-            h.step(5000)
+            port.step(5000)
             events = h.take_events()
             rx = [e for e in events if e[0] == "rx"][0][-1]
             changed = [e for e in events if e[0] == "pwm" and e[1] == "wheel" and e[2] == abs(pwm)][0][-1]
             latencies.append(changed - rx)
-            port.read(1 << 16)
+            port.read_all()
         return latencies
     finally:
         port.close()

@@ -29,6 +29,7 @@ class BridgeLink:
         self.decoder = P.FrameDecoder()
         self.rx_seq = P.SeqTracker()
         self.tx_seq = 0
+        self.tx_bytes = 0  # bytes written since the port was (re)opened
         self.imu = None  # newest IMU fields tuple (protocol.FORMATS[IMU] order)
         self.imu_count = 0
         self.status = None  # newest STATUS as a dict
@@ -68,6 +69,7 @@ class BridgeLink:
             self._port_failed(exc)
             return False
         self.tx_seq = (self.tx_seq + 1) & 0xFF
+        self.tx_bytes += len(frame)
         return True
 
     def set_outputs(self, wheel_pwm, drive_pwm, servo_deg):
@@ -148,6 +150,7 @@ class BridgeLink:
             self._retry_at_us = self._now_us() + self.reconnect_us
             return False
         self.reconnects += 1
+        self.tx_bytes = 0
         self.decoder.reset()
         self.rx_seq.reset()
         return True

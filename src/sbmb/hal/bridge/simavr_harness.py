@@ -32,6 +32,7 @@ class Harness:
                                      text=True, bufsize=1)
         self.events = []
         self.t_us = 0.0
+        self.out_total = 0  # bytes the harness has written to the pty
         first = self.proc.stdout.readline().split()
         if not first or first[0] != "pty":
             raise RuntimeError("harness did not start: %r" % first)
@@ -54,12 +55,17 @@ class Harness:
                     raise RuntimeError("firmware crashed in simavr: %s" % reply.strip())
                 if kind == "at":
                     self.t_us = float(words[1])
+                    self.out_total = int(words[2])
                 return words
             self.events.append(_parse_event(words))
 
     def step(self, us):
         self.command("step %.4f" % us)
         return self.t_us
+
+    def sync(self, written):
+        """Waits until the harness has read `written` bytes in all from the pty (before a step)."""
+        self.command("sync %d" % written)
 
     def run_until(self, t_us):
         if t_us > self.t_us:
@@ -92,6 +98,7 @@ class Harness:
 
     def plug(self):
         self.port = self.command("plug")[1]
+        self.out_total = 0
         return self.port
 
     def take_events(self, kind=None):
@@ -119,12 +126,64 @@ def _parse_event(words):
     return tuple(out)
 
 
-class HarnessClock:
-    """Simulated time of a Harness [us]; `sleep_until_us` runs listeners (t0, t1) then the AVR to t1."""
+class PortSession:
+    """A pyserial port on the harness's pty, kept in lockstep: bytes written reach the AVR before the
+    next step (`sync`), and `frames()` waits for every byte the AVR wrote so far (the kernel may hold
+    them for a moment; this waits for data, never for time)."""
 
-    def __init__(self, harness, max_step_us=None):
+    def __init__(self, harness, baud=115200, io_timeout_s=5.0):
+        import serial
+
+        self.harness = harness
+        self.port = serial.Serial(harness.port, baud, timeout=0)
+        self.io_timeout_s = io_timeout_s
+        self.written = 0
+        self.received = 0
+        self.decoder = None
+
+    def write(self, data):
+        self.port.write(data)
+        self.written += len(data)
+
+    def step(self, us):
+        self.harness.sync(self.written)
+        return self.harness.step(us)
+
+    def run_until(self, t_us):
+        self.harness.sync(self.written)
+        self.harness.run_until(t_us)
+
+    def read_all(self):
+        import time
+
+        data = bytearray()
+        deadline = time.monotonic() + self.io_timeout_s
+        while self.received < self.harness.out_total and time.monotonic() < deadline:
+            chunk = self.port.read(max(1, self.port.in_waiting))
+            if chunk:
+                data.extend(chunk)
+                self.received += len(chunk)
+            else:
+                time.sleep(0.0005)
+        if self.received < self.harness.out_total:
+            raise RuntimeError("harness wrote %d bytes, only %d arrived" % (self.harness.out_total, self.received))
+        return bytes(data)
+
+    def close(self):
+        self.port.close()
+
+
+class HarnessClock:
+    """Simulated time of a Harness [us]; `sleep_until_us` runs listeners (t0, t1) then the AVR to t1.
+
+    `written`, when set, returns the bytes the board has written to the pty since it opened it; the
+    harness waits for them before each step, so a command reaches the AVR at the simulated time it was
+    sent however busy the host is."""
+
+    def __init__(self, harness, max_step_us=None, written=None):
         self.harness = harness
         self.max_step_us = max_step_us
+        self.written = written
         self._listeners = []
 
     def add_listener(self, advance):
@@ -139,4 +198,6 @@ class HarnessClock:
             t1 = t_us if self.max_step_us is None else min(t_us, t0 + self.max_step_us)
             for advance in self._listeners:
                 advance(t0, t1)
+            if self.written is not None:
+                self.harness.sync(self.written())
             self.harness.step(t1 - t0)
