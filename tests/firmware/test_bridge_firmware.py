@@ -94,7 +94,10 @@ def test_board_opens_reads_status_and_arms(harness, board):
     assert (status["fw_major"], status["who_am_i"]) == (1, 0x71)
     assert status["flags"] & (P.FLAG_ARMED | P.FLAG_IMU_OK | P.FLAG_MAG_OK) == 7
     assert board.imu.asa == pytest.approx(((176 - 128) / 256 + 1, (177 - 128) / 256 + 1, (165 - 128) / 256 + 1))
-    assert harness.state()["led"] == 1
+    state = harness.state()
+    assert state["led"] == 1
+    assert state["wdtcsr"] & 0x2F == 0x08 | 0x04  # hardware watchdog on (WDE), 250 ms (WDP2)
+    assert state["resets"] == 0
 
 
 @pytest.mark.parametrize("vector", [v for v in VECTORS["valid"] if v["type"] == P.SET_OUTPUTS], ids=lambda v: v["name"])

@@ -15,7 +15,8 @@
  *   mag MX MY MZ [ST2]             set magnetometer counts and ST2 -> "ok"
  *   chip on|off        MPU-9250 present or silent (NACK) on the bus -> "ok"
  *   rc HEX             send bytes to the HC-05 pin D10 at 9600 baud -> "ok"
- *   state              -> "state T wheel=D in1=L in2=L drive=D in3=L in4=L servo=US led=L resets=N"
+ *   state              -> "state T wheel=D in1=L in2=L drive=D in3=L in4=L servo=US period=US led=L
+ *                      resets=N wdtcsr=R" (R: the watchdog control register)
  *   unplug / plug      close the pty (the port disappears) / make a new one -> "ok" / "pty PATH"
  *   quit
  * Events, as they happen (T = simulated time in us):
@@ -379,10 +380,10 @@ static double servo_register_us(void)
 
 static void report_state(void)
 {
-    fprintf(ctl, "state %.4f wheel=%d in1=%d in2=%d drive=%d in3=%d in4=%d servo=%.4f period=%.4f led=%d resets=%d\n",
+    fprintf(ctl, "state %.4f wheel=%d in1=%d in2=%d drive=%d in3=%d in4=%d servo=%.4f period=%.4f led=%d resets=%d wdtcsr=%d\n",
             now_us(), wheel_duty, pin_level[P_IN1], pin_level[P_IN2], drive_duty, pin_level[P_IN3],
             pin_level[P_IN4], servo_register_us(), (double)servo_period / CYCLES_PER_US,
-            pin_level[P_LED], resets);
+            pin_level[P_LED], resets, avr->data[0x60]);
 }
 
 /* ---------- wiring ---------- */
