@@ -2,6 +2,8 @@
 
 import os
 import pty
+import select
+import time
 import tty
 
 import pytest
@@ -37,11 +39,25 @@ class FakeNano:
     def status(self):
         self.send(P.STATUS, self.fw_major, 0, self.flags, 1, 0x71, 176, 177, 165, *([0] * 8))
 
+    def _read_available(self, wait_s):
+        """Bytes the Pi wrote; a pty hands them over asynchronously, so wait up to wait_s for the first."""
+        chunks = []
+        while select.select([self.master], [], [], wait_s if not chunks else 0.002)[0]:
+            try:
+                chunks.append(os.read(self.master, 4096))
+            except BlockingIOError:
+                break
+        return b"".join(chunks)
+
+    def receive_until(self, done, timeout_s=5.0):
+        """Reads until done(self.received) holds (real time: the kernel's pty delivery, not the protocol's)."""
+        deadline = time.monotonic() + timeout_s
+        while not done(self.received) and time.monotonic() < deadline:
+            self.advance(0, 0)
+        return done(self.received)
+
     def advance(self, _t0, _t1):
-        try:
-            data = os.read(self.master, 4096)
-        except BlockingIOError:
-            return
+        data = self._read_available(0.0 if self.silent else 0.005)  # a silent Nano answers nothing anyway
         for msg_type, _seq, payload in self.decoder.feed(data):
             fields = P.decode_payload(msg_type, payload)
             self.received.append((msg_type, fields))
@@ -94,7 +110,7 @@ def test_board_handshake_arms_and_imu_converts_to_si(nano):
     assert sample.mag == pytest.approx((-100 * 0.15 * 1.1875, 0.0, 0.0))
     assert sample.t == pytest.approx(0.005)
     board.close()
-    nano.advance(0, 0)
+    assert nano.receive_until(lambda received: received[-1:] == [(P.ARM, (0,))])
     assert nano.received[-2:] == [(P.SET_OUTPUTS, (0, 0, 9000)), (P.ARM, (0,))]
 
 

@@ -7,6 +7,7 @@ bus), `pin_factory` (a gpiozero pin factory), `serial_port` (a pyserial-like por
 
 from sbmb.core.clock import MonotonicClock
 from sbmb.errors import ConfigError
+from sbmb.hal.board_sections import read_board_sections
 from sbmb.hal.bluetooth import RcLink, RcProtocol
 from sbmb.hal.i2c_smbus import SMBusI2C
 from sbmb.hal.l293d import L293DChannel
@@ -15,7 +16,6 @@ from sbmb.hal.mpu9250 import MPU9250
 from sbmb.hal.servo import Servo
 from sbmb.hal.sysfs_pwm import SYSFS_PWM, SysfsPWM
 
-TOP_LEVEL = ("name", "factory", "description", "_path")  # _path: added by sbmb.boards
 SECTIONS = {
     "gpio": {"pin_factory": "lgpio"},
     "i2c": {"bus": 1, "timeout_ms": 20},
@@ -34,27 +34,7 @@ OPTIONAL = ("drive_motor", "steer_servo", "bluetooth")
 
 def read_sections(board_config):
     """{section: settings with defaults}; unknown keys and sections raise ConfigError naming them."""
-    source = board_config.get("_path", "pi board")
-    for key, value in board_config.items():
-        if key in SECTIONS:
-            if not isinstance(value, dict):
-                raise ConfigError("%s: [%s] must be a table" % (source, key))
-            for item in value:
-                if item not in SECTIONS[key]:
-                    raise ConfigError("%s: [%s] unknown key %r; known: %s"
-                                      % (source, key, item, ", ".join(sorted(SECTIONS[key]))))
-        elif key not in TOP_LEVEL:
-            raise ConfigError("%s: unknown section or key %r; known sections: %s"
-                              % (source, key, ", ".join(sorted(SECTIONS))))
-    sections = {}
-    for name, defaults in SECTIONS.items():
-        if name in OPTIONAL and name not in board_config:
-            sections[name] = None
-            continue
-        merged = dict(defaults)
-        merged.update(board_config.get(name, {}))
-        sections[name] = merged
-    return sections
+    return read_board_sections(board_config, SECTIONS, OPTIONAL, "pi board")
 
 
 def load_pin_factory(name):

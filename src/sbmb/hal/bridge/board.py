@@ -12,6 +12,7 @@ import math
 from sbmb.core.clock import MonotonicClock
 from sbmb.core.messages import ImuSample
 from sbmb.errors import ConfigError, SensorFault
+from sbmb.hal.board_sections import read_board_sections
 from sbmb.hal.alignment import parse_alignment
 from sbmb.hal.bluetooth import RcProtocol
 from sbmb.hal.bridge import protocol as P
@@ -22,7 +23,6 @@ ACCEL_LSB_PER_G = 8192.0  # the firmware sets +-4 g
 GYRO_LSB_PER_DPS = 65.5  # and +-500 deg/s
 FIRMWARE_MAJOR = 1
 
-TOP_LEVEL = ("name", "factory", "description", "_path")
 SECTIONS = {
     "link": {"port": "/dev/ttyUSB0", "baud": 115200, "imu_timeout_s": 0.05, "heartbeat_s": 0.05,
              "reconnect_s": 0.5, "open_timeout_s": 2.0},
@@ -34,24 +34,8 @@ SECTIONS = {
 
 
 def read_sections(board_config):
-    source = board_config.get("_path", "bridge board")
-    for key, value in board_config.items():
-        if key in SECTIONS:
-            if not isinstance(value, dict):
-                raise ConfigError("%s: [%s] must be a table" % (source, key))
-            for item in value:
-                if item not in SECTIONS[key]:
-                    raise ConfigError("%s: [%s] unknown key %r; known: %s"
-                                      % (source, key, item, ", ".join(sorted(SECTIONS[key]))))
-        elif key not in TOP_LEVEL:
-            raise ConfigError("%s: unknown section or key %r; known sections: %s"
-                              % (source, key, ", ".join(sorted(SECTIONS))))
-    sections = {}
-    for name, defaults in SECTIONS.items():
-        merged = dict(defaults)
-        merged.update(board_config.get(name, {}))
-        sections[name] = merged
-    return sections
+    """{section: settings with defaults}; unknown keys and sections raise ConfigError naming them."""
+    return read_board_sections(board_config, SECTIONS, (), "bridge board")
 
 
 class BridgeImu:
