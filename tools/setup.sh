@@ -10,9 +10,14 @@ if [[ ! -x "$venv/bin/python" ]]; then
     python3 -m venv "$venv"
 fi
 if [[ ! -f "$stamp" || "$repo/pyproject.toml" -nt "$stamp" ]]; then
-    "$venv/bin/python" -m pip install -q --upgrade pip >/dev/null
     spec="$repo"
     [[ -n "$extras" ]] && spec="$repo[$extras]"
-    "$venv/bin/python" -m pip install -q -e "$spec"
+    echo "setting up $venv (pip install -e '$spec'; log in $venv/setup.log)" >&2
+    if ! { "$venv/bin/python" -m pip install -q --upgrade pip && "$venv/bin/python" -m pip install -q -e "$spec"; } \
+        >"$venv/setup.log" 2>&1; then
+        tail -n 30 "$venv/setup.log" >&2
+        echo "setup failed: see $venv/setup.log" >&2
+        exit 1
+    fi
     touch "$stamp"
 fi
