@@ -46,3 +46,9 @@ def open_board(name_or_path, **options):
     except (ImportError, AttributeError) as exc:
         raise ConfigError("%s: factory %r cannot be loaded: %s" % (config["_path"], config["factory"], exc)) from None
     return factory(config, **options)
+
+
+def imu_identity(name_or_path):
+    """The identity calibration files carry for a board's IMU: "<board name>:MPU-9250"; the board's
+    `name` key, so `--board pi` and `--board /etc/sbmb/pi.toml` name the same sensor."""
+    return "%s:MPU-9250" % load_board_config(name_or_path).get("name", name_or_path)

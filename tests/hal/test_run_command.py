@@ -37,3 +37,14 @@ def test_time_in_the_log_name_becomes_the_start_time(tmp_path):
     assert run_command.run(parse("--board", "sim", "--duration", "0.5", "--log", str(tmp_path / "run-{time}.csv"))) == 0
     names = os.listdir(tmp_path)
     assert len(names) == 1 and re.fullmatch(r"run-\d{8}-\d{6}\.csv", names[0])
+
+
+def test_a_calibration_file_for_another_sensor_is_refused(tmp_path):
+    thesis = os.path.join(os.path.dirname(run_command.__file__), "..", "data", "thesis_calibration.json")
+    log = str(tmp_path / "r.csv")
+    with pytest.raises(ConfigError, match=r"this calibration is for sensor 'thesis:MPU-9250', not for 'sim:MPU-9250'"):
+        run_command.run(parse("--board", "sim", "--duration", "0.5", "--calibration", thesis, "--log", log))
+    # Naming the sensor accepts the file: the run happens and logs every step.
+    run_command.run(parse("--board", "sim", "--duration", "0.5", "--calibration", thesis,
+                          "--sensor-id", "thesis:MPU-9250", "--log", log))
+    assert len(open(log).read().splitlines()) == 1 + 150

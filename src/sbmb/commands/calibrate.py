@@ -5,6 +5,7 @@ import sys
 
 import numpy as np
 
+from sbmb.boards import imu_identity
 from sbmb.calibration import calfile
 from sbmb.calibration.collect import AccelCollector, GyroCollector, MagCollector, collect
 from sbmb.calibration.recording import read_imu_log
@@ -31,7 +32,7 @@ def add_arguments(parser):
     parser.add_argument("--config", help="bike configuration TOML (gravity, IMU ranges; the sim's sensor model)")
     parser.add_argument("--demo-distortion", action="store_true",
                         help="sim only: apply sbmb.calibration.sim_motion.DEMO_DISTORTION to the simulated IMU")
-    parser.add_argument("--sensor-id", help="identity stored in the file (default BOARD:MPU-9250)")
+    parser.add_argument("--sensor-id", help="identity stored in the file (default: the board's name + ':MPU-9250')")
 
 
 def _collector(sensor, kind, params):
@@ -152,7 +153,7 @@ def run(args):
     else:
         _collect_live(args, params, collector)
     result = collector.fit()
-    sensor_id = args.sensor_id or "%s:MPU-9250" % args.board
+    sensor_id = args.sensor_id or imu_identity(args.board)
     date = calfile.utc_now()
     section = {"gyro": calfile.gyro_section, "accel": calfile.accel_section, "mag": calfile.mag_section}[args.sensor]
     calfile.save_section(args.out, sensor_id, args.sensor, section(result, date))

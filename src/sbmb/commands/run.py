@@ -12,7 +12,7 @@ import os
 import signal
 import time
 
-from sbmb.boards import load_board_config, open_board
+from sbmb.boards import imu_identity, load_board_config, open_board
 from sbmb.control.controllers import CONTROLLERS, NEEDS_ENCODER, make_controller
 from sbmb.control.gains import design_gains, load_gains
 from sbmb.core.balance import TELEMETRY_COLUMNS, BalanceLoop
@@ -38,6 +38,8 @@ def add_arguments(parser):
     parser.add_argument("--filter", default="kalman2", choices=sorted(ESTIMATORS), help="estimator (default kalman2)")
     parser.add_argument("--gains", metavar="JSON", help="gains file (default: designed now from the configuration)")
     parser.add_argument("--calibration", metavar="JSON", help="IMU calibration file (sbmb calibrate)")
+    parser.add_argument("--sensor-id", help="the IMU's identity the calibration file must name "
+                                            "(default: the board's name + ':MPU-9250', as sbmb calibrate writes it)")
     parser.add_argument("--log", default=os.path.join("out", "run.csv"), metavar="CSV",
                         help="telemetry CSV (default out/run.csv); {time} in the name becomes the UTC start time")
 
@@ -62,7 +64,7 @@ def run(args):
     if args.calibration:
         from sbmb.calibration.apply import load_calibration
 
-        calibration = load_calibration(args.calibration)
+        calibration = load_calibration(args.calibration, sensor=args.sensor_id or imu_identity(args.board))
     log_path = args.log.replace("{time}", time.strftime("%Y%m%d-%H%M%S", time.gmtime()))
     directory = os.path.dirname(log_path)
     if directory:
