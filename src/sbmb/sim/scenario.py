@@ -106,8 +106,8 @@ def simulate(params, scenario, csv_path=None, gains=None):
 
 
 def settling_time_s(times, leans_deg, t_from, t_to, band_deg=SETTLE_BAND_DEG):
-    """Time from t_from until the lean last left the band (and stayed inside up to t_to); None if it
-    ends outside."""
+    """Time [s] from t_from to the first sample after which the lean stays within +-band_deg up to t_to
+    (the last sample outside, plus one sample period); None if it is outside at t_to."""
     last_outside = None
     for t, lean in zip(times, leans_deg):
         if t_from <= t <= t_to and abs(lean) > band_deg:
