@@ -26,6 +26,11 @@ Heading:  only about the vertical: the field in the world frame, less the distur
           whose norm and dip stay steady for mag_new_time is accepted as the new reference.
 Rest:     when the low-passed rate (bias removed) and the accelerometer stay still for rest_time, the
           low-passed gyro measures the bias directly (z = w_lp - b = db + noise), as vqf does.
+          "Still" includes gravity: the low-passed accelerometer's direction (knocks left out) must
+          stay within rest_tilt of where it was when the rest timer started. A slow turn (a balanced
+          bike recovering from a push) passes the rate test and would be learned as bias; the tilt
+          test bounds what can pass for bias to about rest_tilt / rest_time (0.08 deg/s; BROAD's
+          rests last a few seconds, so rest_time stays short here; the bike filter waits 10 s).
 Noise settings are densities, so the filter behaves the same at 100 Hz and 1 kHz.
 Rules for bad samples: sbmb.fusion.samples.
 """
@@ -63,6 +68,8 @@ class ErrorStateAhrs:
         "mag_ref_tau": (30.0, "s — time constant of the reference field's norm/dip tracking"),
         "rest_rate": (0.035, "rad/s — at rest the low-passed rate (bias removed) stays below this (2 deg/s)"),
         "rest_acc": (0.2, "m/s^2 — ... and the accelerometer within this of its low-pass"),
+        "rest_tilt": (0.002, "rad — ... and the low-passed accelerometer (knocks left out) turns less than this from where it was when the timer started (0.11 deg: 7 sigma of the MPU-9250's noise there; less cuts short the rests between knocks)"),
+        "rest_knock": (1.0, "m/s^2 — an accelerometer sample this far from its low-pass is a knock: left out of that low-pass"),
         "rest_time": (1.5, "s — ... for this long; then the gyro measures its own bias"),
         "rest_tau": (0.5, "s — low-pass time constant of the rest detector"),
         "p0_attitude": (0.01, "rad^2 — initial attitude variance"),
@@ -97,6 +104,8 @@ class ErrorStateAhrs:
         self._rest_gyr = None  # low-passed gyro [rad/s] and acc [m/s^2] of the rest detector
         self._rest_acc = None
         self._rest_time = 0.0
+        self._rest_gravity = None  # low-passed acc [m/s^2] without the knocks (the rest detector's gravity)
+        self._rest_anchor = None  # ... where it was when the rest timer (re)started
         self.at_rest = False
         self._started = False
 
@@ -224,7 +233,11 @@ class ErrorStateAhrs:
         self.mag_disturbance = (d[0], d[1], d[2])
 
     def _detect_rest(self, gyr, acc, dt):
-        """True once the low-passed rate (less bias) and the accelerometer have been still for rest_time."""
+        """True once the low-passed rate (less bias) and the accelerometer have been still for
+        rest_time, and gravity with them: the low-passed accelerometer, knocks left out (so they do
+        not linger in it), must stay within rest_tilt of where it was when the timer started. Without
+        the tilt test a slow turn (a balancing bike recovering from a push) passes for rest and its
+        rate is learned as gyro bias; the gyro alone cannot tell, gravity can."""
         s = self.settings
         k = dt / (s["rest_tau"] + dt)
         g, a = self._rest_gyr, self._rest_acc
@@ -236,10 +249,18 @@ class ErrorStateAhrs:
         b = self.gyro_bias
         rate2 = (g[0] - b[0]) ** 2 + (g[1] - b[1]) ** 2 + (g[2] - b[2]) ** 2
         jolt2 = (acc[0] - a[0]) ** 2 + (acc[1] - a[1]) ** 2 + (acc[2] - a[2]) ** 2
-        if rate2 < s["rest_rate"] ** 2 and jolt2 < s["rest_acc"] ** 2:
+        u = self._rest_gravity or acc
+        if jolt2 < s["rest_knock"] ** 2:
+            u = (u[0] + k * (acc[0] - u[0]), u[1] + k * (acc[1] - u[1]), u[2] + k * (acc[2] - u[2]))
+            self._rest_gravity = u
+        if rate2 < s["rest_rate"] ** 2 and jolt2 < s["rest_acc"] ** 2 and self._rest_anchor is not None:
             self._rest_time += dt
+            if _turned_beyond(u, self._rest_anchor, s["rest_tilt"]):  # gravity turned: start again
+                self._rest_time = 0.0
+                self._rest_anchor = u
         else:
             self._rest_time = 0.0
+            self._rest_anchor = u
         self.at_rest = self._rest_time >= s["rest_time"]
         return self.at_rest
 
@@ -333,6 +354,14 @@ class ErrorStateAhrs:
 
 def _add(a, b):
     return tuple([a[i] + b[i] for i in range(9)])
+
+
+def _turned_beyond(u, v, angle):
+    """True if the directions of vectors u and v differ by more than angle [rad, small]: sin^2 compared,
+    without a division (a zero vector has turned by nothing)."""
+    cx, cy, cz = u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]
+    norms2 = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]) * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    return cx * cx + cy * cy + cz * cz > norms2 * angle * angle
 
 
 class Ahrs6(ErrorStateAhrs):

@@ -14,9 +14,9 @@ rate, rate derivative and tilt come from its own estimate.
 Degrades: without speed (None, or never given) v = 0: only the lever-arm terms are removed and the
 centripetal acceleration of turns fools it as much as the generic AHRS. A wrong imu_height leaves
 part of the lever-arm acceleration; a speed error e leaves e * r of the centripetal one.
-Rest: a balanced bike is nearly still but never at rest, so the gyro learns its bias at rest only if
-gravity, too, stays put in the body frame (_detect_rest); a slower drift, up to rest_tilt / rest_time
-(0.009 deg/s), can still pass for bias.
+Rest: a balanced bike is nearly still but never at rest; the rest test (sbmb.fusion.ahrs) asks that
+gravity, too, stay put in the body frame, over 10 s here (a parked bike), so a drift can pass for
+bias only up to rest_tilt / rest_time (0.009 deg/s).
 """
 
 import math
@@ -48,29 +48,6 @@ class BikeAhrs(ErrorStateAhrs):
         self._dspeed = 0.0
         self._last_rate = None
         self._drate = (0.0, 0.0, 0.0)
-        self._rest_anchor = None  # low-passed acc [m/s^2] when the rest timer started
-
-    def _detect_rest(self, gyr, acc, dt):
-        """The generic test (rate and jolt small) and gravity still in the body frame. A balancing bike
-        drifting slowly passes the generic test, and learning its lean rate as gyro bias makes the
-        estimate follow the drift: with the controller holding the estimate upright the drift then
-        equals the bias error, and the gyro alone cannot tell. The accelerometer can: its low-passed
-        direction must stay within rest_tilt of where it was when the rest timer started, which bounds
-        a drift learned as bias to about rest_tilt / rest_time."""
-        ErrorStateAhrs._detect_rest(self, gyr, acc, dt)
-        a = self._rest_acc
-        anchor = self._rest_anchor
-        if self._rest_time == 0.0 or anchor is None:
-            self._rest_anchor = a
-            return self.at_rest
-        cross2 = ((a[1] * anchor[2] - a[2] * anchor[1]) ** 2 + (a[2] * anchor[0] - a[0] * anchor[2]) ** 2
-                  + (a[0] * anchor[1] - a[1] * anchor[0]) ** 2)
-        norms2 = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]) * (anchor[0] ** 2 + anchor[1] ** 2 + anchor[2] ** 2)
-        if cross2 > norms2 * self.settings["rest_tilt"] ** 2:  # sin^2 of the angle turned since the start
-            self._rest_time = 0.0
-            self._rest_anchor = a
-            self.at_rest = False
-        return self.at_rest
 
     def update(self, gyr, acc, mag, dt, speed=None):
         """As ErrorStateAhrs.update; speed [m/s] is the bike's forward speed (None: unknown, 0)."""
