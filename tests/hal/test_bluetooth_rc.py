@@ -5,7 +5,6 @@ import random
 import time
 
 import pytest
-import serial
 from gpiozero import Device, DigitalOutputDevice, PWMOutputDevice
 from gpiozero.pins.mock import MockFactory, MockPWMPin
 
@@ -91,16 +90,6 @@ def test_bad_settings():
         RcProtocol(speed=1.5)
     with pytest.raises(ConfigError, match="min_deg"):
         RcProtocol(min_deg=100)
-
-
-@pytest.fixture
-def pty_port():
-    master, slave = os.openpty()
-    port = serial.Serial(os.ttyname(slave), 9600, timeout=0)
-    yield master, port
-    port.close()
-    os.close(master)
-    os.close(slave)
 
 
 def poll_until(link, n_bytes, timeout_s=5.0):

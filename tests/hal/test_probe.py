@@ -3,23 +3,12 @@
 import os
 
 import pytest
-import serial
 from gpiozero.pins.mock import MockFactory, MockPWMPin
 
 from imu_fixtures import constant_source, emulated
 from sysfs_fixtures import duty, make_pwm_root, read_channel
 from sbmb.commands.probe import MOTOR_PULSE_PWM, probe
 from sbmb.boards import load_board_config
-
-
-@pytest.fixture
-def pty_port():
-    master, slave = os.openpty()
-    port = serial.Serial(os.ttyname(slave), 9600, timeout=0)
-    yield master, port
-    port.close()
-    os.close(master)
-    os.close(slave)
 
 
 def run_probe(chip, clock, port, motors=False, factory=None, pwm_root=None):

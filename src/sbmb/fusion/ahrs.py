@@ -178,12 +178,8 @@ class ErrorStateAhrs:
             lp = self._f_lowpass
             f = (lp[0] + k * (f[0] - lp[0]), lp[1] + k * (f[1] - lp[1]), lp[2] + k * (f[2] - lp[2]))
             self._f_lowpass = f
-        decay, walk = self._markov("lin_acc", dt)
-        lin = self.lin_acc
         p_lin = self._p_lin
-        lin = [decay * lin[0], decay * lin[1], decay * lin[2]]
-        for i in range(3):
-            p_lin[i] = decay * decay * p_lin[i] + walk
+        lin = self._markov_predict("lin_acc", dt, self.lin_acc, p_lin)
         r = s["acc_noise"] ** 2 / dt
         if s["acc_reject"] > 0.0:
             r *= 1.0 + (norm_error / s["acc_reject"]) ** 2
@@ -215,12 +211,8 @@ class ErrorStateAhrs:
         self._candidate = None
         k_ref = dt / s["mag_ref_tau"]
         self._mag_ref = (ref_h + k_ref * (horizontal - ref_h), ref_v + k_ref * (m[2] - ref_v))
-        decay, walk = self._markov("mag_dist", dt)
-        d = self.mag_disturbance
         p_dist = self._p_dist
-        d = [decay * d[0], decay * d[1], decay * d[2]]
-        for i in range(3):
-            p_dist[i] = decay * decay * p_dist[i] + walk
+        d = self._markov_predict("mag_dist", dt, self.mag_disturbance, p_dist)
         r = s["mag_noise"] ** 2 / dt
         my, mx = m[1] - d[1], m[0] - d[0]
         innovation = ref_h * math.atan2(my, mx)
@@ -284,6 +276,14 @@ class ErrorStateAhrs:
             self._cov_att = mat3.minus_outer(a, col_att, col_att, f)
             self._cov_att_bias = mat3.minus_outer(c, col_att, col_bias, f)
             self._cov_bias = mat3.minus_outer(bb, col_bias, col_bias, f)
+
+    def _markov_predict(self, name, dt, state, variances):
+        """Predicts a 3-axis Gauss-Markov state over dt: returns the decayed state (a list) and
+        updates its per-axis `variances` in place."""
+        decay, walk = self._markov(name, dt)
+        for i in range(3):
+            variances[i] = decay * decay * variances[i] + walk
+        return [decay * state[0], decay * state[1], decay * state[2]]
 
     def _markov(self, name, dt):
         """(decay, added variance) over dt of the Gauss-Markov process `name` (cached per dt)."""
