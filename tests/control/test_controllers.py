@@ -58,10 +58,15 @@ def test_state_feedback_is_minus_k_x_limited_to_the_supply():
     assert wheel_volts(sf, 0.02, 0.0, target_rad=0.01, wheel_speed_rad_s=0.0) == pytest.approx(1.0)
 
 
+def frictionless():
+    """The shipped bike's constants without friction (what the 3-state plant has)."""
+    return PlantConstants(load_params().replace(motor__viscous_friction_n_m_s=0.0, motor__static_friction_n_m=0.0))
+
+
 def test_wheel_speed_estimate_tracks_the_plant_from_voltage_and_gyro():
-    c = PlantConstants(load_params())
+    c = frictionless()
     plant = Plant(c, 3, 1000.0, (0.02, 0.0, 0.0))
-    est = WheelSpeedEstimator(c.k_t_n_m_a, c.k_e_v_s, c.resistance_ohm, c.wheel_inertia_kg_m2)
+    est = WheelSpeedEstimator(c)  # the ideal driver: the command is the terminal voltage
     rng = random.Random(1)
     worst = peak = 0.0
     for _ in range(300):
@@ -76,8 +81,8 @@ def test_wheel_speed_estimate_tracks_the_plant_from_voltage_and_gyro():
 
 
 def test_wheel_speed_estimate_errors_decay():
-    c = PlantConstants(load_params())
-    est = WheelSpeedEstimator(c.k_t_n_m_a, c.k_e_v_s, c.resistance_ohm, c.wheel_inertia_kg_m2)
+    c = frictionless()
+    est = WheelSpeedEstimator(c)
     est.reset(wheel_speed_rad_s=10.0)
     for _ in range(6000):
         est.update(0.0, 0.0, 0.01)

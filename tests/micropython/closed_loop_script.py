@@ -82,7 +82,7 @@ def run(name):
     if name == "pid":
         controller, estimator = ThesisPID(), ComplementaryFilter()
     else:
-        wheel = WheelSpeedEstimator(c.k_t_n_m_a, c.k_e_v_s, c.resistance_ohm, c.wheel_inertia_kg_m2)
+        wheel = WheelSpeedEstimator(c)
         controller, estimator = StateFeedback(GAINS, 6.0, wheel), Kalman2()
     # This IMU has no noise: held still it repeats its samples, which a stuck check would take for a fault.
     sup = Supervisor(loop_period_s=0.01, imu_stuck_samples=0)

@@ -1,5 +1,6 @@
-"""The riding controllers' runtime (sbmb.control.riding, steer_servo, whipple) under MicroPython: the same
-commands as under CPython for the same measurements, with the gains designed here offline."""
+"""The riding controllers' runtime (sbmb.control.riding, steer_servo, whipple; the wheel-speed estimate
+through the believed L293D, sbmb.control.driver_model) under MicroPython: the same commands as under
+CPython for the same measurements, with the gains designed here offline."""
 
 import json
 import os
@@ -14,6 +15,8 @@ SCRIPT = """
 import math
 from sbmb.control.riding import GainSchedule, RidingLQR, RidingWheel, TurnLean
 from sbmb.control.steer_servo import SteerServo
+from sbmb.control.driver_model import driver_model
+from sbmb.control.plant_constants import PlantConstants
 from sbmb.control.wheel_speed import WheelSpeedEstimator
 from sbmb.core.messages import Measured, Setpoint
 
@@ -26,8 +29,9 @@ class Bag:
 
 P = %(params)s
 params = Bag(dict((k, Bag(v)) for k, v in P.items()))
+params.source = "bike.toml"
 RIDING = %(riding)s
-est = lambda: WheelSpeedEstimator(0.0383, 0.0383, 6.667, 46.263e-4)
+est = lambda: WheelSpeedEstimator(PlantConstants(params), driver_model(params))
 controllers = (
     ("riding-wheel", RidingWheel(RIDING["wheel_lqr_discrete"], TurnLean(params), 6.0, est())),
     ("riding-lqr", RidingLQR(GainSchedule(RIDING["speeds_m_s"], RIDING["lqr_discrete"]), TurnLean(params),
@@ -46,7 +50,7 @@ for name, c in controllers:
 
 def test_riding_controllers_run_under_micropython_as_under_cpython():
     p = load_params()
-    sections = ("bike", "geometry", "controller", "steer_servo")
+    sections = ("bike", "geometry", "controller", "steer_servo", "motor", "actuator", "battery")
     source = SCRIPT % {"params": repr({s: getattr(p, s).as_dict() for s in sections}),
                        "riding": json.dumps(design_riding(p))}
     mpy = run_micropython(source).split()

@@ -7,15 +7,14 @@ import pytest
 
 from sbmb.errors import ConfigError
 from sbmb.params import load_params
-from sbmb.sim.actuators import (
+from sbmb.control.actuator_model import (
     DATASHEET_CURRENT_A,
-    IdealDriver,
     PwmGenerator,
     chopper_mean_current,
-    motor_drivers,
     nano_frequencies_hz,
     pwm_generator,
 )
+from sbmb.sim.actuators import IdealDriver, motor_drivers
 from sbmb.sim.pwm_edges import edge_mean_current
 
 R_OHM, L_H = 6.0 / 0.9, 2.0e-3  # the thesis motor: 6 V / 0.9 A stall, inductance from bike.toml

@@ -4,7 +4,8 @@ import pytest
 
 from sbmb.params import load_params
 from sbmb.sim.actuators import IdealSupply
-from sbmb.sim.battery import Battery, cell_open_circuit_v, make_supply
+from sbmb.control.actuator_model import cell_open_circuit_v
+from sbmb.sim.battery import Battery, make_supply
 
 
 def test_cell_voltage_runs_from_empty_to_full():

@@ -4,7 +4,7 @@ import pytest
 
 from sbmb.control.plant_constants import PlantConstants
 from sbmb.params import load_params
-from sbmb.sim.battery import cell_open_circuit_v
+from sbmb.control.actuator_model import cell_open_circuit_v
 from sbmb.sim.envelope import envelope, max_recoverable_lean_deg
 from sbmb.sim.hardware import ideal_hardware, thesis_model
 from sbmb.sim.limits import dynamic_limit_deg, full_command_recovers, stall_current_a, static_limit_deg

@@ -10,9 +10,10 @@
 
 import time
 
+from sbmb.control.actuator_model import DATASHEET_CURRENT_A, nano_frequencies_hz
 from sbmb.control.plant_constants import PlantConstants
 from sbmb.params import load_params
-from sbmb.sim.actuators import DATASHEET_CURRENT_A, motor_drivers, nano_frequencies_hz
+from sbmb.sim.actuators import motor_drivers
 from sbmb.sim.battery import make_supply
 from sbmb.sim.hardware import ideal_actuator
 from sbmb.sim.pwm_edges import edge_mean_current

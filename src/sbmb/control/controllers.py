@@ -3,7 +3,8 @@
 - pid: the thesis PID (Kp 40, Ki 0.001, Kd 0.1 on degrees, PWM out). No wheel-speed feedback: the
   wheel spins up and the bike falls after some tens of seconds.
 - lqr: the discrete LQR (thesis Q, R) on (lean, lean rate, wheel speed) with the model-based
-  wheel-speed estimate: IMU only, the thesis hardware.
+  wheel-speed estimate: IMU only, the thesis hardware. Every state feedback asks the believed driver
+  (sbmb.control.driver_model) for the command that gives the voltage it wants.
 - lqr-fast: the same estimate with the LQR designed for a heavy lean weight (fast_lqr_q): recovers
   from within 0.01 deg of the physical limit and settles in about a third of a second. The best IMU-only
   controller.
@@ -14,6 +15,7 @@
   steer is a turn command.
 """
 
+from sbmb.control.driver_model import driver_model
 from sbmb.control.pid import ThesisPID
 from sbmb.control.plant_constants import PlantConstants
 from sbmb.control.riding import GainSchedule, RidingLQR, RidingWheel, TurnLean
@@ -30,7 +32,8 @@ def make_controller(name, params, gains):
     c = PlantConstants(params)
     if name == "pid":
         return ThesisPID(pwm_max=c.pwm_max, supply_voltage_v=c.voltage_max_v)
-    estimator = WheelSpeedEstimator(c.k_t_n_m_a, c.k_e_v_s, c.resistance_ohm, c.wheel_inertia_kg_m2)
+    driver = driver_model(params)
+    estimator = WheelSpeedEstimator(c, driver)
     if name in ("riding-wheel", "riding-lqr"):
         riding = gains.get("riding")
         if riding is None:
@@ -42,7 +45,7 @@ def make_controller(name, params, gains):
         return RidingLQR(schedule, TurnLean(params), SteerServo(params), c.voltage_max_v, estimator)
     if name in ("lqr", "lqr-fast"):
         key = "lqr_discrete" if name == "lqr" else "lqr_fast_discrete"
-        return StateFeedback(gains[key], c.voltage_max_v, estimator)
+        return StateFeedback(gains[key], c.voltage_max_v, estimator, driver)
     if name == "lqr-encoder":
-        return StateFeedback(gains["lqr_fast_discrete"], c.voltage_max_v)
+        return StateFeedback(gains["lqr_fast_discrete"], c.voltage_max_v, driver=driver)
     raise ConfigError("unknown controller %r (known: %s)" % (name, ", ".join(CONTROLLERS)))

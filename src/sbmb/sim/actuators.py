@@ -16,7 +16,8 @@ output change, or None), at which the board splits its physics steps.
 - IdealDriver: the average output is pwm / pwm_max of the supply, whatever the current.
 - L293DChannel: one H-bridge channel of an L293D (two half-H drivers), driven as sbmb's boards drive
   it: PWM on the enable pin, direction on the inputs (sbmb.hal.l293d, the bridge firmware). The model is
-  the average over one PWM period of the motor current in periodic steady state (`chopper_mean_current`):
+  the average over one PWM period of the motor current in periodic steady state (the formulas the
+  controller's belief shares, sbmb.control.actuator_model: `L293DBridge.period_mean`):
   while the pulse is on, the supply minus the source (high-side) and sink (low-side) saturation drops;
   between pulses the outputs are off and the winding's current returns to the supply through the clamp
   diodes ("fast decay", -(supply + 2 diode drops) across the motor) until it reaches zero. With the motor's
@@ -24,21 +25,13 @@ output change, or None), at which the board splits its physics steps.
   (discontinuous conduction): then the average current is far from duty x (supply - back-EMF) / R.
   Dead time on a reversal, the PWM register's update at the next period start, and the chip's junction
   temperature with thermal shutdown and recovery are modelled in time.
+
+The PWM generators (`pwm_generator(params)`) are sbmb.control.actuator_model's.
 """
 
 import math
 
-# The L293D datasheet gives its output saturation and clamp-diode voltages at this current (TI SLRS008,
-# ST L293D: VCE(sat)H 1.4 V typ / 1.8 V max, VCE(sat)L 1.2 V typ / 1.8 V max, VOKH/VOKL 1.3 V, at 0.6 A).
-DATASHEET_CURRENT_A = 0.6
-
-# PWM generators: how the board turns the integer command into a switching waveform.
-PI_PWM_CLOCK_HZ = 10e6  # the Pi's PWM block as the kernel's device tree clocks it (100 ns steps)
-NANO_CLOCK_HZ = 16e6
-NANO_PRESCALERS = (1, 8, 32, 64, 128, 256, 1024)  # Timer2 has them all; Timer0/1 lack 32 and 128
-PWM_GENERATORS = ("pi-hardware", "gpiozero", "nano-fast", "nano-phase-correct")
-DECAY_MODES = ("fast", "slow")
-
+from sbmb.control.actuator_model import DECAY_MODES, L293DBridge, l293d_drops, pwm_generator
 
 class ScheduledOutput:
     """Time and scheduled changes of a driver's outputs: `t_s` follows `advance(dt_s)` (the board's
@@ -124,115 +117,16 @@ class IdealSupply:
         return {"supply": "ideal", "voltage_v": self.nominal_voltage_v}
 
 
-def chopper_mean_current(duty, period_s, back_emf_v, on_v, on_ohm, off_v, off_ohm, inductance_h):
-    """Average motor current over one PWM period in periodic steady state, split by phase.
-
-    The circuit (motor winding resistance included in on_ohm and off_ohm, inductance inductance_h [H],
-    back-EMF back_emf_v [V], constant over the period): during the pulse (duty x period_s) the source
-    on_v [V] through on_ohm; between pulses the source -off_v through off_ohm while the current flows.
-    The current never reverses (each phase conducts one way only: the bridge's transistors source or
-    sink, the clamp diodes return). Returns (on_a, off_a, peak_a): the contributions of each phase to
-    the period's mean current [A] (their sum is the mean) and the current at the end of the pulse.
-    """
-    if duty <= 0.0:
-        return 0.0, 0.0, 0.0
-    i_on = (on_v - back_emf_v) / on_ohm  # where the current heads during the pulse
-    if duty >= 1.0:
-        i = max(0.0, i_on)
-        return i, 0.0, i
-    if i_on <= 0.0:
-        return 0.0, 0.0, 0.0  # the back-EMF exceeds the pulse's voltage: no current starts
-    t_on, t_off = duty * period_s, (1.0 - duty) * period_s
-    i_off = (-off_v - back_emf_v) / off_ohm  # where it heads between pulses (< 0: it decays to zero)
-    if inductance_h <= 0.0:
-        return duty * i_on, 0.0, i_on
-    tau_on, tau_off = inductance_h / on_ohm, inductance_h / off_ohm
-    a, b = math.exp(-t_on / tau_on), math.exp(-t_off / tau_off)
-    # Discontinuous: from zero, up during the pulse, down to zero before the next one.
-    peak = i_on * (1.0 - a)
-    if i_off < 0.0:
-        t_zero = tau_off * math.log((peak - i_off) / -i_off)
-        if t_zero <= t_off:
-            on_q = i_on * t_on - tau_on * peak  # integral of I_inf + (i0 - I_inf) e^(-t/tau): I_inf t + tau (i0 - i1)
-            off_q = i_off * t_zero + tau_off * peak
-            return on_q / period_s, off_q / period_s, peak
-    # Continuous: the current at the pulse's start is the fixed point of the period's map.
-    i0 = (i_off * (1.0 - b) + b * i_on * (1.0 - a)) / (1.0 - a * b)
-    i1 = i_on + (i0 - i_on) * a
-    on_q = i_on * t_on + tau_on * (i0 - i1)
-    off_q = i_off * t_off + tau_off * (i1 - i0)
-    return on_q / period_s, off_q / period_s, i1
-
-
-class PwmGenerator:
-    """The PWM a board makes: `period_s`, `duty(pwm)` for a command 0..pwm_max (the resolution of its
-    counter), and `next_update_s(t)`: a new duty takes effect at the next period start (the compare
-    registers of the Pi's PWM block and of the AVR timers are double-buffered; lgpio starts its next
-    period with the new pulse).
-
-    pi-hardware: sysfs PWM, duty rounded to ns by sbmb.hal.sysfs_pwm, then to the block's 100 ns clock.
-    gpiozero:    lgpio's software PWM (0.1 Hz-10 kHz), pulse in whole microseconds.
-    nano-fast:   AVR 8-bit fast PWM (the bridge firmware's Timer2, analogWrite's Timer0): (OCR + 1) / 256,
-                 0 with the output disconnected; 16 MHz / (prescaler x 256).
-    nano-phase-correct: AVR 8-bit phase-correct PWM (analogWrite on Timer1/Timer2): OCR / 255;
-                 16 MHz / (prescaler x 510).
-    """
-
-    def __init__(self, kind, frequency_hz, pwm_max):
-        self.kind = kind
-        self.pwm_max = pwm_max
-        self.frequency_hz = frequency_hz
-        self.period_s = 1.0 / frequency_hz
-        if kind == "pi-hardware":
-            self._period_ns = int(round(1e9 / frequency_hz))
-            self._counts = int(round(self._period_ns * PI_PWM_CLOCK_HZ / 1e9))
-        elif kind == "gpiozero":
-            self._counts = int(round(1e6 / frequency_hz))  # period in whole microseconds
-        elif kind not in ("nano-fast", "nano-phase-correct"):
-            raise ValueError("unknown PWM generator %r (known: %s)" % (kind, ", ".join(PWM_GENERATORS)))
-
-    def duty(self, pwm):
-        """Fraction of the period the pulse is on for a command 0..pwm_max."""
-        fraction = min(1.0, max(0.0, pwm / self.pwm_max))
-        if self.kind == "pi-hardware":
-            duty_ns = int(round(fraction * self._period_ns))
-            return min(self._counts, int(round(duty_ns * PI_PWM_CLOCK_HZ / 1e9))) / self._counts
-        if self.kind == "gpiozero":
-            return int(round(fraction * self._counts)) / self._counts
-        ocr = int(round(fraction * 255))
-        if ocr == 0:
-            return 0.0
-        return (ocr + 1) / 256.0 if self.kind == "nano-fast" else ocr / 255.0
-
-    def next_update_s(self, t_s):
-        """The first period start at or after t_s [s]. The generator's clock is its own: its periods
-        start half a period off the loop's ticks (the mean wait of a random phase)."""
-        n = math.ceil(t_s / self.period_s - 0.5 - 1e-9)
-        return (n + 0.5) * self.period_s
-
-
-def nano_frequencies_hz(kind):
-    """The PWM frequencies an AVR timer at 16 MHz makes in this mode (one per prescaler)."""
-    steps = 256 if kind == "nano-fast" else 510
-    return tuple(NANO_CLOCK_HZ / (p * steps) for p in NANO_PRESCALERS)
-
-
-class L293DChip:
-    """One L293D: two channels sharing a die. Junction temperature from the dissipation of both channels
-    and the quiescent power through the package's thermal resistance (first order); above
-    shutdown_temp_c every output turns off until the die has cooled to recovery_temp_c.
-
-    drops: dict with high_side_v, low_side_v, clamp_diode_v (each at DATASHEET_CURRENT_A) and slope_ohm
-    (how much each grows per ampere); limits: continuous_a, peak_a (the ratings, for the report).
+class L293DChip(L293DBridge):
+    """One L293D: two channels sharing a die, with the drops of L293DBridge. Junction temperature from
+    the dissipation of both channels and the quiescent power through the package's thermal resistance
+    (first order); above shutdown_temp_c every output turns off until the die has cooled to
+    recovery_temp_c. limits: continuous_a, peak_a (the ratings, for the report).
     """
 
     def __init__(self, drops, thermal_resistance_c_per_w, thermal_time_constant_s, shutdown_temp_c,
                  recovery_temp_c, ambient_temp_c, quiescent_w, continuous_a, peak_a):
-        slope = drops["slope_ohm"]
-        self.slope_ohm = slope
-        self.high_side_v0 = drops["high_side_v"] - slope * DATASHEET_CURRENT_A  # drop at zero current
-        self.low_side_v0 = drops["low_side_v"] - slope * DATASHEET_CURRENT_A
-        self.diode_v0 = drops["clamp_diode_v"] - slope * DATASHEET_CURRENT_A
+        L293DBridge.__init__(self, drops)
         self.thermal_resistance_c_per_w = thermal_resistance_c_per_w
         self.thermal_time_constant_s = thermal_time_constant_s
         self.shutdown_temp_c = shutdown_temp_c
@@ -246,16 +140,6 @@ class L293DChip:
         self.shut_down = False
         self.shutdowns = 0
         self.channels = []
-
-    def high_side_drop_v(self, current_a):
-        """Source (high-side) saturation voltage [V] at current_a [A] (>= 0)."""
-        return self.high_side_v0 + self.slope_ohm * current_a
-
-    def low_side_drop_v(self, current_a):
-        return self.low_side_v0 + self.slope_ohm * current_a
-
-    def clamp_diode_v(self, current_a):
-        return self.diode_v0 + self.slope_ohm * current_a
 
     def channel(self, motor_resistance_ohm, motor_inductance_h, generator, dead_time_s=0.0, decay="fast"):
         ch = L293DChannel(self, motor_resistance_ohm, motor_inductance_h, generator, dead_time_s, decay)
@@ -342,16 +226,9 @@ class L293DChannel(ScheduledOutput):
         back_emf = self._source_v - (r_m + self._series_ohm) * current_a if back_emf_v is None else back_emf_v
         d = self.direction if not chip.shut_down else 0
         duty = self.duty if d else 0.0
-        s = chip.slope_ohm
-        if self.decay == "fast":  # outputs off between pulses: clamp diodes to the supply and ground
-            off_v, off_extra_ohm = supply_v + 2.0 * chip.diode_v0, 2.0 * s
-        else:  # both low sides on between pulses: one sink transistor and one clamp diode to ground
-            off_v, off_extra_ohm = chip.low_side_v0 + chip.diode_v0, 2.0 * s
-        on_v = supply_v - chip.high_side_v0 - chip.low_side_v0
-        on_q, off_q, peak = chopper_mean_current(duty, self.generator.period_s, d * back_emf, on_v, r_m + 2.0 * s,
-                                                 off_v, r_m + off_extra_ohm, self.motor_inductance_h)
+        on_q, off_q, peak, series, off_v = chip.period_mean(duty, self.generator.period_s, d * back_emf, supply_v, r_m,
+                                                            self.motor_inductance_h, self.decay)
         mean = on_q + off_q
-        series = 2.0 * s if duty >= 1.0 else duty * 2.0 * s + (1.0 - duty) * off_extra_ohm
         source = back_emf + (r_m + series) * d * mean
         self._source_v, self._series_ohm = source, series
         self.current_a = d * mean
@@ -397,9 +274,7 @@ def motor_drivers(params):
 
     c = PlantConstants(params)
     chip = L293DChip(
-        {"high_side_v": a.high_side_drop_v, "low_side_v": a.low_side_drop_v, "clamp_diode_v": a.clamp_diode_v,
-         "slope_ohm": a.drop_slope_ohm},
-        a.thermal_resistance_c_per_w, a.thermal_time_constant_s, a.shutdown_temp_c, a.recovery_temp_c,
+        l293d_drops(params), a.thermal_resistance_c_per_w, a.thermal_time_constant_s, a.shutdown_temp_c, a.recovery_temp_c,
         a.ambient_temp_c, a.quiescent_w, a.continuous_current_a, a.peak_current_a)
     dead_s = a.dead_time_us * 1e-6
     wheel = chip.channel(c.resistance_ohm, c.inductance_h, pwm_generator(params), dead_s, a.decay)
@@ -411,22 +286,3 @@ def _drive_resistance_ohm(params):
     """The drive motor's winding (the riding model's, sbmb.control.drive; without inductance)."""
     d = params.drive
     return d.nominal_voltage_v / d.stall_current_a
-
-
-def pwm_generator(params):
-    """The PwmGenerator of [actuator] pwm_generator / pwm_frequency_hz, checked against what it can make."""
-    from sbmb.errors import ConfigError
-
-    a = params.actuator
-    kind, f = a.pwm_generator, a.pwm_frequency_hz
-    where = "%s: actuator.pwm_frequency_hz = %r" % (params.source, f)
-    if kind in ("nano-fast", "nano-phase-correct"):
-        made = nano_frequencies_hz(kind)
-        if not any(abs(f - m) <= 1e-3 * m for m in made):
-            raise ConfigError("%s: a %s timer at 16 MHz makes %s Hz" % (where, kind, ", ".join("%.6g" % m for m in made)))
-    elif kind == "gpiozero" and not 0.1 <= f <= 10000.0:
-        raise ConfigError("%s: lgpio's software PWM runs at 0.1 ... 10000 Hz" % where)
-    elif kind == "pi-hardware" and f > PI_PWM_CLOCK_HZ / a.pwm_max:
-        raise ConfigError("%s: above %.0f Hz the Pi's 10 MHz PWM clock has fewer steps than pwm_max"
-                          % (where, PI_PWM_CLOCK_HZ / a.pwm_max))
-    return PwmGenerator(kind, f, a.pwm_max)

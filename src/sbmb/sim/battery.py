@@ -1,7 +1,8 @@
 """The simulated bike's battery: Li-ion cells in series and parallel (pure Python).
 
 Each cell is an open-circuit voltage that follows its state of charge (a typical Li-ion curve: 3.0 V
-empty, about 3.7 V at half charge, 4.2 V full) behind its internal resistance; the pack adds the wiring,
+empty, about 3.7 V at half charge, 4.2 V full: sbmb.control.actuator_model.cell_open_circuit_v, which the
+controller's belief shares) behind its internal resistance; the pack adds the wiring,
 switch and connector resistance. Under a load of I amperes the pack's terminals sag to
 
     V = n_series * OCV(SOC) - I * (n_series * R_cell / n_parallel + R_wiring)
@@ -14,21 +15,7 @@ The supply protocol (docs/architecture.md): `voltage_v(current_a)` at the curren
 drivers, `advance(dt_s, current_a)`, `current_dependent`.
 """
 
-# Open-circuit voltage of one Li-ion (NMC/LCO 18650-type) cell [V] against its state of charge [0..1]:
-# the shape of the usual discharge curves at a low rate (a steep knee below 10 %, a plateau 3.6-3.9 V).
-OCV_CURVE = (
-    (0.00, 3.00), (0.05, 3.30), (0.10, 3.45), (0.20, 3.56), (0.30, 3.63), (0.40, 3.68),
-    (0.50, 3.73), (0.60, 3.79), (0.70, 3.87), (0.80, 3.96), (0.90, 4.07), (1.00, 4.20),
-)
-
-
-def cell_open_circuit_v(soc):
-    """Open-circuit voltage [V] of one cell at state of charge soc (clamped to 0..1), interpolated."""
-    soc = min(1.0, max(0.0, soc))
-    for (s0, v0), (s1, v1) in zip(OCV_CURVE, OCV_CURVE[1:]):
-        if soc <= s1:
-            return v0 + (v1 - v0) * (soc - s0) / (s1 - s0)
-    return OCV_CURVE[-1][1]
+from sbmb.control.actuator_model import cell_open_circuit_v
 
 
 class Battery:

@@ -1,0 +1,112 @@
+"""The reaction wheel's driver as the bike believes it (MicroPython-safe): what a command gives the motor,
+and which command gives the voltage the controller wants.
+
+A command is what the loop speaks (sbmb.core.balance): a voltage of the ideal driver, PWM x
+supply_voltage_v / pwm_max. Both directions take the wheel's speed relative to the frame, for the
+back-EMF k_e w the motor turns against:
+
+- `source(command_v, wheel_speed_rad_s)` -> (source_v, series_ohm): the Thevenin pair the motor sees,
+  its mean current over a PWM period (source_v - k_e w) / (R + series_ohm) (the wheel-speed estimate
+  integrates it);
+- `command_v(terminal_v, wheel_speed_rad_s)`: the command whose mean current is the one a motor at
+  terminal_v would draw, (terminal_v - k_e w) / R (the design model's input; the state feedback asks
+  for it, so small commands are not lost in the driver's dead zone).
+
+IdealDriverModel: the command is the terminal voltage (what every controller assumed before the driver
+was modelled). L293DDriverModel: the configured PWM generator and L293D (sbmb.control.actuator_model,
+the formulas the simulated board uses), fed by the believed supply: [battery]'s open-circuit voltage at
+its configured state of charge (or [actuator] supply_voltage_v with [battery] model = "ideal"), without
+its sag under load (at most 0.15 V on the shipped pack), the dead time and the PWM's update wait.
+"""
+
+from sbmb.control.actuator_model import cell_open_circuit_v, l293d_drops, L293DBridge, pwm_generator
+from sbmb.core.failsafe import clamp, is_finite
+
+
+class IdealDriverModel:
+    """A lossless driver: the command is the motor's terminal voltage, within +-voltage_max_v."""
+
+    def __init__(self, voltage_max_v):
+        self.voltage_max_v = voltage_max_v
+
+    def source(self, command_v, wheel_speed_rad_s):
+        return command_v, 0.0
+
+    def command_v(self, terminal_v, wheel_speed_rad_s):
+        return clamp(terminal_v, self.voltage_max_v)  # NaN stays NaN: the supervisor stops the motor
+
+
+class L293DDriverModel:
+    """The wheel motor (resistance_ohm, inductance_h, k_e_v_s) on one L293D channel (bridge: an
+    L293DBridge; generator: a PwmGenerator; decay "fast" | "slow") fed by supply_v [V]; commands are
+    PWM x voltage_max_v / pwm_max."""
+
+    def __init__(self, bridge, generator, decay, supply_v, voltage_max_v, pwm_max, resistance_ohm, inductance_h,
+                 k_e_v_s):
+        self.bridge = bridge
+        self.generator = generator
+        self.decay = decay
+        self.supply_v = supply_v
+        self.voltage_max_v = voltage_max_v
+        self.pwm_max = pwm_max
+        self.resistance_ohm = resistance_ohm
+        self.inductance_h = inductance_h
+        self.k_e_v_s = k_e_v_s
+
+    def _current(self, pwm, back_emf_v):
+        """(mean current [A], series resistance [ohm]) of a signed PWM at the back-EMF back_emf_v [V]."""
+        d = 1 if pwm > 0 else -1 if pwm < 0 else 0
+        if not d:
+            return 0.0, 0.0  # outputs off: no current flows (fast decay) or the wheel coasts (slow)
+        duty = self.generator.duty(d * pwm)
+        on_q, off_q, _, series, _ = self.bridge.period_mean(duty, self.generator.period_s, d * back_emf_v, self.supply_v,
+                                                            self.resistance_ohm, self.inductance_h, self.decay)
+        return d * (on_q + off_q), series
+
+    def source(self, command_v, wheel_speed_rad_s):
+        back_emf = self.k_e_v_s * wheel_speed_rad_s
+        current, series = self._current(command_v * self.pwm_max / self.voltage_max_v, back_emf)
+        return back_emf + (self.resistance_ohm + series) * current, series
+
+    def command_v(self, terminal_v, wheel_speed_rad_s):
+        """The command of the whole PWM step whose mean current is closest to what terminal_v would draw
+        (the full command when even that gives less)."""
+        if not is_finite(terminal_v):
+            return terminal_v  # the supervisor stops the motor
+        back_emf = self.k_e_v_s * wheel_speed_rad_s
+        wanted = (terminal_v - back_emf) / self.resistance_ohm
+        if wanted == 0.0:
+            return 0.0
+        d = 1 if wanted > 0.0 else -1
+        wanted *= d
+
+        def current(step):  # the mean current of PWM d x step in the direction d: >= 0, growing with step
+            return d * self._current(d * step, back_emf)[0]
+
+        lo, hi = 0, self.pwm_max
+        i_lo, i_hi = 0.0, current(hi)
+        if i_hi <= wanted:
+            return d * self.voltage_max_v
+        while hi - lo > 1:  # current(lo) <= wanted < current(hi)
+            mid = (lo + hi) // 2
+            i_mid = current(mid)
+            if i_mid <= wanted:
+                lo, i_lo = mid, i_mid
+            else:
+                hi, i_hi = mid, i_mid
+        step = lo if wanted - i_lo <= i_hi - wanted else hi
+        return d * step * self.voltage_max_v / self.pwm_max
+
+
+def driver_model(params):
+    """The wheel's driver model of a configuration's [actuator] (and [battery]) section."""
+    from sbmb.control.plant_constants import PlantConstants
+
+    a = params.actuator
+    if a.driver == "ideal":
+        return IdealDriverModel(a.supply_voltage_v)
+    b = params.battery
+    supply_v = a.supply_voltage_v if b.model == "ideal" else b.cells_series * cell_open_circuit_v(b.state_of_charge)
+    c = PlantConstants(params)
+    return L293DDriverModel(L293DBridge(l293d_drops(params)), pwm_generator(params), a.decay, supply_v,
+                            a.supply_voltage_v, a.pwm_max, c.resistance_ohm, c.inductance_h, c.k_e_v_s)

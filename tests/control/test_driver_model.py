@@ -1,0 +1,134 @@
+"""The driver as the controller believes it: the wheel-speed estimate through the L293D and friction, the
+state feedback's dead-zone compensation, and the ideal driver's behaviour unchanged."""
+
+import math
+import random
+
+import pytest
+
+from sbmb.control.driver_model import IdealDriverModel, L293DDriverModel, driver_model
+from sbmb.control.plant_constants import PlantConstants
+from sbmb.control.state_feedback import StateFeedback
+from sbmb.control.wheel_speed import WheelSpeedEstimator
+from sbmb.core.failsafe import clamp
+from sbmb.core.messages import Measured, Setpoint
+from sbmb.params import load_params
+from sbmb.sim.actuators import motor_drivers
+from sbmb.sim.board import SimBoard
+from sbmb.sim.hardware import ideal_actuator
+
+NO_FRICTION = {"motor__viscous_friction_n_m_s": 0.0, "motor__static_friction_n_m": 0.0}
+
+
+@pytest.fixture(scope="module")
+def shipped():
+    return load_params()
+
+
+def test_the_shipped_bike_believes_its_l293d_and_battery(shipped):
+    model = driver_model(shipped)
+    assert isinstance(model, L293DDriverModel)
+    assert model.supply_v == pytest.approx(2 * 3.73)  # 2S at half charge, open circuit
+    assert isinstance(driver_model(ideal_actuator(shipped)), IdealDriverModel)
+
+
+def old_update(c, w_abs, voltage_v, lean_rate, dt):
+    """The estimate before the driver and friction were modelled: I2 W' = k_t (U - k_e w) / R."""
+    gain = c.k_t_n_m_a / (c.resistance_ohm * c.wheel_inertia_kg_m2)
+    target = voltage_v / c.k_e_v_s + lean_rate
+    return target + (w_abs - target) * math.exp(-gain * c.k_e_v_s * dt)
+
+
+def test_ideal_driver_without_friction_is_the_old_controller_bit_for_bit(shipped):
+    p = ideal_actuator(shipped).replace(**NO_FRICTION)
+    c = PlantConstants(p)
+    driver = driver_model(p)
+    gains = (-107.5, -16.2, -0.964)
+    controller = StateFeedback(gains, c.voltage_max_v, WheelSpeedEstimator(c, driver), driver)
+    rng = random.Random(3)
+    w_abs = 0.0
+    for _ in range(500):
+        lean, rate, target = rng.uniform(-0.1, 0.1), rng.uniform(-1.0, 1.0), rng.uniform(-0.02, 0.02)
+        u, steer = controller.step(Measured(lean, rate), Setpoint(lean_rad=target), 0.01)
+        w = w_abs - rate
+        expected = clamp(-gains[0] * (lean - target) + -gains[1] * rate + -gains[2] * w, c.voltage_max_v)
+        assert u == expected and steer is None  # exactly, not approximately
+        applied = round(u / 6.0 * 255) * 6.0 / 255
+        controller.observe_applied(applied, rate, 0.01)
+        w_abs = old_update(c, w_abs, applied, rate, 0.01)
+        assert controller.estimator.absolute_speed_rad_s == w_abs
+
+
+@pytest.mark.parametrize("truth", ["friction", "l293d", "both"])
+def test_old_estimate_drifts_where_the_new_one_does_not(shipped, truth):
+    """The frame held, the wheel driven by small commands (the L293D's low-duty range) for 20 s: the
+    old estimate (ideal driver, no friction) is off by more than a radian per second, the one that
+    believes the configured driver and friction stays within 0.05 rad/s of the truth."""
+    p = {"friction": ideal_actuator(shipped), "l293d": shipped.replace(**NO_FRICTION), "both": shipped}[truth]
+    board = SimBoard(p, ideal_sensors=True, hold_until_s=1e9)
+    old = WheelSpeedEstimator(PlantConstants(shipped.replace(**NO_FRICTION)))
+    new = WheelSpeedEstimator(PlantConstants(p), driver_model(p))
+    rng = random.Random(2)
+    old_error = new_error = moved = 0.0
+    for k in range(2000):
+        if k % 50 == 0:
+            pwm = rng.randint(-80, 80)
+        board.wheel_motor.set_pwm(pwm)
+        for est in (old, new):
+            est.update(pwm * 6.0 / 255, 0.0, 0.01)
+        board.clock.sleep_until_us((k + 1) * 10000)
+        w = board.plant.wheel_speed_rad_s
+        moved = max(moved, abs(w))
+        old_error = max(old_error, abs(old.wheel_speed(0.0) - w))
+        new_error = max(new_error, abs(new.wheel_speed(0.0) - w))
+    assert moved > 0.3
+    assert old_error > 1.0
+    assert new_error < 0.05
+
+
+def test_l293d_command_gives_the_current_the_voltage_asks_for(shipped):
+    """The command for a wanted terminal voltage u, through the simulated L293D (its own channel: PWM
+    generator, scheduling, drops) at the back-EMF of w, makes the motor draw (u - k_e w) / R within the
+    PWM's resolution; u sent as it is gets a fraction of that at low voltages (the dead zone), and no
+    braking at all from a spinning wheel (the outputs are off between pulses)."""
+    c = PlantConstants(shipped)
+    model = driver_model(shipped)
+
+    def current(command_v, w):
+        wheel, _ = motor_drivers(shipped)
+        wheel.command(round(command_v / c.voltage_max_v * shipped.actuator.pwm_max))
+        wheel.advance(wheel.actuation_time_s() - wheel.t_s)
+        e = c.k_e_v_s * w
+        source_v, series_ohm = wheel.output(0.0, model.supply_v, e)
+        return (source_v - e) / (c.resistance_ohm + series_ohm)
+
+    for w in (-40.0, -5.0, 0.0, 5.0, 40.0):
+        for u in (-4.0, -1.0, -0.3, -0.1, 0.1, 0.3, 0.6, 1.0, 2.0, 4.0):
+            wanted = (u - c.k_e_v_s * w) / c.resistance_ohm
+            assert current(model.command_v(u, w), w) == pytest.approx(wanted, abs=0.005), (u, w)
+    assert 0.0 < current(0.6, 0.0) < 0.3 * 0.6 / c.resistance_ohm
+    assert current(0.1, 40.0) >= 0.0 > current(model.command_v(0.1, 40.0), 40.0)
+    assert model.command_v(20.0, 0.0) == c.voltage_max_v and model.command_v(-20.0, 0.0) == -c.voltage_max_v
+    assert model.command_v(0.0, 0.0) == 0.0
+    assert math.isnan(model.command_v(float("nan"), 0.0))
+
+
+def test_thesis_lqr_settles_behind_the_l293d(shipped):
+    """The thesis-weight LQR from 2 deg on the shipped bike (L293D, battery, friction, timing, noisy IMU):
+    upright within 0.3 deg at the end; the same gains believing an ideal, frictionless driver keep
+    circling upright by degrees (what the controller did before the driver was modelled)."""
+    from sbmb.control.gain_design import gains_for
+    from sbmb.sim.envelope import arm_anywhere
+    from sbmb.sim.scenario import Scenario, simulate
+
+    gains = gains_for(shipped)
+
+    def late_max_lean_deg(belief):
+        s = Scenario(controller="lqr", lean_deg=2.0, duration_s=20.0, push_torque_n_m=0.0)
+        r = simulate(arm_anywhere(belief), s, gains=gains, plant_params=shipped)
+        assert not r.metrics["stop_reason"].startswith("fell")
+        t, lean = r.recorder.column("t_s"), r.recorder.column("true_lean_deg")
+        return max(abs(x) for ti, x in zip(t, lean) if ti >= t[-1] - 5.0)
+
+    assert late_max_lean_deg(shipped) < 0.3
+    assert late_max_lean_deg(ideal_actuator(shipped).replace(**NO_FRICTION)) > 1.0
