@@ -10,6 +10,8 @@ cases: the terminal voltage measured with an encoder (held wheel and balancing),
 encoder (balancing alone), and the Pi's input (the PWM through the believed driver model) with an
 encoder. Then the envelope of lqr-fast (IMU only) and lqr-encoder (noisy sensors) on the true plant with
 the identified gains and with the nominal ones, as ratios to `dynamic_limit_deg(truth)` (target >= 0.98).
+`--no-driver-model`: every controller (in the experiments and the envelopes) believes an ideal driver
+and a frictionless motor (sim.hardware.without_driver_model); the fits keep the believed bike file.
 """
 
 import os
@@ -23,6 +25,7 @@ from sbmb.identify.experiments import balance_experiment, wheel_experiment
 from sbmb.identify.model import GROUP_NAMES, groups_from_constants, letters
 from sbmb.identify.session import identify, run_experiments
 from sbmb.params import load_params
+from sbmb.sim.hardware import without_driver_model
 
 # name -> changes of the believed bike that make the truth
 BIKES = {
@@ -45,6 +48,9 @@ def add_arguments(parser):
     parser.add_argument("--tolerance", type=float, default=0.01, metavar="DEG", help="envelope bisection tolerance [deg]")
     parser.add_argument("--no-envelope", action="store_true", help="identification only")
     parser.add_argument("--seed", type=int, default=0, metavar="N", help="sensor-noise seed of the experiments")
+    parser.add_argument("--no-driver-model", action="store_true",
+                        help="the controllers believe an ideal driver and a frictionless motor (as before they "
+                             "modelled them)")
 
 
 def identified_params(believed, ident):
@@ -79,9 +85,12 @@ def _case_line(source, encoder, ident, true):
                                                      v[0], v[1], v[1] / v[0], delays))
 
 
-def _envelope(believed, identified, truth, hold_s, tol):
+def _envelope(believed, identified, truth, hold_s, tol, driver_model=True):
     from sbmb.sim.envelope import max_recoverable_lean_deg
     from sbmb.sim.limits import dynamic_limit_deg
+
+    if not driver_model:
+        believed, identified = without_driver_model(believed), without_driver_model(identified)
 
     limit = dynamic_limit_deg(truth)
     print("  envelope on the true plant (noisy sensors, hold %.0f s, steady within 0.3 deg), physical limit %.3f deg:"
@@ -109,12 +118,15 @@ def run(args):
           "identified gains >= %.2f of the true physical limit"
           % (100 * TARGETS["a"], 100 * TARGETS["e"], 100 * TARGETS["d"], ENVELOPE_TARGET))
     gains = gains_for(believed)
+    controller_belief = believed if not args.no_driver_model else without_driver_model(believed)
+    if args.no_driver_model:
+        print("the controllers believe an ideal driver and a frictionless motor (--no-driver-model)")
     for name in names:
         truth = believed.replace(**BIKES[name])
         true = groups_from_constants(PlantConstants(truth))
         print("\n%s: %s" % (name, ", ".join("%s = %.6g" % (k.replace("__", "."), v) if isinstance(v, float) else
                                             "%s = %s" % (k.replace("__", "."), v) for k, v in BIKES[name].items())))
-        runs = {encoder: run_experiments("sim", [wheel_experiment(), balance_experiment()], believed, gains,
+        runs = {encoder: run_experiments("sim", [wheel_experiment(), balance_experiment()], controller_belief, gains,
                                          plant_params=truth, encoder=encoder, seed=args.seed) for encoder in (True, False)}
         idents = {}
         for source, encoder in CASES:
@@ -127,5 +139,6 @@ def run(args):
         for source, encoder in CASES:
             _case_line(source, encoder, idents[(source, encoder)], true)
         if not args.no_envelope:
-            _envelope(believed, identified_params(believed, idents[("measured", True)]), truth, args.hold, args.tolerance)
+            _envelope(believed, identified_params(believed, idents[("measured", True)]), truth, args.hold, args.tolerance,
+                      not args.no_driver_model)
     return 0

@@ -11,7 +11,9 @@ chosen for; random combinations of the mismatches, which the choice never saw, s
 
 Two weight sets side by side: NOMINAL_FAST_LQR_Q (tuned on the idealized bike, before the hardware was
 modelled) and the configuration's fast_lqr_q (chosen here, `--tune`). The latency table measures the
-envelope on the idealized timing with a pure sample-to-actuation delay of 0, 2, 5 and 10 ms.
+envelope on the idealized timing with a pure sample-to-actuation delay of 0, 2, 5 and 10 ms, the
+controller believing the actuator it drives. `--no-driver-model`: the controllers believe an ideal driver
+and a frictionless motor (sim.hardware.without_driver_model), the simulated bikes stay as they are.
 """
 
 import logging
@@ -20,7 +22,7 @@ import random
 from sbmb.control.gain_design import design_gains
 from sbmb.params import load_params
 from sbmb.sim.envelope import arm_anywhere, max_recoverable_lean_deg
-from sbmb.sim.hardware import ideal_actuator, ideal_timing
+from sbmb.sim.hardware import ideal_actuator, ideal_timing, without_driver_model
 from sbmb.sim.limits import dynamic_limit_deg
 from sbmb.sim.scenario import Scenario, simulate
 
@@ -138,11 +140,13 @@ def worst_case(belief, gains, controller, params, hold_s, tolerance_deg, corner_
     return results, min(results, key=lambda r: r[1])
 
 
-def with_weights(params, q):
-    return params.replace(controller__fast_lqr_q=list(q))
+def with_weights(params, q, driver_model=True):
+    """The belief with these fast_lqr_q weights (driver_model False: sim.hardware.without_driver_model)."""
+    belief = params.replace(controller__fast_lqr_q=list(q))
+    return belief if driver_model else without_driver_model(belief)
 
 
-def tune(params, hold_s, tolerance_deg, rounds=2, log=print):
+def tune(params, hold_s, tolerance_deg, rounds=2, log=print, driver_model=True):
     """Coordinate search over fast_lqr_q (factors of 10 on each weight) maximising lqr-fast's worst
     envelope on the grid and the corner, among weights whose push margin on the nominal bike keeps
     PUSH_KEEP of the start's; ties go to the better nominal envelope. Returns the best weights."""
@@ -152,7 +156,7 @@ def tune(params, hold_s, tolerance_deg, rounds=2, log=print):
 
     def score(q):
         if q not in scores:
-            belief = with_weights(params, q)
+            belief = with_weights(params, q, driver_model)
             gains = design_gains(belief)
             results, worst = worst_case(belief, gains, "lqr-fast", params, hold_s, tolerance_deg, corner_changes)
             scores[q] = (worst[1], dict(results)["nominal"], worst[0], push_margin_n_m(belief, "lqr-fast", gains, params))
@@ -195,22 +199,27 @@ def add_arguments(parser):
     parser.add_argument("--no-latency", action="store_true", help="skip the latency table")
     parser.add_argument("--tune", action="store_true",
                         help="search fast_lqr_q for the best worst case on the grid first, and print it")
+    parser.add_argument("--no-driver-model", action="store_true",
+                        help="the controllers believe an ideal driver and a frictionless motor (as before they "
+                             "modelled them); the simulated bikes stay the same")
 
 
 def run(args):
     if not getattr(args, "verbose", 0):  # hundreds of runs: their arming and falls only with -v
         logging.getLogger("sbmb.supervisor").setLevel(logging.ERROR)
     params = load_params(args.config)
+    modelled = not args.no_driver_model
     if args.tune:
-        q = tune(params, args.hold, args.tolerance)
+        q = tune(params, args.hold, args.tolerance, driver_model=modelled)
         params = with_weights(params, q)
         print("chosen fast_lqr_q = %s (put it in [controller] of the bike file)\n" % _q(q))
     chosen_q = tuple(params.controller.fast_lqr_q)
-    sets = [("nominal", with_weights(params, NOMINAL_FAST_LQR_Q)), ("chosen", params)]
+    sets = [("nominal", with_weights(params, NOMINAL_FAST_LQR_Q, modelled)), ("chosen", with_weights(params, chosen_q, modelled))]
     if chosen_q == NOMINAL_FAST_LQR_Q:
         sets = sets[1:]
     print("sbmb bench robust: recovery envelope [deg] from rest, noisy sensors, hold %.0f s, tolerance %.2f deg; "
-          "the controllers believe %s" % (args.hold, args.tolerance, params.source))
+          "the controllers believe %s%s" % (args.hold, args.tolerance, params.source,
+                                             "" if modelled else " without its driver model (ideal driver, no friction)"))
     print("fast_lqr_q: nominal %s (tuned on the idealized bike), chosen %s (the configuration's)"
           % (_q(NOMINAL_FAST_LQR_Q), _q(chosen_q)))
     test = random_mismatches(params, args.test, args.seed)
@@ -232,7 +241,7 @@ def run(args):
         summary.append((controller, columns))
     _print_summary(summary, len(test))
     if not args.no_latency:
-        _latency_table(params, args.controllers, args.hold, args.tolerance)
+        _latency_table(params, args.controllers, args.hold, args.tolerance, modelled)
     return 0
 
 
@@ -275,16 +284,17 @@ def _fmt(v):
     return "-" if v is None else "%.3f" % v
 
 
-def _latency_table(params, controllers, hold_s, tolerance_deg):
+def _latency_table(params, controllers, hold_s, tolerance_deg, driver_model=True):
     """Envelope against a pure sample-to-actuation delay on the idealized timing, for the shipped actuator
-    and an ideal one."""
+    and an ideal one, each believed by the controller (driver_model False: neither is)."""
     print("\nenvelope [deg] against the sample-to-actuation latency (timing idealized, then a pure delay; "
           "the L293D adds its own PWM period wait, 0.5 ms on average at 1 kHz)")
     print("%-12s %-8s %s" % ("controller", "driver", " ".join("%8.0f ms" % t for t in LATENCIES_MS)))
     for actuator, base in (("l293d", params), ("ideal", ideal_actuator(params))):
         limit = dynamic_limit_deg(base)
+        belief = base if driver_model else without_driver_model(base)
+        gains = design_gains(belief)
         for controller in controllers:
-            gains = design_gains(params)
-            row = [max_recoverable_lean_deg(params, controller, hold_s, False, tolerance_deg, gains=gains,
+            row = [max_recoverable_lean_deg(belief, controller, hold_s, False, tolerance_deg, gains=gains,
                                             plant_params=ideal_timing(base, t / 1e3)) for t in LATENCIES_MS]
             print("%-12s %-8s %s   (limit %.3f)" % (controller, actuator, " ".join("%11.3f" % e for e in row), limit))

@@ -8,7 +8,7 @@ from sbmb.control.controllers import CONTROLLERS
 from sbmb.fusion.registry import ESTIMATORS
 from sbmb.params import load_params
 from sbmb.sim.envelope import STEADY_LIMIT_DEG, envelope
-
+from sbmb.sim.hardware import without_driver_model
 
 
 def add_arguments(parser):
@@ -19,6 +19,9 @@ def add_arguments(parser):
     parser.add_argument("--compare-ideal", action="store_true",
                         help="also the controller's envelope on the idealized twin (ideal driver and supply, no time "
                              "spent: the simulation before the hardware was modelled)")
+    parser.add_argument("--no-driver-model", action="store_true",
+                        help="the controller believes an ideal driver and a frictionless motor (as before it modelled "
+                             "them); the simulated bike stays --plant-config or --config")
     parser.add_argument("--controller", default="lqr-fast", choices=CONTROLLERS, help="controller (default lqr-fast)")
     parser.add_argument("--filter", default="kalman2", choices=sorted(ESTIMATORS), help="estimator (default kalman2)")
     parser.add_argument("--hold", type=positive_seconds, default=60.0, metavar="S",
@@ -33,14 +36,17 @@ def run(args):
         logging.getLogger("sbmb.supervisor").setLevel(logging.ERROR)
     params = load_params(args.config)
     truth = load_params(args.plant_config) if args.plant_config else None
+    if args.no_driver_model:
+        truth, params = truth or params, without_driver_model(params)
     e = envelope(params, args.controller, args.hold, args.tolerance, args.seed, args.filter, plant_params=truth,
                  compare_ideal=args.compare_ideal)
     if args.json:
         print(json.dumps(e, indent=2))
         return 0
     settle = e["settling_time_from_5deg_s"]
-    print("sbmb envelope: %s controller, %s estimator, hold %.0f s, |steady lean| <= %.1f deg (%s)"
-          % (e["controller"], e["estimator"], e["hold_s"], STEADY_LIMIT_DEG,
+    print("sbmb envelope: %s controller%s, %s estimator, hold %.0f s, |steady lean| <= %.1f deg (%s)"
+          % (e["controller"], " without its driver model" if args.no_driver_model else "", e["estimator"], e["hold_s"],
+             STEADY_LIMIT_DEG,
              params.source if truth is None else "%s; simulated bike %s" % (params.source, truth.source)))
     print("  ideal sensors      %.3f deg  (%.2f %% of the physical limit)" % (e["max_lean_deg"], 100 * e["ratio_to_physical_limit"]))
     print("  noisy sensors      %.3f deg  (%.2f %%)" % (e["max_lean_noisy_deg"], 100 * e["ratio_noisy_to_physical_limit"]))

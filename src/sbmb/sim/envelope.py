@@ -77,6 +77,7 @@ def envelope(params, controller, hold_s=60.0, tolerance_deg=0.002, seed=0, estim
         "ratio_to_physical_limit": ideal / limit,
         "ratio_noisy_to_physical_limit": noisy / limit,
         "driver": truth.actuator.driver,
+        "believed_driver": params.actuator.driver,
         "supply": truth.battery.model,
     }
     if noisy > 0.0:

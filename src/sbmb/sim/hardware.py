@@ -5,9 +5,14 @@ sags (what the simulation assumed before the hardware was modelled). `ideal_timi
 the IMU read and the computation take no time, the chip's samples are the truth of the instant they are
 read, and the PWM reaches the pins `latency_s` after it is written (a pure delay, for latency studies).
 `thesis_model(params)`: both, on the thesis's 3-state plant (the figures of DESIGN.md section 5).
+
+`without_driver_model(params)` changes a belief, not a simulated bike: a controller that knows neither
+its driver nor the motor's friction (the command is the terminal voltage, the wheel spins freely), as
+every controller did before sbmb.control.driver_model; the benchmarks' `--no-driver-model` compares it.
 """
 
 IDEAL_ACTUATOR = {"actuator__driver": "ideal", "battery__model": "ideal"}
+NO_DRIVER_MODEL = {"actuator__driver": "ideal", "motor__viscous_friction_n_m_s": 0.0, "motor__static_friction_n_m": 0.0}
 IDEAL_TIMING = {"timing__i2c_clock_hz": 0.0, "timing__imu_dlpf_hz": 0, "timing__imu_sample_rate_hz": 0.0,
                 "timing__compute_us": 0.0, "timing__bridge_baud": 0}
 
@@ -28,3 +33,7 @@ def ideal_hardware(params):
 def thesis_model(params):
     """The thesis's simulation: the 3-state plant (no inductance, no friction) on idealized hardware."""
     return ideal_hardware(params).replace(sim__plant="3state")
+
+
+def without_driver_model(params):
+    return params.replace(**NO_DRIVER_MODEL)
