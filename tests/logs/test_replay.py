@@ -9,6 +9,7 @@ import pytest
 from sbmb import cli
 from sbmb.commands import run as run_command
 from sbmb.commands.replay import split_settings
+from sbmb.control.driver_model import driver_model
 from sbmb.control.gain_design import gains_for
 from sbmb.core.messages import ImuSample
 from sbmb.errors import ConfigError
@@ -71,12 +72,13 @@ def test_another_lean_gain_changes_only_its_own_term(sim_logs, tmp_path, capsys)
     replayed = read_log(str(tmp_path / "replay.csv")).rows
     armed = [(a, b) for a, b in zip(sim_logs.rows, replayed) if a["state"] == "armed"]
     assert len(armed) > 200
+    driver = driver_model(load_params())
     for a, b in armed:
         assert b["u_lean_v"] == pytest.approx(2 * a["u_lean_v"], rel=1e-5, abs=1e-9)
         assert b["u_rate_v"] == pytest.approx(a["u_rate_v"], rel=1e-5, abs=1e-9)
         assert b["u_wheel_v"] == pytest.approx(a["u_wheel_v"], rel=1e-5, abs=1e-9)
         u = b["u_lean_v"] + b["u_rate_v"] + b["u_wheel_v"]
-        assert b["pwm"] == max(-255, min(255, round(u * 255 / 6.0)))
+        assert b["pwm"] == round(driver.command_v(u, b["wheel_speed_est_rad_s"]) * 255 / 6.0)
     # replay.csv records what made it; replaying it applies the same gain again
     assert read_log(str(tmp_path / "replay.csv")).metadata["controller_settings"] == {"k_lean": 2 * k_lean}
     replay_cli(capsys, str(tmp_path / "replay.csv"), "--out", str(tmp_path / "again"))

@@ -7,6 +7,7 @@ import math
 import pytest
 
 from sbmb.commands import run as run_command
+from sbmb.control.driver_model import driver_model
 from sbmb.control.gain_design import gains_for
 from sbmb.control.gains import SHIPPED_GAINS, load_gains
 from sbmb.core.telemetry import EXACT_FIELDS, FIELDS, UNITS, CsvLog, column_order
@@ -44,14 +45,16 @@ def test_every_key_of_every_row_is_documented_and_the_same_in_every_row(controll
 K_LEAN = load_gains(SHIPPED_GAINS)["lqr_fast_discrete"][0]
 
 
-def test_controller_terms_add_up_to_the_command_before_the_limit(sim_logs):
+def test_controller_terms_add_up_to_the_voltage_the_command_asks_the_driver_for(sim_logs):
+    """The terms' sum is the terminal voltage wanted; the PWM is what the believed L293D needs for it at
+    the wheel speed the controller used (sbmb.control.driver_model)."""
     volts_per_pwm = 6.0 / 255
+    driver = driver_model(load_params())
     for row in sim_logs.rows:
         if row["state"] != "armed":
             continue
         u = row["u_lean_v"] + row["u_rate_v"] + row["u_wheel_v"]
-        clamped = max(-6.0, min(6.0, u))
-        assert abs(row["pwm"] - clamped / volts_per_pwm) <= 0.5 + 1e-9
+        assert row["pwm"] == round(driver.command_v(u, row["wheel_speed_est_rad_s"]) / volts_per_pwm)
         assert row["u_lean_v"] == pytest.approx(-K_LEAN * math.radians(row["lean_deg"]), rel=1e-5)
 
 
