@@ -160,6 +160,9 @@ def test_a_saturated_imu_is_reported_as_saturation_not_as_a_fall():
     (lambda t: ImuSample(t, (0.0, 0.0, 0.0), (0.0, float("inf"), -9.8), None), "imu_nonfinite"),
     (lambda t: ImuSample(t - 0.2, (0.001 * t, 0.0, 0.0), (0.0, 0.0, -9.8), None), "imu_delayed"),
     (lambda t: ImuSample(round(t * 20) / 20.0, (0.0, 0.001 * round(t * 20), 0.0), (0.0, 0.0, -9.8), None), "imu_slow"),
+    # fresh time stamps, new values every 0.1 s only: a chip read faster than it samples (the Nano stamps each read)
+    (lambda t: ImuSample(t, (0.0, 0.001 * round(t * 10), 0.0), (0.0, 0.0, -9.8), None), "imu_slow"),
+    (lambda t: ImuSample(t, (0.0, 0.0, 0.0), (0.0, 0.0, -9.8), None), "imu_stuck"),  # one run of repeats: stuck
     (lambda t: ImuSample(t, (0.001 * t, 0.0, 0.0), (0.0, 0.0, -3.0), None), "imu_garbage"),
     (lambda t: ImuSample(t, ((-1) ** int(t * 100) * D(200), 0.0, 0.0), (0.0, 0.0, -9.8), None), "imu_garbage"),
 ])

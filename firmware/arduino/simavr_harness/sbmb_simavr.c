@@ -14,6 +14,8 @@
  *   imu AX AY AZ TEMP GX GY GZ     set accel/temperature/gyro registers (chip counts) -> "ok"
  *   mag MX MY MZ [ST2]             set magnetometer counts and ST2 -> "ok"
  *   chip on|off        MPU-9250 present or silent (NACK) on the bus -> "ok"
+ *   chip flaky P [SEED]  present, but each transfer is NACKed with probability P (an intermittent
+ *                      contact; a fixed pseudo-random sequence from SEED, default 1) -> "ok"
  *   brownout           the MPU-9250 and AK8963 restart at their power-on register values (+-2 g, bypass
  *                      off) and NACK for 10 ms, as after a supply dip -> "ok"
  *   reg R V            set MPU-9250 register R to V behind the firmware's back -> "ok"
@@ -200,6 +202,16 @@ static void pty_sync(uint64_t total)
 static uint8_t mpu_reg[128], ak_reg[32];
 static const uint8_t ak_asa[3] = {176, 177, 165};
 static int chip_present = 1;
+static double chip_flaky_p; /* probability that a transfer (its START) is NACKed */
+static uint32_t chip_flaky_state = 1;
+
+static int chip_flaky_nack(void)
+{
+    if (chip_flaky_p <= 0)
+        return 0;
+    chip_flaky_state = chip_flaky_state * 1664525u + 1013904223u; /* Numerical Recipes' LCG */
+    return (chip_flaky_state >> 8) * (1.0 / 16777216.0) < chip_flaky_p;
+}
 static int i2c_target; /* 0 none, MPU_ADDR, AK_ADDR */
 static int i2c_first_byte;
 static uint8_t i2c_reg;
@@ -279,7 +291,8 @@ static void on_twi(avr_irq_t *irq, uint32_t value, void *param)
         uint8_t addr7 = v.u.twi.addr >> 1;
         int bypass = mpu_reg[0x37] & 0x02;
         i2c_target = 0;
-        if (chip_present && avr->cycle >= mpu_busy_until && (addr7 == MPU_ADDR || (addr7 == AK_ADDR && bypass))) {
+        if (chip_present && avr->cycle >= mpu_busy_until && (addr7 == MPU_ADDR || (addr7 == AK_ADDR && bypass))
+            && !chip_flaky_nack()) {
             i2c_target = addr7;
             i2c_first_byte = !(v.u.twi.addr & 1);
             twi_reply(TWI_COND_ACK, v.u.twi.addr, 1);
@@ -574,7 +587,14 @@ static int handle(char *line, int *running)
         ak_reg[0x09] = (uint8_t)st2;
         fprintf(ctl, "ok\n");
     } else if (!strcmp(word, "chip") && sscanf(line, "%*s %15s", arg) == 1) {
-        chip_present = !strcmp(arg, "on");
+        unsigned int seed = 1;
+        double p = 0;
+        chip_present = strcmp(arg, "off") != 0;
+        chip_flaky_p = 0;
+        if (!strcmp(arg, "flaky") && sscanf(line, "%*s %*s %lf %u", &p, &seed) >= 1) {
+            chip_flaky_p = p;
+            chip_flaky_state = seed;
+        }
         fprintf(ctl, "ok\n");
     } else if (!strcmp(word, "rc") && sscanf(line, "%*s %4095s", arg) == 1) {
         rc_send(arg);

@@ -1,27 +1,46 @@
-"""`sbmb bench faults`: the whole fault-injection campaign on the sim and emulated boards, over several
-seeds: per fault, the worst time to motor off beside its deadline (as a ratio), and how many runs
-passed every check (reaction, deadline, latched, re-arm refused while it lasts, re-armed after)."""
+"""`sbmb bench faults`: the whole fault-injection campaign over several seeds, on the sim and emulated
+boards (default) and, with `--board bridge`, through the real Nano firmware in simavr: per fault, the
+worst time to motor off beside its deadline (as a ratio), and how many runs passed every check
+(reaction, deadline, latched, re-arm refused while it lasts, re-armed after)."""
 
 import time
 
 from sbmb.params import load_params
 from sbmb.sim.fault_campaign import campaign
 
+BOARDS = ("sim", "emulated", "bridge")
+
 
 def add_arguments(parser):
     parser.add_argument("--config", help="bike configuration TOML (default: the thesis prototype)")
     parser.add_argument("--seeds", type=int, default=5, help="seeds per board (default 5)")
+    parser.add_argument("--board", action="append", choices=BOARDS,
+                        help="this board (repeatable; default sim and emulated; bridge: the firmware in simavr, "
+                             "about 4 minutes per seed, needs a source checkout)")
 
 
 def run(args):
     params = load_params(args.config)
+    boards = args.board or ("sim", "emulated")
     start = time.process_time()
     results = {}
-    for board in ("sim", "emulated"):
+    skipped = []
+    for board in boards:
+        if board == "bridge":
+            from sbmb.sim import bridge_campaign
+            from sbmb.sim.simavr_harness import build_firmware, firmware_dir
+            import tempfile
+
+            firmware_dir()
+            firmware = build_firmware(tempfile.mkdtemp(prefix="sbmb-firmware-"))
+            skipped = bridge_campaign.not_run()
         for seed in range(args.seeds):
-            for row in campaign(params, board, seed=seed):
+            rows = (bridge_campaign.campaign(params, seed=seed, firmware=firmware) if board == "bridge"
+                    else campaign(params, board, seed=seed))
+            for row in rows:
                 results.setdefault((row["fault"], board), []).append(row)
-    print("sbmb bench faults: %d seeds per board, simulated time; %.1f s of CPU" % (args.seeds, time.process_time() - start))
+    print("sbmb bench faults: %d seeds per board, simulated time; %.1f s of CPU in this process"
+          % (args.seeds, time.process_time() - start))
     print("%-22s %-9s %-16s %9s %10s %7s %7s" % ("fault", "board", "reaction", "deadline", "worst off", "ratio", "passed"))
     all_passed = True
     for (name, board), rows in results.items():
@@ -36,4 +55,6 @@ def run(args):
             name, board, "/".join(reactions)[:16], "-" if deadline is None else "%.2f s" % deadline,
             "-" if worst is None else "%.3f s" % worst,
             "-" if worst is None or not deadline else "%.2f" % (worst / deadline), passed, len(rows)))
+    for name, reason in skipped:
+        print("%-22s %-9s not run: %s" % (name, "bridge", reason))
     return 0 if all_passed else 1

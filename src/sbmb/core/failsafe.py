@@ -16,7 +16,9 @@ latches what they report; the codes are stable names (telemetry, `sbmb faults`):
   imu_garbage    values no rigid bike on the ground makes: an accelerometer outside 0.75 ... 2 g on
                  average over half the window (a knock lasts far less),
                  or gyro jumps of a quarter of the range between samples, again and again
-  imu_slow       fresh samples at less than half the loop rate
+  imu_slow       fresh samples at less than half the loop rate (fresh: a new time stamp and, when the
+                 stuck check is on, new values: a chip read faster than it samples repeats its registers;
+                 one unbroken run of repeats is left to imu_stuck)
   imu_delayed    samples older than `max_age_s` (against the freshest seen: no common clock needed)
   imu_calibrated_range  a calibrated sample beyond twice the sensor's range (a bad calibration)
   estimate_nonfinite, output_nonfinite   a NaN or inf after the estimator or out of the controller
@@ -109,7 +111,12 @@ class ImuMonitor:
             i = max(range(3), key=lambda k: abs(acc[k]))
             return ("imu_saturated", "accelerometer axis %s at %.1f g: saturated %d samples in a row (range +-%.0f g)"
                     % ("xyz"[i], acc[i] / G_M_S2, self._acc_clipped, self.acc_sat / 0.98 / G_M_S2))
-        return self._stuck(gyr, acc) or self._timing(now_s, sample.t, flags & STALE) or self._garbage(gyr, acc)
+        run_before = self._same
+        stuck = self._stuck(gyr, acc)
+        repeats = self._same if self.stuck_samples else 0
+        if self.stuck_samples and not repeats and run_before >= self.stuck_samples:
+            self._fresh = []  # a stuck run ended: its repeats were imu_stuck's, not a slow chip's
+        return stuck or self._timing(now_s, sample.t, flags & STALE, repeats) or self._garbage(gyr, acc)
 
     def _stuck(self, gyr, acc):
         values = (gyr[0], gyr[1], gyr[2], acc[0], acc[1], acc[2])
@@ -119,13 +126,15 @@ class ImuMonitor:
             return ("imu_stuck", "IMU gives the same sample %d times in a row: stuck" % (self._same + 1))
         return None
 
-    def _timing(self, now_s, t_s, stale):
-        fresh = 0 if stale else 1 if self._last_t is None or t_s != self._last_t else 0
+    def _timing(self, now_s, t_s, stale, repeats=0):
+        """`repeats`: this sample repeats the values of the last `repeats` ones (not fresh either)."""
+        fresh = 0 if stale or repeats else 1 if self._last_t is None or t_s != self._last_t else 0
         self._last_t = t_s
         _push(self._fresh, fresh, self.window)
         if len(self._fresh) == self.window:
             rate = sum(self._fresh) / (self.window * self.period_s)
-            if rate < 0.5 / self.period_s:
+            # one unbroken run of repeats is the stuck check's to name
+            if rate < 0.5 / self.period_s and self.window - sum(self._fresh) > repeats:
                 return ("imu_slow", "IMU gives %.0f fresh samples per second, the loop needs %.0f"
                         % (rate, 1.0 / self.period_s))
         if fresh:

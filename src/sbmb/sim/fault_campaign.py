@@ -174,26 +174,26 @@ def _restore_gains(rig):
 
 
 def _spin_wheel(rig):
-    p = rig.board.plant
+    p = rig.sim.plant
     p.x = (p.x[0], p.x[1], 0.95 * rig.no_load_rad_s) + tuple(p.x[3:])
 
 
 def _stop_wheel(rig):
-    p = rig.board.plant
+    p = rig.sim.plant
     p.x = (p.x[0], p.x[1], 0.0) + tuple(p.x[3:])
 
 
 def _low_battery(rig):
-    rig.healthy_supply, rig.board.supply = rig.board.supply, IdealSupply(4.5)  # the pack collapses to 4.5 V
+    rig.healthy_supply, rig.sim.supply = rig.sim.supply, IdealSupply(4.5)  # the pack collapses to 4.5 V
 
 
 def _battery_back(rig):
-    rig.board.supply = rig.healthy_supply
+    rig.sim.supply = rig.healthy_supply
 
 
 def _push(torque_n_m, duration_s):
     def inject(rig):
-        rig.board.plant.push(torque_n_m, duration_s)
+        rig.sim.plant.push(torque_n_m, duration_s)
     return inject
 
 
@@ -270,14 +270,39 @@ class QuietablePort(ScriptedPort):
         return b"" if self.silent else data
 
 
+def rc_app_keys(params, rides):
+    """The RC app's bytes, resent every 0.1 s: [(t_s, bytes)] riding at 30 % for the RC row, else
+    standing ("S")."""
+    keys = (b"3F", b"3RRRRF") if rides else (b"S", b"S")
+    return [(k * 0.1, keys[0] if k else keys[1]) for k in range(int((params.loop.calibration_s + 10.0) / 0.1))]
+
+
 class Rig:
-    """A balancing simulated bike, ready for one fault."""
+    """A balancing simulated bike, ready for one fault. `sim`: the SimBoard (plant, supply, hold);
+    `board`: what the loop drives (the same SimBoard here; the bridge board in sbmb.sim.bridge_campaign)."""
 
     def __init__(self, params, board_name, seed=0, rides=False, encoder=False):
         self.params = params
         self.board_name = board_name
         self.gains = gains_for(params)
-        self.board = SimBoard(params, seed=seed, hold_until_s=params.loop.calibration_s, encoder=encoder)
+        self._make_board(params, board_name, seed, rides, encoder)
+        self.supervisor = supervisor_from_params(params, self.gains)
+        self.controller = make_controller("lqr-encoder" if encoder else "lqr-fast", params, self.gains)
+        self.k_lean = self.controller.k_lean
+        v_max, pwm_max = params.actuator.supply_voltage_v, params.actuator.pwm_max
+        self.ride = RideControl(self.board, params, v_max, pwm_max)
+        cal_s = params.loop.calibration_s
+        self.balance = BalanceLoop(self.board, make_bike_estimator("kalman2", params), self.controller,
+                                   self.supervisor, v_max, pwm_max, calibration_s=cal_s, ride=self.ride)
+        self.balance.arm_at(0.0)
+        self.no_load_rad_s = self.supervisor.wheel_limit_rad_s / self.supervisor.settings["wheel_max_fraction"]
+        self.period_us = int(round(1e6 / params.loop.rate_hz))
+        self.loop = FixedRateLoop(self.board.clock, self.period_us)
+        stop = getattr(self.board, "emergency_stop", None)  # as `sbmb run`: boards without one have their own
+        self.watchdog = OutputWatchdog(self.board.clock, self.supervisor.settings["stall_s"], stop) if stop else None
+
+    def _make_board(self, params, board_name, seed, rides, encoder):
+        self.sim = self.board = SimBoard(params, seed=seed, hold_until_s=params.loop.calibration_s, encoder=encoder)
         self.chip = use_emulated_imu(self.board) if board_name == "emulated" else None
         self.faulty = None
         if self.chip is None:
@@ -289,27 +314,10 @@ class Rig:
         self.board.wheel_motor = self.probe
         self.drive_probe = MotorProbe(self.board.drive_motor, self.board.clock)
         self.board.drive_motor = self.drive_probe
-        cal_s = params.loop.calibration_s
-        # The RC app's bytes, resent every 0.1 s: riding at 30 % for the RC row, else standing ("S").
-        keys = (b"3F", b"3RRRRF") if rides else (b"S", b"S")
-        app = [(k * 0.1, keys[0] if k else keys[1]) for k in range(int((cal_s + 10.0) / 0.1))]
-        self.port = QuietablePort(self.board.clock, app)
+        self.port = QuietablePort(self.board.clock, rc_app_keys(params, rides))
         servo = params.steer_servo
         self.board.commands = RcLink(self.port, self.board.clock,
                                      RcProtocol(servo.min_angle_deg, servo.max_angle_deg, servo.centre_angle_deg))
-        self.supervisor = supervisor_from_params(params, self.gains)
-        self.controller = make_controller("lqr-encoder" if encoder else "lqr-fast", params, self.gains)
-        self.k_lean = self.controller.k_lean
-        v_max, pwm_max = params.actuator.supply_voltage_v, params.actuator.pwm_max
-        self.ride = RideControl(self.board, params, v_max, pwm_max)
-        self.balance = BalanceLoop(self.board, make_bike_estimator("kalman2", params), self.controller,
-                                   self.supervisor, v_max, pwm_max, calibration_s=cal_s, ride=self.ride)
-        self.balance.arm_at(0.0)
-        self.no_load_rad_s = self.supervisor.wheel_limit_rad_s / self.supervisor.settings["wheel_max_fraction"]
-        self.period_us = int(round(1e6 / params.loop.rate_hz))
-        self.loop = FixedRateLoop(self.board.clock, self.period_us)
-        self.watchdog = OutputWatchdog(self.board.clock, self.supervisor.settings["stall_s"], self.board.emergency_stop)
-        self._before_read = None
 
     def imu_fault(self, kind):
         if self.chip is not None:
@@ -325,28 +333,45 @@ class Rig:
         pending = [action] if action is not None else []
 
         def step(t_us):
-            self.watchdog.kick()
+            if self.watchdog is not None:
+                self.watchdog.kick()
             if pending:
                 pending.pop()(self)
+            self.last_start_us = t_us
             return self.balance.step(t_us)
 
         self.loop.run(step, self.loop.stats.iterations + int(round(seconds * 1e6 / self.period_us)))
 
     def pick_up(self):
         """A hand holds the frame upright and still."""
-        p = self.board.plant
+        p = self.sim.plant
         p.x = (0.0, 0.0) + tuple(p.x[2:])
         p.held = True
-        self.board.hold_until_s = float("inf")
+        self.sim.hold_until_s = float("inf")
 
     def let_go(self):
-        self.board.hold_until_s = self.now_s()
+        self.sim.hold_until_s = self.now_s()
+
+    def servo_deg(self):
+        return self.board.steer_servo.angle_deg
+
+    def close(self):
+        if self.watchdog is not None:
+            self.watchdog.close()
 
 
-def run_fault(params, fault, board_name, seed=0):
-    """One row of the campaign: a dict (see `columns`)."""
+def run_fault(params, fault, board_name, seed=0, make_rig=Rig):
+    """One row of the campaign: a dict (keys in the README). `make_rig(params, board_name, seed, rides,
+    encoder)`: the balancing bike the fault goes into."""
     fault = fault.on(board_name)
-    rig = Rig(params, board_name, seed, fault.rides, fault.encoder)
+    rig = make_rig(params, board_name, seed, fault.rides, fault.encoder)
+    try:
+        return _run_fault(rig, params, fault, board_name)
+    finally:
+        rig.close()
+
+
+def _run_fault(rig, params, fault, board_name):
     sup = rig.supervisor
     rig.run_s(params.loop.calibration_s + BALANCE_S)
     row = {"fault": fault.name, "board": board_name, "expected": fault.expected, "deadline_s": fault.deadline_s,
@@ -377,14 +402,13 @@ def run_fault(params, fault, board_name, seed=0):
     row["rearm_after"] = sup.request_arm("RC app") or "accepted"
     rig.let_go()
     rig.run_s(AGAIN_S)
-    row["balancing_again"] = sup.state == ARMED and abs(rig.board.plant.x[0]) < math.radians(2.0)
+    row["balancing_again"] = sup.state == ARMED and abs(rig.sim.plant.x[0]) < math.radians(2.0)
     row["passed"] = bool(row["armed_before"] and row["motor_off_s"] is not None
                          and row["motor_off_s"] <= fault.deadline_s and sup_code_ok(row, fault)
                          and (row["reset_refused_during"] or row["arm_refused_during"] == "re-faults")
                          and row["arm_refused_during"] and row["latched"]
                          and row["reset_after"] == "accepted" and row["rearm_after"] == "accepted"
                          and row["balancing_again"])
-    rig.watchdog.close()
     return row
 
 
@@ -400,7 +424,6 @@ def _failsafe_row(rig, fault, row, t_inject_us, drive_before):
     if fault.name == "rc link lost":
         protocol = rig.board.commands.protocol
         last_byte_us = protocol.last_byte_us
-        servo = rig.board.steer_servo
         ramp_s = rig.params.ride.top_speed_m_s * 0.3 / rig.params.ride.accel_m_s2  # the app's "3": 30 %
         row["deadline_s"] = protocol.link_timeout_us * 1e-6 + ramp_s + 0.05
         off_us = rig.drive_probe.off_since_us(last_byte_us)
@@ -408,12 +431,11 @@ def _failsafe_row(rig, fault, row, t_inject_us, drive_before):
         row["motor_off_s"] = None
         row["passed"] = bool(row["armed_before"] and drive_before != 0 and row["drive_off_s"] is not None
                              and row["drive_off_s"] <= row["deadline_s"]
-                             and abs(servo.angle_deg - protocol.centre_deg) < 1e-6 and sup.state == ARMED
+                             and abs(rig.servo_deg() - protocol.centre_deg) < 1e-6 and sup.state == ARMED
                              and "rc_link_lost" in sup.failsafes)
     else:  # the driver rides through it (a brown-out, failed transfers): the bike goes on balancing
         row["passed"] = bool(row["armed_before"] and sup.state == ARMED and not sup.fault
-                             and abs(rig.board.plant.x[0]) < math.radians(2.0))
-    rig.watchdog.close()
+                             and abs(rig.sim.plant.x[0]) < math.radians(2.0))
     return row
 
 

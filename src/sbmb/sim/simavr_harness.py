@@ -116,6 +116,10 @@ class Harness:
     def chip(self, present):
         self.command("chip %s" % ("on" if present else "off"))
 
+    def chip_flaky(self, probability, seed=1):
+        """The MPU-9250 NACKs each transfer with `probability` (an intermittent contact); chip(True) ends it."""
+        self.command("chip flaky %.6f %d" % (probability, seed))
+
     def brown_out(self):
         """The emulated MPU-9250 restarts at its power-on values (+-2 g, bypass off) and NACKs for 10 ms."""
         self.command("brownout")
@@ -229,6 +233,10 @@ class HarnessClock:
     def now_us(self):
         return int(self.harness.t_us)
 
+    def advance_us(self, us):
+        """The caller is busy for `us` (a stall): the AVR and the listeners run meanwhile."""
+        self.sleep_until_us(self.harness.t_us + us)
+
     def sleep_until_us(self, t_us):
         while self.harness.t_us < t_us:
             t0 = self.harness.t_us
@@ -250,12 +258,14 @@ class PlantCoupling:
     Before each interval: the wheel PWM and direction pins the firmware drives go to the plant's motor,
     the plant's IMU motion (through the MPU-9250 error model, chip axes) becomes the emulated chip's
     registers at the full scale the firmware configures (the bridge board checks it at the handshake);
-    then the plant advances over the interval."""
+    then the plant advances over the interval. `imu_fault(acc, gyr, t_us)`, when set, turns the chip
+    counts into what the faulty chip shows (None: its registers keep their values)."""
 
     def __init__(self, harness, sim, accel_range_g, gyro_range_dps):
         self.harness = harness
         self.sim = sim
         self.pwm_seen = []
+        self.imu_fault = None
         self._acc_per_m_s2 = 1.0 / accel_m_s2_per_count(accel_range_g)
         self._gyr_per_rad_s = 1.0 / gyro_rad_s_per_count(gyro_range_dps)
 
@@ -266,7 +276,11 @@ class PlantCoupling:
         self.sim.wheel_motor.set_pwm(pwm)
         self.pwm_seen.append(pwm)
         gyr, acc, mag_ak = self.sim.imu_model.chip_values(*self.sim.true_imu_motion())
-        self.harness.set_imu(_counts(acc, self._acc_per_m_s2), 0, _counts(gyr, self._gyr_per_rad_s))
+        counts = (_counts(acc, self._acc_per_m_s2), _counts(gyr, self._gyr_per_rad_s))
+        if self.imu_fault is not None:
+            counts = self.imu_fault(counts[0], counts[1], t0_us)
+        if counts is not None:
+            self.harness.set_imu(counts[0], 0, counts[1])
         self.harness.set_mag(tuple(_counts((m,), 1.0 / (MAG_UT_PER_LSB_16BIT * asa_factor(a)))[0]
                                    for m, a in zip(mag_ak, HARNESS_ASA)))
         self.sim.clock.sleep_until_us(int(t1_us))
@@ -286,6 +300,6 @@ def bike_through_firmware(harness, params, lean_deg=3.0, seed=1):
     clock.add_listener(coupling.advance)
     board = open_bridge_board(load_board_config("bridge"), port=harness.port, clock=clock,
                               alignment=("+x", "+y", "+z"))  # the error model's chip axes are the body's
-    clock.written = lambda: board.link.tx_bytes
+    clock.written = lambda: board.link.tx_bytes if board.link.connected else 0  # a reopened port counts afresh
     sim.hold_until_s = clock.now_us() * 1e-6 + params.loop.calibration_s
     return sim, board, coupling

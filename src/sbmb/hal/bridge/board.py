@@ -8,6 +8,10 @@ the stream stops or the Nano reports a fault. The handshake checks the firmware'
 that the Nano runs the MPU-9250 at the board file's full scale ([imu] accel_range_g, gyro_range_dps):
 a mismatch is a ConfigError naming both. The actuators share one SET_OUTPUTS frame: it is sent when a
 value changes and at least every `heartbeat_s`, which keeps the Nano's 200 ms link watchdog fed.
+When the Nano disarmed itself (its link watchdog, a lost MPU-9250, or unseen while the port was gone:
+it answers NOT_ARMED) the next read raises SensorFault once; the first motor command other than 0
+after that (the supervisor was reset and re-armed) arms the Nano again before it is sent, and the
+Nano must confirm it within `open_timeout_s`.
 `close()` always tries to stop the motors and disarm the Nano, and never raises.
 """
 
@@ -209,7 +213,8 @@ class BridgeBoard:
         self._sent = None
         self._sent_us = None
         self._armed_expected = False
-        self._link_timeouts_seen = 0
+        self._stops_seen = {}  # ERROR code -> count when the Nano last confirmed it was armed
+        self._rearm_status = None  # (status count, time) of an ARM sent and not confirmed yet
         self._repairs_seen = 0
         self._repair_times_us = []
 
@@ -251,7 +256,6 @@ class BridgeBoard:
                               % (self.link.port_name, status["accel_range_g"], status["gyro_range_dps"],
                                  imu.accel_range_g, imu.gyro_range_dps))
         imu.asa = tuple(asa_factor(a) for a in (status["asa_x"], status["asa_y"], status["asa_z"]))
-        self._link_timeouts_seen = status["link_timeouts"]
         if arm:
             self.arm()
 
@@ -268,11 +272,21 @@ class BridgeBoard:
             self.clock.sleep_until_us(self.clock.now_us() + 1000)
             self.link.poll()
         self._armed_expected = True
+        self._stops_seen = dict(self.link.error_codes)
         self._send(self.clock.now_us())
+
+    def _rearm(self):
+        """Arms the Nano again without waiting (the loop runs on): its ARM goes out before the command."""
+        log.info("bridge: arming the Nano's outputs again (the supervisor re-armed)")
+        if self.link.arm(True):
+            self._armed_expected = True
+            self._rearm_status = (self.link.status_count, self.clock.now_us())
 
     # --- running ---
     def set_output(self, index, value):
         self.outputs[index] = value
+        if index < 2 and value and not self._armed_expected and self._sent is not None:
+            self._rearm()
         now = self.clock.now_us()
         if tuple(self.outputs) != self._sent or now - self._sent_us >= self.heartbeat_us:
             self._send(now)
@@ -291,13 +305,25 @@ class BridgeBoard:
         """SensorFault when the Nano stopped the outputs itself (link watchdog, IMU fault) or keeps
         finding its MPU-9250's configuration changed (it repairs each one and reports it)."""
         codes = self.link.error_codes
-        if self._armed_expected and codes.get(P.ERR_LINK_TIMEOUT, 0) > 0:
-            self._armed_expected = False
-            raise SensorFault("bridge: the Nano's 200 ms link watchdog stopped the motors (the Pi was quiet)", NANO)
-        if self._armed_expected and codes.get(P.ERR_IMU_FAULT, 0) > 0:
-            self._armed_expected = False
-            raise SensorFault("bridge: the Nano reports an MPU-9250 fault (Wire status %r)" % (self.link.last_error,),
-                              NANO)
+        link = self.link
+        if self._rearm_status is not None:  # errors answering frames sent before the ARM do not count
+            count, sent_us = self._rearm_status
+            if link.status_count > count and link.status["flags"] & P.FLAG_ARMED:
+                self._rearm_status = None
+                self._stops_seen = dict(codes)
+            elif self.clock.now_us() - sent_us > self.open_timeout_us:
+                self._rearm_status = None
+                self._armed_expected = False
+                raise SensorFault("bridge: the Nano did not confirm arming again (%s)" % (link.last_error or "no reply"),
+                                  LINK)
+        seen = self._stops_seen
+        if self._armed_expected and self._rearm_status is None:
+            for code, what in ((P.ERR_LINK_TIMEOUT, "the Nano's 200 ms link watchdog stopped the motors (the Pi was quiet)"),
+                               (P.ERR_IMU_FAULT, "the Nano reports an MPU-9250 fault (Wire status %r)" % (link.last_error,)),
+                               (P.ERR_NOT_ARMED, "the Nano is not armed: it disarmed itself while the link was down")):
+                if codes.get(code, 0) > seen.get(code, 0):
+                    self._armed_expected = False
+                    raise SensorFault("bridge: " + what, NANO)
         repairs = codes.get(P.ERR_IMU_REPAIRED, 0)
         if repairs != self._repairs_seen:
             now = self.clock.now_us()
