@@ -314,13 +314,14 @@ class BridgeBoard:
             elif self.clock.now_us() - sent_us > self.open_timeout_us:
                 self._rearm_status = None
                 self._armed_expected = False
-                raise SensorFault("bridge: the Nano did not confirm arming again (%s)" % (link.last_error or "no reply"),
-                                  LINK)
+                raise SensorFault("bridge: the Nano did not confirm arming again (%s)"
+                                  % (link.last_error or "no reply"), LINK)
         seen = self._stops_seen
         if self._armed_expected and self._rearm_status is None:
-            for code, what in ((P.ERR_LINK_TIMEOUT, "the Nano's 200 ms link watchdog stopped the motors (the Pi was quiet)"),
-                               (P.ERR_IMU_FAULT, "the Nano reports an MPU-9250 fault (Wire status %r)" % (link.last_error,)),
-                               (P.ERR_NOT_ARMED, "the Nano is not armed: it disarmed itself while the link was down")):
+            for code, what in (
+                    (P.ERR_LINK_TIMEOUT, "the Nano's 200 ms link watchdog stopped the motors (the Pi was quiet)"),
+                    (P.ERR_IMU_FAULT, "the Nano reports an MPU-9250 fault (Wire status %r)" % (link.last_error,)),
+                    (P.ERR_NOT_ARMED, "the Nano is not armed: it disarmed itself while the link was down")):
                 if codes.get(code, 0) > seen.get(code, 0):
                     self._armed_expected = False
                     raise SensorFault("bridge: " + what, NANO)
