@@ -52,3 +52,9 @@ def test_rows_the_bridge_cannot_do_are_listed_with_the_reason(capsys):
     assert cli.main(["faults", "--board", "bridge", "--fault", "battery 4.5 V"]) == 0
     out = capsys.readouterr().out
     assert "battery 4.5 V" in out and "not run: the Nano measures no battery voltage" in out
+
+
+def test_a_fault_of_another_board_is_one_line(capsys):
+    assert cli.main(["faults", "--board", "sim", "--fault", "bridge link lost"]) == 2
+    err = capsys.readouterr().err
+    assert "not a row of the sim board" in err and len(err.strip().splitlines()) == 1

@@ -42,9 +42,15 @@ def run(args):
             boards = tuple(b for b in fault.boards if b != "bridge") + (("bridge",) if fault.name in bridge else ())
             print("%-22s %-22s %s" % (fault.name, ",".join(boards), fault.expected))
         return 0
+    if args.board == "bridge":
+        on_board = [f.name for f in bridge_campaign.bridge_faults()] + list(bridge_campaign.NOT_ON_BRIDGE)
+    else:
+        on_board = [f.name for f in FAULTS if args.board in f.boards]
     for name in args.fault or ():
         if name not in faults:
             raise UserError("--fault %r: unknown (known: %s)" % (name, ", ".join(faults)))
+        if name not in on_board:
+            raise UserError("--fault %r: not a row of the %s board (see --list)" % (name, args.board))
     params = load_params(args.config)
     skipped = []
     if args.board == "bridge":
