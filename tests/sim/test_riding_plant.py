@@ -54,6 +54,29 @@ def test_the_written_out_hot_path_integrates_the_same_equations(params):
     assert max(abs(a - b) for a, b in zip(fast.x, slow.x)) < 1e-12
 
 
+def test_the_written_out_hot_path_steps_the_4_state_winding_as_its_equations(params):
+    """With the 4-state motor each step is the winding's closed-form transient, then RK4 of the
+    mechanics with the current settled (the held frame's generic path), then the current."""
+    p = params.replace(sim__plant="4state")
+    fast, slow = RidingPlant(p, 250.0, 0.01), RidingPlant(p, 250.0, 0.01)
+    for plant in (fast, slow):
+        plant.set_drive_drive(3.0, 0.5)
+        plant.push(0.01, 0.3)
+    for i in range(60):
+        for plant in (fast, slow):
+            plant.set_steer_command_rad(0.3 * math.sin(0.3 * i))
+            plant.set_wheel_drive(2.0 * math.sin(0.7 * i), 1.0 + 0.5 * math.cos(0.2 * i))
+        fast.advance(0.01)
+        steps = 3  # 0.01 s at 250 Hz, as advance() cuts it
+        h = 0.01 / steps
+        for _ in range(steps):
+            transient = slow._electrical_transient(h)
+            rk4_of_the_equations(slow, h)
+            slow.x = slow.x[:9] + (slow._settled_current_a(slow.wheel_speed_rad_s) + transient,)
+    assert fast.x[4] > 0.2 and abs(fast.x[9]) > 0.05  # it drove, and the winding carried a current
+    assert max(abs(a - b) for a, b in zip(fast.x, slow.x)) < 1e-12
+
+
 class FrameAsRidingModel(PlantConstants):
     """The standing plant's constants with the lean inertia and gravity torque of [geometry]: Mf (the rear
     frame without the wheel's spin inertia) and -g K0_ll."""

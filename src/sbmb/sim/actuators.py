@@ -266,7 +266,10 @@ class L293DChip:
         """Integrates the junction temperature over dt_s; done once per step, by the first channel."""
         if channel is not self.channels[0]:
             return
-        power = self.quiescent_w + sum(ch.power_w for ch in self.channels)
+        power = 0
+        for ch in self.channels:
+            power += ch.power_w
+        power = self.quiescent_w + power
         steady = self.ambient_temp_c + self.thermal_resistance_c_per_w * power
         self.temperature_c = steady + (self.temperature_c - steady) * math.exp(-dt_s / self.thermal_time_constant_s)
         self.max_temperature_c = max(self.max_temperature_c, self.temperature_c)
@@ -332,9 +335,9 @@ class L293DChannel(ScheduledOutput):
 
     def output(self, current_a, supply_v, back_emf_v=None):
         """(source_v, series_ohm) held over the next step, given the motor current [A] and back-EMF [V] now."""
-        due = self._due()
-        if due is not None:
-            self.direction, self.duty = due
+        pending = self._pending
+        if pending and pending[0][0] <= self.t_s + 1e-9:
+            self.direction, self.duty = self._due()
         if not self.direction and not current_a and not self._source_v:  # idle: nothing flows, nothing heats
             self.applied_voltage_v = self.supply_current_a = self.power_w = self.current_a = 0.0
             return 0.0, 0.0

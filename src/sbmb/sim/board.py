@@ -30,6 +30,7 @@ from sbmb.sim.plant import Plant
 from sbmb.sim.timing import Timing
 
 ENCODER_COUNTS_PER_REV = 1440  # quadrature counts per wheel revolution of the optional encoder
+_GYR_AND_Q, _ACC = (1, 3), (2,)  # parts of a remembered motion (t, gyr, acc, q)
 
 
 class SimImu:
@@ -167,6 +168,7 @@ class SimBoard:
         self.has_steer = getattr(self.plant, "has_steer", False)
         self._servo = SteerServo(params) if self.has_steer else None
         self.steer_servo = SimServo(params.steer_servo.centre_angle_deg)
+        self._servo_angle_deg = None  # the servo angle the plant was last given
         self.wheel_encoder = SimEncoder(self) if encoder else None
         self.speed_sensor = None
         if speed_sensor_pulses:
@@ -200,33 +202,33 @@ class SimBoard:
         samples = timing.sample_times_s(self._last_read_s, t_read_s)
         self._last_read_s = t_read_s
         n = len(samples)
-        gyr = acc = (0.0, 0.0, 0.0)
+        gx = gy = gz = ax = ay = az = 0.0
         for t in samples:
-            g, _, q = self._motion_at(t - timing.gyro_delay_s)
-            _, a, _ = self._motion_at(t - timing.accel_delay_s)
-            gyr = tuple(x + y / n for x, y in zip(gyr, g))
-            acc = tuple(x + y / n for x, y in zip(acc, a))
+            g, q = self._motion_at(t - timing.gyro_delay_s, _GYR_AND_Q)
+            a, = self._motion_at(t - timing.accel_delay_s, _ACC)
+            gx, gy, gz = gx + g[0] / n, gy + g[1] / n, gz + g[2] / n
+            ax, ay, az = ax + a[0] / n, ay + a[1] / n, az + a[2] / n
         self._gyro_sample_s = sum(samples) / n - timing.gyro_delay_s  # the mean's instant, for the latency
-        return gyr, acc, field_in_body(q, self.imu_model.mag_field_ned_ut), n
+        return (gx, gy, gz), (ax, ay, az), field_in_body(q, self.imu_model.mag_field_ned_ut), n
 
     def _remember_motion(self):
         if self._history is not None:
             gyr, acc, q = self.plant.imu_motion(self.params.imu.height_m)
             self._history.append((self.plant.t_s, gyr, acc, q))
 
-    def _motion_at(self, t_s):
-        """(gyr, acc, q) at t_s, linearly interpolated in the remembered motion."""
+    def _motion_at(self, t_s, parts):
+        """The remembered motion's parts (indices into (t, gyr, acc, q)) at t_s, linearly interpolated."""
         h = self._history
         newer = h[-1]
         for i in range(len(h) - 1, -1, -1):
             older = h[i]
             if older[0] <= t_s:
                 if newer is older or newer[0] - older[0] <= 0.0:
-                    return older[1:]
+                    return [older[k] for k in parts]
                 w = (t_s - older[0]) / (newer[0] - older[0])
-                return tuple(tuple(a + w * (b - a) for a, b in zip(va, vb)) for va, vb in zip(older[1:], newer[1:]))
+                return [tuple([a + w * (b - a) for a, b in zip(older[k], newer[k])]) for k in parts]
             newer = older
-        return h[0][1:]  # older than anything remembered: the oldest
+        return [h[0][k] for k in parts]  # older than anything remembered: the oldest
 
     def note_actuation(self, actuation_time_s):
         """The wheel command written now reaches the pins at actuation_time_s: its latency from the sample."""
@@ -277,8 +279,9 @@ class SimBoard:
         plant.set_wheel_drive(source_v, series_ohm)
         if self.has_drive:
             plant.set_drive_drive(*drive)
-        if self.has_steer:
-            plant.set_steer_command_rad(self._servo.steer_rad(self.steer_servo.angle_deg))
+        if self.has_steer and self.steer_servo.angle_deg != self._servo_angle_deg:
+            self._servo_angle_deg = self.steer_servo.angle_deg
+            plant.set_steer_command_rad(self._servo.steer_rad(self._servo_angle_deg))
 
     def _snapshot_times(self, t0_s, t1_s):
         """The instants whose gyro truth a read at t1_s (the next loop tick) will average, inside
@@ -320,7 +323,9 @@ class SimBoard:
                 t_next = plant.push_until_s
             if t_end - t_next < 1e-9:
                 t_next = t_end
-            w0 = plant.wheel_speed_rad_s
+            encoder = self.wheel_encoder
+            if encoder is not None:
+                w0 = plant.wheel_speed_rad_s
             sensor = self.speed_sensor
             if sensor is not None:
                 a0 = plant.rear_wheel_angle_rad
@@ -329,7 +334,8 @@ class SimBoard:
             self.supply.advance(dt, self._supply_current_a)
             for driver in self._drivers:
                 driver.advance(dt)
-            self.wheel_angle_rad += 0.5 * (w0 + plant.wheel_speed_rad_s) * dt
+            if encoder is not None:
+                self.wheel_angle_rad += 0.5 * (w0 + plant.wheel_speed_rad_s) * dt
             if sensor is not None:
                 sensor.observe(t, a0, t_next, plant.rear_wheel_angle_rad)
             self._remember_motion()

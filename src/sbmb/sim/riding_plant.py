@@ -77,6 +77,13 @@ class RidingPlant:
         self.viscous_n_m_s = c.viscous_friction_n_m_s if self.four_state else 0.0
         self.static_n_m = c.static_friction_n_m if self.four_state else 0.0
         self.x = (lean_rad, 0.0, 0.0, 0.0, speed_m_s, 0.0, 0.0, 0.0, 0.0, 0.0)
+        dr, sv = self.drive, self.servo
+        self._constants = (  # what _rk4_fast needs of the bike, as it needs it
+            sv.time_constant_s, sv.max_rate_rad_s, self.frame_inertia_kg_m2, self.m12, self.c1_12, self.g_k0_11,
+            self.g_k0_12, self.k2_12, c.k_t_n_m_a, c.resistance_ohm, c.k_e_v_s, self.viscous_n_m_s, self.static_n_m,
+            1.0 / W_STICTION_RAD_S, c.wheel_inertia_kg_m2, 1.0 / c.wheel_inertia_kg_m2, self.trail_m,
+            self.cos_lambda / self.wheelbase_m, dr.k_v_s / dr.wheel_radius_m, dr.resistance_ohm, dr.effective_mass_kg,
+            dr.resist_force_n / dr.effective_mass_kg, 1.0 / V_STICTION_M_S, c.inductance_h)
         self.source_v = self.series_ohm = 0.0
         self.drive_source_v = self.drive_series_ohm = 0.0
         self.steer_cmd_rad = 0.0
@@ -84,7 +91,7 @@ class RidingPlant:
         self._push_torque_n_m = 0.0
         self.push_until_s = -1.0
         self.t_s = 0.0
-        self._rate_x = self._rate_key = None
+        self._rate_x = self._rate_cmd = self._rate_held = None
         self._rate = 0.0
 
     # --- inputs (held over each advance call) ---
@@ -116,9 +123,9 @@ class RidingPlant:
     def lean_rate_rad_s(self):
         """lean' [rad/s] now (the board asks for it and the wheel speed many times per step: kept until
         the state, the servo command or the hold changes)."""
-        x, key = self.x, (self.steer_cmd_rad, self.held)
-        if x is not self._rate_x or key != self._rate_key:
-            self._rate_x, self._rate_key = x, key
+        x = self.x
+        if x is not self._rate_x or self.steer_cmd_rad != self._rate_cmd or self.held != self._rate_held:
+            self._rate_x, self._rate_cmd, self._rate_held = x, self.steer_cmd_rad, self.held
             self._rate = 0.0 if self.held else (x[1] - self.m12 * self.steer_rate_rad_s(x[3])) / self.frame_inertia_kg_m2
         return self._rate
 
@@ -224,12 +231,12 @@ class RidingPlant:
         """Integrates over duration_s (inputs held) with RK4 steps no longer than max_dt_s."""
         steps = max(1, int(math.ceil(duration_s / self.max_dt_s - 1e-9)))
         h = duration_s / steps
-        if not (self.four_state or self.held):
+        if not self.held:
             self.x = self._rk4_fast(h, steps)
         else:
             for _ in range(steps):
                 transient = self._electrical_transient(h) if self.four_state else None
-                self.x = self._rk4_fast(h, 1) if not self.held else self._rk4_generic(h)
+                self.x = self._rk4_generic(h)
                 if transient is not None:
                     self.x = self.x[:9] + (self._settled_current_a(self.wheel_speed_rad_s) + transient,)
         self.t_s += duration_s
@@ -258,21 +265,21 @@ class RidingPlant:
         return tuple(xi + h6 * (a + 2.0 * (b + cc) + d) for xi, a, b, cc, d in zip(x, k1, k2, k3, k4))
 
     def _rk4_fast(self, h, steps):
-        """RK4 of _derivatives with the frame free, written out (the ride's hot path)."""
+        """RK4 of _derivatives with the frame free, written out (the ride's hot path); with the 4-state
+        motor, each step starts with _electrical_transient's impulse and ends with its current."""
         sin, cos, tan, tanh = math.sin, math.cos, math.tan, math.tanh
-        c, dr, sv = self.c, self.drive, self.servo
-        cmd, tc, lim = self.steer_cmd_rad, sv.time_constant_s, sv.max_rate_rad_s
-        mf, mls, c1, gk11, gk12, k2 = self.frame_inertia_kg_m2, self.m12, self.c1_12, self.g_k0_11, self.g_k0_12, self.k2_12
-        kr, ke, u = c.k_t_n_m_a / (c.resistance_ohm + self.series_ohm), c.k_e_v_s, self.source_v
-        visc, stat, inv_ws = self.viscous_n_m_s, self.static_n_m, 1.0 / W_STICTION_RAD_S
-        inv_i2 = 1.0 / c.wheel_inertia_kg_m2
+        (tc, lim, mf, mls, c1, gk11, gk12, k2, k_t, r_w, ke, visc, stat, inv_ws, i2, inv_i2, trail, kpsi,
+         kd, r_d, m_eff, a_f, inv_vs, inductance) = self._constants
+        cmd, series, u = self.steer_cmd_rad, self.series_ohm, self.source_v
+        kr = k_t / (r_w + series)
         push = self._push_torque_n_m if self.t_s < self.push_until_s else 0.0
-        trail, kpsi = self.trail_m, self.cos_lambda / self.wheelbase_m
-        kd = dr.k_v_s / dr.wheel_radius_m  # traction force per ampere = back EMF per m/s
-        per_ohm = 1.0 / (dr.resistance_ohm + self.drive_series_ohm)
-        a_u = kd * self.drive_source_v * per_ohm / dr.effective_mass_kg
-        a_v = kd * kd * per_ohm / dr.effective_mass_kg
-        a_f, inv_vs = dr.resist_force_n / dr.effective_mass_kg, 1.0 / V_STICTION_M_S
+        per_ohm = 1.0 / (r_d + self.drive_series_ohm)
+        a_u = kd * self.drive_source_v * per_ohm / m_eff
+        a_v = kd * kd * per_ohm / m_eff
+        if self.four_state:
+            tau_e = inductance / (r_w + series)
+            decay = math.exp(-h / tau_e)
+            undecayed = 1.0 - decay
 
         def f(lean, p, w_abs, d, v, psi):
             sr = (cmd - d) / tc
@@ -289,9 +296,22 @@ class RidingPlant:
             return (rate, push - tau - v * c1 * sr - gk11 * sin(lean) - gk12 * d - k2 * v * v * ts, tau * inv_i2, sr,
                     a_u - a_v * v - a_f * tanh(v * inv_vs), (v * ts / cos(lean) + trail * sr) * kpsi)
 
+        def wheel_speed(p, w_abs, d):
+            sr = (cmd - d) / tc
+            if sr > lim:
+                sr = lim
+            elif sr < -lim:
+                sr = -lim
+            return w_abs - (p - mls * sr) / mf
+
         lean, p, w_abs, d, v, dist, north, east, psi, current = self.x
         h2, h6 = 0.5 * h, h / 6.0
         for _ in range(steps):
+            if self.four_state:
+                difference = current - (u - ke * wheel_speed(p, w_abs, d)) / (r_w + series)
+                impulse = k_t * difference * tau_e * undecayed  # [N m s]
+                p -= impulse
+                w_abs += impulse / i2
             a1, b1, c1_, d1, e1, f1 = f(lean, p, w_abs, d, v, psi)
             v1, n1, s1 = v, v * cos(psi), v * sin(psi)
             x2 = (lean + h2 * a1, p + h2 * b1, w_abs + h2 * c1_, d + h2 * d1, v + h2 * e1, psi + h2 * f1)
@@ -312,4 +332,6 @@ class RidingPlant:
             dist += h6 * (v1 + 2.0 * (v2 + v3) + v4)
             north += h6 * (n1 + 2.0 * (n2 + n3) + n4)
             east += h6 * (s1 + 2.0 * (s2 + s3) + s4)
+            if self.four_state:
+                current = (u - ke * wheel_speed(p, w_abs, d)) / (r_w + series) + difference * decay
         return (lean, p, w_abs, d, v, dist, north, east, psi, current)
