@@ -132,3 +132,40 @@ def test_thesis_lqr_settles_behind_the_l293d(shipped):
 
     assert late_max_lean_deg(shipped) < 0.3
     assert late_max_lean_deg(ideal_actuator(shipped).replace(**NO_FRICTION)) > 1.0
+
+
+def test_the_drives_believed_driver_gives_the_current_of_the_simulated_channel(shipped):
+    """The drive motor on the L293D's other channel, as the speed estimate believes it: the mean current
+    of a command at a forward speed is the simulated channel's (same generator, drops, supply), and the
+    command it picks for a wanted voltage draws that voltage's current; at light load a small duty is not
+    a small speed (the back-EMF rises to the pulse's voltage)."""
+    from sbmb.control.drive import DriveConstants
+    from sbmb.control.driver_model import drive_driver_model
+
+    drive = DriveConstants(shipped)
+    model = drive_driver_model(shipped, drive)
+    assert isinstance(model, L293DDriverModel) and model.inductance_h == 0.0
+    e_per_m_s = drive.k_v_s / drive.wheel_radius_m
+
+    def simulated(command_v, v):
+        _, channel = motor_drivers(shipped)
+        channel.command(round(command_v / 6.0 * shipped.actuator.pwm_max))
+        channel.advance(channel.actuation_time_s() - channel.t_s)
+        source_v, series_ohm = channel.output(0.0, model.supply_v, e_per_m_s * v)
+        return drive.current_a(source_v, series_ohm, v)
+
+    checked = 0
+    for v in (-1.0, 0.0, 0.5, 1.0, 2.0):
+        for pwm in (-255, -40, 20, 43, 128, 255):  # whole PWM steps, as the loop commands
+            u = pwm * 6.0 / shipped.actuator.pwm_max
+            believed = drive.current_a(*model.source(u, v), v)
+            assert believed == pytest.approx(simulated(u, v), abs=1e-9), (u, v)
+            wanted = (u - e_per_m_s * v) / drive.resistance_ohm
+            command = model.command_v(u, v)
+            if abs(wanted) > 0.05 and abs(command) < 6.0:  # within what the bridge can give
+                assert simulated(command, v) == pytest.approx(wanted, rel=0.05, abs=0.01), (u, v)
+                checked += 1
+    assert checked >= 10
+    # 1 V asked (what an ideal bridge's 1/6 duty gives): the motor sees far more when running light
+    top_v = max(v for v in (x * 0.01 for x in range(400)) if drive.current_a(*model.source(1.0, v), v) > 0.0)
+    assert top_v * e_per_m_s > 4.0

@@ -16,8 +16,8 @@ from sbmb.sim.rides import RESEND_S, builtin, load_scenario_file, simulate_ride
 
 @pytest.fixture(scope="module")
 def params():
-    # The riding logic on the thesis model (3-state, idealized hardware): behind the shipped L293D and 2S battery the drive's
-    # PWM, scaled for 6 V, runs the bike faster than commanded (reported in issue 10).
+    # The riding logic on the thesis model (3-state, idealized hardware); the shipped hardware in
+    # test_behind_the_shipped_l293d_the_drive_believes_its_bridge.
     return thesis_model(load_params())
 
 
@@ -111,6 +111,18 @@ def test_the_speed_estimate_needs_the_wheel_sensor_when_the_bike_is_not_the_mode
     assert sum(cruise) / len(cruise) == pytest.approx(1.0, abs=0.05)
     assert with_sensor.metrics["max_speed_m_s"] < 1.15
     assert model_only.metrics["max_speed_m_s"] < 0.9
+
+
+def test_behind_the_shipped_l293d_the_drive_believes_its_bridge():
+    """Shipped L293D and 2S battery, no wheel sensor: the speed estimate integrates what the bridge gives
+    the drive (at light load the back-EMF rises to the pulse's voltage, not to duty x supply), and the
+    drive asks the bridge for the current it wants: the bike rides at the commanded 1 m/s, the estimate
+    within a few cm/s (believing an ideal bridge: 1.34 m/s top, 0.26 m/s RMS error)."""
+    shipped = load_params()
+    result = ride(shipped, gains_for(shipped), "start-stop", 1.0)
+    assert result.metrics["stayed_up"]
+    assert result.metrics["speed_rms_error_m_s"] < 0.05
+    assert 0.9 < result.metrics["max_speed_m_s"] < 1.05
 
 
 def test_a_stalled_bike_is_seen_by_the_wheel_sensor_not_by_the_model(params, gains):

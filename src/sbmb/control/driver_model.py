@@ -1,5 +1,6 @@
-"""The reaction wheel's driver as the bike believes it (MicroPython-safe): what a command gives the motor,
-and which command gives the voltage the controller wants.
+"""The motor drivers as the bike believes them (MicroPython-safe): what a command gives the motor, and
+which command gives the voltage the controller wants. The reaction wheel's (`driver_model`) and the
+drive motor's (`drive_driver_model`: the same formulas, its "wheel speed" the forward speed).
 
 A command is what the loop speaks (sbmb.core.balance): a voltage of the ideal driver, PWM x
 supply_voltage_v / pwm_max. Both directions take the wheel's speed relative to the frame, for the
@@ -37,7 +38,7 @@ class IdealDriverModel:
 
 
 class L293DDriverModel:
-    """The wheel motor (resistance_ohm, inductance_h, k_e_v_s) on one L293D channel (bridge: an
+    """A motor (resistance_ohm, inductance_h, k_e_v_s) on one L293D channel (bridge: an
     L293DBridge; generator: a PwmGenerator; decay "fast" | "slow") fed by supply_v [V]; commands are
     PWM x voltage_max_v / pwm_max."""
 
@@ -98,15 +99,31 @@ class L293DDriverModel:
         return d * step * self.voltage_max_v / self.pwm_max
 
 
+def believed_supply_v(params):
+    """The supply voltage [V] the bike believes: [battery]'s open-circuit voltage at its configured state
+    of charge, or [actuator] supply_voltage_v with [battery] model = "ideal"."""
+    a, b = params.actuator, params.battery
+    return a.supply_voltage_v if b.model == "ideal" else b.cells_series * cell_open_circuit_v(b.state_of_charge)
+
+
+def _model(params, resistance_ohm, inductance_h, k_e):
+    a = params.actuator
+    if a.driver == "ideal":
+        return IdealDriverModel(a.supply_voltage_v)
+    return L293DDriverModel(L293DBridge(l293d_drops(params)), pwm_generator(params), a.decay, believed_supply_v(params),
+                            a.supply_voltage_v, a.pwm_max, resistance_ohm, inductance_h, k_e)
+
+
 def driver_model(params):
     """The wheel's driver model of a configuration's [actuator] (and [battery]) section."""
     from sbmb.control.plant_constants import PlantConstants
 
-    a = params.actuator
-    if a.driver == "ideal":
-        return IdealDriverModel(a.supply_voltage_v)
-    b = params.battery
-    supply_v = a.supply_voltage_v if b.model == "ideal" else b.cells_series * cell_open_circuit_v(b.state_of_charge)
     c = PlantConstants(params)
-    return L293DDriverModel(L293DBridge(l293d_drops(params)), pwm_generator(params), a.decay, supply_v,
-                            a.supply_voltage_v, a.pwm_max, c.resistance_ohm, c.inductance_h, c.k_e_v_s)
+    return _model(params, c.resistance_ohm, c.inductance_h, c.k_e_v_s)
+
+
+def drive_driver_model(params, drive):
+    """The drive motor's driver model (the other channel of the same L293D and supply): drive is a
+    sbmb.control.drive.DriveConstants; its "wheel speed" is the forward speed [m/s], its back-EMF
+    k_v_s / wheel_radius_m per m/s; no inductance (the riding model's drive has none)."""
+    return _model(params, drive.resistance_ohm, 0.0, drive.k_v_s / drive.wheel_radius_m)

@@ -1,8 +1,10 @@
 """The bike's forward speed [m/s] from the drive motor's model and, when fitted, a rear-wheel pulse
 sensor (MicroPython-safe).
 
-Each period the drive model (sbmb.control.drive) is integrated over the period with the voltage the
-drive was given (its PWM times the supply voltage over pwm_max): on flat ground and with the model's
+Each period the drive model (sbmb.control.drive) is integrated over the period with what the drive's
+command gives the motor through the driver and supply the bike believes (sbmb.control.driver_model
+`drive_driver_model`: on the shipped L293D the current flows during the pulses only, so at light load the
+back-EMF rises nearly to the pulse's voltage whatever the duty): on flat ground and with the model's
 parameters right, that is the speed. A wheel sensor (sbmb.hal.wheel_pulses: `pulses`, `read_rad_s()`)
 corrects it two ways, and each correction also teaches the model an extra resisting force (what a
 carpet, a slope or a weaker motor than the model's amount to; `resist_n`), so that between pulses it
@@ -14,7 +16,7 @@ predicts the bike the sensor sees:
   is slower than the model says, and the estimate is held below twice the pulse distance over the time
   it has been moving since the last pulse (the speed a bike starting from rest reaches at that average).
 Without a sensor, a slope, a wrong rolling resistance or motor constant, a driver or a supply that do not
-give the voltage the PWM stands for all move the true speed away from the model's, and nothing sees it.
+give what their model says all move the true speed away from the model's, and nothing sees it.
 """
 
 # Longest Euler step of the drive model [s]; its time constants are seconds.
@@ -24,8 +26,12 @@ _LEARN = 0.5
 
 
 class SpeedEstimator:
-    def __init__(self, drive, sensor=None, sensor_tau_s=0.05):
+    """drive: sbmb.control.drive.DriveConstants; driver: its believed driver (`source(command_v, speed)`,
+    sbmb.control.driver_model)."""
+
+    def __init__(self, drive, driver, sensor=None, sensor_tau_s=0.05):
         self.drive = drive
+        self.driver = driver
         self.sensor = sensor
         self.sensor_tau_s = sensor_tau_s
         self.pulse_distance_m = sensor.pulse_angle_rad * drive.wheel_radius_m if sensor is not None else None
@@ -41,29 +47,30 @@ class SpeedEstimator:
         self._moving_m = 0.0  # and the distance it covered meanwhile
         self.resist_n = 0.0  # learned resisting force beyond the model's [N] (negative: a push)
 
-    def update(self, voltage_v, dt_s):
-        """Advances over dt_s with voltage_v [V] held; returns the estimate [m/s]."""
-        drive = self.drive
+    def update(self, command_v, dt_s):
+        """Advances over dt_s with the drive's command command_v [V] (PWM x voltage_max / pwm_max) held;
+        returns the estimate [m/s]."""
+        drive, source = self.drive, self.driver.source
         v = self.speed_m_s
         steps = int(dt_s / _MAX_STEP_S) + 1
         h = dt_s / steps
         extra = self.resist_n / drive.effective_mass_kg
         for _ in range(steps):
-            v += h * (drive.acceleration(voltage_v, 0.0, v) - extra * drive.resisting_sign(v))
+            v += h * (drive.acceleration(*source(command_v, v), v) - extra * drive.resisting_sign(v))
         self._since_reading_s += dt_s
         if self.sensor is not None:
-            v = self._correct(v, voltage_v, dt_s)
+            v = self._correct(v, command_v, dt_s)
         self.speed_m_s = v
         return v
 
-    def _correct(self, v, voltage_v, dt_s):
+    def _correct(self, v, command_v, dt_s):
         sensor = self.sensor
         if sensor.pulses != self._pulses:
             self._pulses = sensor.pulses
             reading = sensor.read_rad_s()
             if reading > 0.0:
                 measured = reading * self.drive.wheel_radius_m
-                if v < 0.0 or (v == 0.0 and voltage_v < 0.0):
+                if v < 0.0 or (v == 0.0 and command_v < 0.0):
                     measured = -measured
                 elapsed = self._since_reading_s
                 v = self._learn(v, v + elapsed / (self.sensor_tau_s + elapsed) * (measured - v), elapsed)

@@ -5,12 +5,13 @@
 - `before(setpoint, dt_s)`, ahead of the estimator: polls the RC app (`board.commands`, sbmb.hal.bluetooth)
   into the setpoint (its text lines go to `on_line(text)` when set): speed = the app's fraction of `top_speed_m_s`, ramped at `accel_m_s2`; steer = the
   app's servo angle through the linkage (rad, + = right), slewing at most `steer_rate_deg_s`. Returns
-  the forward speed estimate (sbmb.control.speed_estimate: the drive model, corrected by
+  the forward speed estimate (sbmb.control.speed_estimate: the drive model through its believed driver, corrected by
   `board.speed_sensor` when fitted), which the loop hands to the estimator and the controller.
 - `after(armed, steer_cmd_rad)`: while armed, the drive gets the [drive] model's voltage for the
   commanded speed and its ramp (with the resisting force the speed estimate learned from the wheel
-  sensor) plus a PI correction on (commanded - estimated speed), within the board's
-  `max_drive_pwm` (off once the command has come down to a stop); the servo gets the controller's steer
+  sensor) plus a PI correction on (commanded - estimated speed), as the PWM its believed driver turns
+  into that voltage's current (sbmb.control.driver_model), within the board's `max_drive_pwm` (off once
+  the command has come down to a stop); the servo gets the controller's steer
   when it steers (riding-lqr: the rider's steer is then its turn command), else the rider's. Not armed: drive off, commands back to 0, bars straight.
 RC link lost (the protocol's timeout): the protocol stops the drive and centres the steer, so the speed
 command ramps to 0 and the bars go back to straight at the rider's pace, while the reaction wheel keeps
@@ -20,6 +21,7 @@ balancing.
 import math
 
 from sbmb.control.drive import DriveConstants
+from sbmb.control.driver_model import drive_driver_model
 from sbmb.control.speed_estimate import SpeedEstimator
 from sbmb.control.steer_servo import SteerServo
 
@@ -36,7 +38,8 @@ class RideControl:
         self.board = board
         self.drive = DriveConstants(params)
         self.servo = SteerServo(params)
-        self.speed = SpeedEstimator(self.drive, getattr(board, "speed_sensor", None))
+        self.driver = drive_driver_model(params, self.drive)
+        self.speed = SpeedEstimator(self.drive, self.driver, getattr(board, "speed_sensor", None))
         self.top_speed_m_s = r.top_speed_m_s
         self.accel_m_s2 = r.accel_m_s2
         self.steer_rate_rad_s = math.radians(r.steer_rate_deg_s)
@@ -91,7 +94,8 @@ class RideControl:
             self._integral_v = max(-limit, min(limit, self._integral_v + self.ki_v_m * error * self._dt_s))
             feedforward = self.drive.voltage_v(sp.speed_m_s, self._accel_m_s2, self.speed.resist_n)
             voltage = feedforward + self.kp_v_s_m * error + self._integral_v
-            self._set_drive(int(round(voltage / self.voltage_max_v * self.pwm_max)))
+            command = self.driver.command_v(voltage, self.speed.speed_m_s)
+            self._set_drive(int(round(command / self.voltage_max_v * self.pwm_max)))
         if board.steer_servo is not None:
             steer = steer_cmd_rad if steer_cmd_rad is not None else sp.steer_rad
             board.steer_servo.set_angle_deg(self.servo.servo_deg(steer))
