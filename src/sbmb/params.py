@@ -216,6 +216,7 @@ SCHEMA = {
         "riding_speed_step_m_s": (float, False, _POSITIVE),
         "riding_steer_fade_speed_m_s": (float, False, _NON_NEGATIVE),
         "riding_max_turn_lean_deg": (float, False, ("between 0 and 60", lambda v: 0 < v <= 60)),
+        "riding_turn_time_constant_s": (float, False, _within(0.0, 10.0)),
     },
     # The steering servo (sbmb.control.steer_servo): steer angle = linkage_ratio x (servo angle - centre),
     # + = right; its lag and slew rate are the riding plant's truth and the riding design's model.

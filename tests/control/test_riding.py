@@ -97,9 +97,15 @@ def test_turn_lean_is_the_issues_formula_with_small_corrections(params):
 
 
 def test_closed_loop_eigenvalues_of_riding_lqr_from_0_to_3_m_s_are_stable(params, gains):
+    """All stable; from 1 m/s, where the bars balance the bike, the slowest mode within 3.3 s. At
+    standstill the design is riding-wheel's (the standing weights), whose slowest mode is the wheel's
+    speed returning to rest (tens of seconds, as the standing lqr-fast's)."""
+    riding = gains["riding"]
     speeds = np.linspace(0.0, 3.0, 31)  # table nodes and the interpolated speeds between them
-    worst = [max(e.real) for e in closed_loop_eigenvalues(params, gains["riding"], speeds)]
-    assert max(worst) < -0.3, list(zip(speeds, worst))
+    worst = [max(e.real) for e in closed_loop_eigenvalues(params, riding, speeds)]
+    assert max(worst) < 0.0, list(zip(speeds, worst))
+    assert max(w for v, w in zip(speeds, worst) if v >= 1.0) < -0.3, list(zip(speeds, worst))
+    assert riding["lqr_discrete"][0][0][:3] == pytest.approx(riding["wheel_lqr_discrete"], rel=1e-9)
 
 
 def test_at_standstill_the_servo_holds_the_bars(params, gains):
@@ -173,3 +179,25 @@ def test_gain_schedule_interpolates_linearly_and_clamps():
     assert schedule.at(1.0) == [[1.0, 4.0]]
     assert schedule.at(1.75) == [[2.5, 4.0]]
     assert schedule.at(-1.0) == [[0.0, 2.0]] and schedule.at(9.0) == [[3.0, 4.0]]
+
+
+def test_the_turn_command_goes_through_two_lags_and_softens_the_turn_in(params, gains):
+    """riding-lqr follows the rider's steer through two first-order lags of riding_turn_time_constant_s:
+    a step starts with zero slope and has arrived within 8 time constants; a step turn at speed then
+    costs a smaller peak wheel voltage than the same controller following the step as it comes."""
+    tau = params.controller.riding_turn_time_constant_s
+    assert tau > 0.0
+    ts = 1.0 / params.loop.rate_hz
+    ctl = make_controller("riding-lqr", params, gains)
+    step = math.radians(10.0)
+    path = [ctl._turn_command(step, ts) for _ in range(int(round(8 * tau / ts)))]
+    assert path[0] < 0.01 * step and path[0] < path[1] - path[0]  # second order: it starts slowly
+    assert path[-1] == pytest.approx(step, rel=0.01)
+    assert all(b >= a for a, b in zip(path, path[1:])) and max(path) <= step  # no overshoot
+
+    def peak_voltage(p):
+        log = LinearRide(p, gains, "riding-lqr").run(3.0, 1.5, steer=lambda t: step if t > 0.5 else 0.0)
+        return np.max(np.abs(log[:, 3]))
+
+    unfiltered = params.replace(controller__riding_turn_time_constant_s=0.0)
+    assert peak_voltage(params) < 0.8 * peak_voltage(unfiltered)

@@ -42,7 +42,8 @@ def make_controller(name, params, gains):
         return RidingWheel(riding["wheel_lqr_discrete"], TurnLean(params), c.voltage_max_v, estimator)
     if name == "riding-lqr":
         schedule = GainSchedule(riding["speeds_m_s"], riding["lqr_discrete"])
-        return RidingLQR(schedule, TurnLean(params), SteerServo(params), c.voltage_max_v, estimator)
+        return RidingLQR(schedule, TurnLean(params), SteerServo(params), c.voltage_max_v, estimator,
+                         params.controller.riding_turn_time_constant_s)
     if name in ("lqr", "lqr-fast"):
         key = "lqr_discrete" if name == "lqr" else "lqr_fast_discrete"
         return StateFeedback(gains[key], c.voltage_max_v, estimator, driver)

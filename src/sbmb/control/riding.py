@@ -11,11 +11,12 @@ where steer and steer rate are the controller's own estimate from the commands i
   steady-turn lean for that steer at the present speed, so a long turn needs no lasting wheel torque.
 - `RidingLQR` ("riding-lqr"): wheel voltage and servo angle from one LQR gain table over speed, linearly
   interpolated (clamped at the table's ends; reversing uses the standstill gains). The rider's steer is a
-  turn command: the controller steers and leans towards the steady turn of that steer angle (curvature
-  tan(steer) cos(steer-axis tilt) / wheelbase), steering into a fall on its own; a command whose turn
-  would lean more than riding_max_turn_lean_deg is reduced to the sharpest turn that does not. At
-  standstill the wheel balances and the servo holds the bars (its weight grows without bound as the
-  speed falls to zero).
+  turn command, smoothed by two first-order lags of riding_turn_time_constant_s: the controller steers
+  and leans towards the steady turn of that steer angle (curvature tan(steer) cos(steer-axis tilt) /
+  wheelbase), steering into a fall on its own; a command whose turn would lean more than
+  riding_max_turn_lean_deg is reduced to the sharpest turn that does not. At standstill the wheel
+  balances as riding-wheel does (the standing weights) and the servo holds the bars (its weight grows
+  without bound as the speed falls to zero; sbmb.control.riding_design.riding_weights).
 Both send the servo no more than its range and its rate: the command is clamped to the range and moves
 at most max_rate * dt per period.
 """
@@ -119,28 +120,43 @@ class GainSchedule:
 
 
 class RidingLQR(_Riding):
-    """Wheel voltage and servo angle from the gain-scheduled LQR; the rider's steer is a turn command."""
+    """Wheel voltage and servo angle from the gain-scheduled LQR; the rider's steer is a turn command,
+    smoothed by two first-order lags of turn_time_constant_s (0: none) so that the turn it asks for
+    starts and ends without a kink: the counter-steer then builds up instead of jumping."""
 
-    def __init__(self, schedule, turn_lean, servo, voltage_max_v, wheel_speed_estimator=None):
+    def __init__(self, schedule, turn_lean, servo, voltage_max_v, wheel_speed_estimator=None, turn_time_constant_s=0.0):
         _Riding.__init__(self, voltage_max_v, wheel_speed_estimator)
         self.schedule = schedule
         self.turn_lean = turn_lean
         self.servo = servo
+        self.turn_time_constant_s = turn_time_constant_s
         self.reset()
 
     def reset(self):
         _Riding.reset(self)
         self.steer_command_rad = 0.0
         self.steer_rad = 0.0  # the estimate of where the servo is now
+        self._turn_lag_rad = self.turn_steer_rad = 0.0  # the turn command through the first lag, the second
+
+    def _turn_command(self, steer_rad, dt_s):
+        """The rider's steer, within the servo's range, through the two lags."""
+        steer_rad = max(self.servo.min_rad, min(self.servo.max_rad, steer_rad))
+        tau = self.turn_time_constant_s
+        if tau <= 0.0:
+            self._turn_lag_rad = self.turn_steer_rad = steer_rad
+            return steer_rad
+        decay = math.exp(-dt_s / tau)
+        self._turn_lag_rad = steer_rad + (self._turn_lag_rad - steer_rad) * decay
+        self.turn_steer_rad = self._turn_lag_rad + (self.turn_steer_rad - self._turn_lag_rad) * decay
+        return self.turn_steer_rad
 
     def step(self, m, sp, dt_s):
         """(wheel voltage [V], servo angle about straight [rad])."""
-        # The servo moved towards the last command during the last period (first-order lag).
-        decay = math.exp(-dt_s / self.servo.time_constant_s)
-        self.steer_rad = self.steer_command_rad + (self.steer_rad - self.steer_command_rad) * decay
-        steer_rate = (self.steer_command_rad - self.steer_rad) / self.servo.time_constant_s
+        # The servo moved towards the last command during the last period.
+        self.steer_rad = self.servo.follow(self.steer_rad, self.steer_command_rad, dt_s)
+        steer_rate = self.servo.rate_rad_s(self.steer_rad, self.steer_command_rad)
         v = max(0.0, _speed(m, sp))
-        turn_steer = self.turn_lean.feasible_steer_rad(v, max(self.servo.min_rad, min(self.servo.max_rad, sp.steer_rad)))
+        turn_steer = self.turn_lean.feasible_steer_rad(v, self._turn_command(sp.steer_rad, dt_s))
         lean_error = m.lean_rad - sp.lean_rad - self.turn_lean.lean_rad(v, turn_steer)
         r = (lean_error, m.lean_rate_rad_s, self._wheel_speed(m), self.steer_rad - turn_steer, steer_rate)
         k_u, k_s = self.schedule.at(v)

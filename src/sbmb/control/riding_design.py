@@ -79,17 +79,35 @@ def schedule_speeds(params):
 
 def _output_cost(model, q_runtime):
     """(Q, N, D'QD) of a cost on y = (lean, lean rate, wheel speed, steer) = C z + D u weighted by
-    q_runtime: y'Qy = z'C'QCz + 2 z'C'QD u + u'D'QDu (lean rate and wheel speed depend on the command)."""
+    q_runtime: y'Qy = z'C'QCz + 2 z'C'QD u + u'D'QDu (lean rate and wheel speed depend on the command).
+    Q and D'QD symmetric to the last bit (python-control refuses them otherwise)."""
     CD = model.runtime_rows()[:4]
     C, D = CD[:, :4], CD[:, 4:]
     Q = np.diag(q_runtime)
-    return C.T @ Q @ C, C.T @ Q @ D, D.T @ Q @ D
+    CQC, DQD = C.T @ Q @ C, D.T @ Q @ D
+    return 0.5 * (CQC + CQC.T), C.T @ Q @ D, 0.5 * (DQD + DQD.T)
 
 
-def riding_lqr_gains(model, v_m_s, q_runtime, r_inputs, fade_speed_m_s, ts_s):
-    """Discrete LQR (ZOH at ts_s) at speed v: K (2x4) on z, u = -K z. The servo's weight is
-    r_servo (1 + (fade / v)^2): at v = 0 the servo is not used (its gain row is zero) and the gains
-    approach that design continuously as v falls."""
+def riding_weights(v_m_s, q_ride, r_ride, q_stand, r_stand, fade_speed_m_s):
+    """(Q diagonal on (lean, lean rate, wheel speed, steer), (r wheel, r servo or None)) at speed v.
+
+    At standstill the standing design's weights (q_stand on lean, lean rate, wheel speed; r_stand on the
+    voltage): the wheel balances as the standing controller does, the servo is not used (None). With
+    speed the weights move in log space to the riding ones, q_ride and r_ride[0], by the share
+    beta = v^2 / (v^2 + fade^2), and the servo's weight falls as r_ride[1] (1 + (fade / v)^2): at speed
+    the wheel costs more and steering less, so the bars balance the bike and the wheel helps."""
+    q_stand = tuple(q_stand) + (q_ride[3],)
+    if v_m_s <= 0.0:
+        return list(q_stand), (r_stand, None)
+    beta = 1.0 if fade_speed_m_s <= 0.0 else v_m_s ** 2 / (v_m_s ** 2 + fade_speed_m_s ** 2)
+    q = [a ** (1.0 - beta) * b ** beta for a, b in zip(q_stand, q_ride)]
+    r_wheel = r_stand ** (1.0 - beta) * r_ride[0] ** beta
+    return q, (r_wheel, r_ride[1] * (1.0 + (fade_speed_m_s / v_m_s) ** 2))
+
+
+def riding_lqr_gains(model, v_m_s, q_runtime, r_inputs, ts_s):
+    """Discrete LQR (ZOH at ts_s) at speed v: K (2x4) on z, u = -K z, with the weights of
+    riding_weights; r_inputs[1] None: the wheel alone (the servo's gain row is zero)."""
     import control
 
     from sbmb.control.design import discretize_zoh
@@ -98,11 +116,10 @@ def riding_lqr_gains(model, v_m_s, q_runtime, r_inputs, fade_speed_m_s, ts_s):
     Q, N, R_extra = _output_cost(model, q_runtime)
     Ad, Bd = discretize_zoh(A, B, ts_s)
     # The output cost is sampled with the state; its cross term and D'QD carry over to the discrete cost.
-    if v_m_s <= 0.0:
+    if r_inputs[1] is None:
         K, _, _ = control.dlqr(Ad, Bd[:, :1], Q, np.array([[r_inputs[0]]]) + R_extra[:1, :1], N[:, :1])
         return np.vstack([np.asarray(K), np.zeros((1, 4))])
-    r_servo = r_inputs[1] * (1.0 + (fade_speed_m_s / v_m_s) ** 2)
-    K, _, _ = control.dlqr(Ad, Bd, Q, np.diag([r_inputs[0], r_servo]) + R_extra, N)
+    K, _, _ = control.dlqr(Ad, Bd, Q, np.diag(r_inputs) + R_extra, N)
     return np.asarray(K)
 
 
@@ -130,8 +147,10 @@ def design_riding(params):
     ts = 1.0 / params.loop.rate_hz
     c = params.controller
     speeds = schedule_speeds(params)
-    table = [model.to_runtime(riding_lqr_gains(model, v, c.riding_lqr_q, c.riding_lqr_r,
-                                               c.riding_steer_fade_speed_m_s, ts)).tolist() for v in speeds]
+    table = []
+    for v in speeds:
+        q, r = riding_weights(v, c.riding_lqr_q, c.riding_lqr_r, c.fast_lqr_q, c.lqr_r, c.riding_steer_fade_speed_m_s)
+        table.append(model.to_runtime(riding_lqr_gains(model, v, q, r, ts)).tolist())
     return {
         "runtime_state": list(RUNTIME_STATE),
         "inputs": list(INPUTS),
@@ -139,6 +158,8 @@ def design_riding(params):
         "sample_time_s": ts,
         "lqr_q": list(c.riding_lqr_q),
         "lqr_r": list(c.riding_lqr_r),
+        "standstill_q": list(c.fast_lqr_q),
+        "standstill_r": c.lqr_r,
         "steer_fade_speed_m_s": c.riding_steer_fade_speed_m_s,
         "speeds_m_s": speeds.tolist(),
         "lqr_discrete": table,

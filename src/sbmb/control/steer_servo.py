@@ -41,6 +41,18 @@ class SteerServo:
         """steer_rad within the range."""
         return max(self.min_rad, min(self.max_rad, steer_rad))
 
+    def rate_rad_s(self, steer_rad, command_rad):
+        """The bars' rate [rad/s] at steer_rad toward command_rad: the lag's, within the slew limit."""
+        rate = (command_rad - steer_rad) / self.time_constant_s
+        return max(-self.max_rate_rad_s, min(self.max_rate_rad_s, rate))
+
+    def follow(self, steer_rad, command_rad, dt_s):
+        """Where the bars are dt_s after steer_rad, following command_rad: the first-order lag, moving at
+        most max_rate * dt (a hobby servo reports nothing back: the controller's estimate)."""
+        lagged = command_rad + (steer_rad - command_rad) * math.exp(-dt_s / self.time_constant_s)
+        step = self.max_rate_rad_s * dt_s
+        return max(steer_rad - step, min(steer_rad + step, lagged))
+
     def limit(self, wanted_rad, previous_rad, dt_s):
         """The command nearest to wanted within the range and within max rate * dt of the previous one."""
         step = self.max_rate_rad_s * dt_s
