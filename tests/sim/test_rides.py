@@ -143,6 +143,21 @@ def test_the_bike_estimator_gets_the_speed_and_sees_through_the_turns(params, ga
     assert bike.metrics["lean_rms_error_deg"] < 0.25 * generic.metrics["lean_rms_error_deg"]
 
 
+def test_the_tour_turns_both_ways_stops_and_starts_into_a_turn(params, gains):
+    """The scoring ride the weights were not tuned on: turns of both signs, a stop mid-ride, a restart."""
+    result = ride(params, gains, "tour", 1.0)
+    assert result.metrics["stayed_up"]
+    rows = after_release(result)
+    headings = [r["heading_deg"] for r in rows]
+    assert max(headings) > 60.0 and min(headings) < -60.0  # a quarter turn one way, a half circle the other
+    speeds = [r["true_speed_m_s"] for r in rows]
+    assert max(speeds) > 0.9
+    stop = next(k for k in range(speeds.index(max(speeds)), len(speeds)) if speeds[k] < 0.02)  # the first stop
+    assert max(speeds[stop:]) > 0.3
+    restart = [r for r in rows[stop:] if r["true_speed_m_s"] > 0.05]
+    assert max(abs(r["true_steer_deg"]) for r in restart) > 2.0  # the restart is into a turn
+
+
 def test_a_scenario_file_holds_buttons_and_names_bad_lines(tmp_path):
     path = tmp_path / "ride.txt"
     path.write_text("# t   chars\n0.5 q\n1.0..1.2 F   # held\n2.0 S\n")

@@ -1,8 +1,10 @@
 """`sbmb bench ride`: the riding controllers on scripted rides of the simulated riding plant.
 
-1. figure8 and slalom at 0.5, 1 and 2 m/s for riding-wheel (a), riding-lqr (b) and the standing lqr-fast
-   with an upright target: stays up, peak wheel speed over its limit (the wheel motor's no-load speed at
-   full voltage), RMS wheel voltage; the goal: (b) at >= 1 m/s needs <= 0.5x the RMS voltage of (a).
+1. figure8, slalom and tour at 0.5, 1 and 2 m/s for riding-wheel (a), riding-lqr (b) and the standing
+   lqr-fast with an upright target: stays up, peak wheel speed over its limit (the wheel motor's no-load
+   speed at full voltage), RMS wheel voltage; the goal: (b) at >= 1 m/s needs <= 0.5x the RMS voltage
+   of (a), on the issue's figure8 and slalom and on the rides riding-lqr's weights were not tuned on
+   (TUNED_ON: figure8; scored on slalom and tour).
    Twice: with the speed from the drive model alone (the thesis's hardware), and with an 8-pulse
    rear-wheel sensor.
 2. The speed estimate over a ride (drive model alone, and with an 8-pulse rear-wheel sensor): on the
@@ -32,6 +34,9 @@ from sbmb.sim.scenario import Scenario, simulate
 SPEEDS_M_S = (0.5, 1.0, 2.0)
 CONTROLLERS = (("(a) riding-wheel", "riding-wheel"), ("(b) riding-lqr", "riding-lqr"), ("standing lqr-fast", "lqr-fast"))
 GOAL_RATIO = 0.5
+RIDES = ("figure8", "slalom", "tour")
+ISSUE_RIDES = ("figure8", "slalom")
+TUNED_ON = ("figure8",)  # the rides riding-lqr's weights ([controller] riding_lqr_*) were tuned on
 TARGET_X_REAL_TIME = 100.0
 SENSOR_PULSES = 8
 
@@ -52,9 +57,9 @@ def _controllers(params, gains, seed, pulses):
     speed_from = "an %d-pulse rear-wheel sensor" % pulses if pulses else "the drive model alone"
     print("1%s. Controllers (bike estimator, speed from %s): stays up, peak |wheel speed| / limit, RMS wheel"
           " voltage [V]" % ("b" if pulses else "a", speed_from))
-    print("%-9s %6s  " % ("ride", "m/s") + "  ".join("%-26s" % label for label, _ in CONTROLLERS) + "  (b)/(a) V")
+    print("%-15s %6s  " % ("ride", "m/s") + "  ".join("%-26s" % label for label, _ in CONTROLLERS) + "  (b)/(a) V")
     ratios = []
-    for scenario in ("figure8", "slalom"):
+    for scenario in RIDES:
         for speed in SPEEDS_M_S:
             cells, volts = [], {}
             for _, name in CONTROLLERS:
@@ -63,18 +68,27 @@ def _controllers(params, gains, seed, pulses):
                 up = "up" if m["stayed_up"] else "FELL %.1fs" % m["ride_s"]
                 cells.append("%-10s %5.1f %% %7.3f V" % (up, 100 * m["peak_wheel_speed_fraction"], m["rms_wheel_voltage_v"]))
             a_v, b_v = volts["riding-wheel"], volts["riding-lqr"]
-            ratio = b_v / a_v if a_v and b_v else None
+            ratio = float("inf") if b_v is None else b_v / a_v if a_v else None  # None: (a) fell, (b) did not
             if speed >= 1.0:
                 ratios.append((scenario, speed, ratio))
-            print("%-9s %6.1f  " % (scenario, speed) + "  ".join("%-26s" % c for c in cells)
-                  + ("  %.2f" % ratio if ratio is not None else "  - (a fall)"))
-    met = all(r is not None and r <= GOAL_RATIO for _, _, r in ratios)
-    known = [r for r in ratios if r[2] is not None]
-    worst = max(known, key=lambda r: r[2]) if known else None
-    print("goal: (b) <= %.1fx the RMS wheel voltage of (a) at >= 1 m/s: %s%s"
-          % (GOAL_RATIO, "met" if met else "NOT met",
-             " (worst %.2f, %s at %.1f m/s)" % (worst[2], worst[0], worst[1]) if worst else ""))
+            label = "%s (%s)" % (scenario, "tuned" if scenario in TUNED_ON else "scored")
+            print("%-15s %6.1f  " % (label, speed) + "  ".join("%-26s" % c for c in cells)
+                  + ("  - (a) fell" if ratio is None else "  - (b) fell" if ratio == float("inf") else "  %.2f" % ratio))
+    for rides, what in ((ISSUE_RIDES, "the issue's rides"), ([r for r in RIDES if r not in TUNED_ON], "the rides not tuned on")):
+        _goal([r for r in ratios if r[0] in rides], "%s (%s)" % (what, ", ".join(rides)))
     print()
+
+
+def _goal(ratios, rides):
+    """The goal line over (ride, speed, ratio): None when (a) fell and (b) did not (nothing to compare),
+    inf when (b) fell (not met)."""
+    known = [r for r in ratios if r[2] is not None]
+    met = bool(known) and all(r[2] <= GOAL_RATIO for r in known)
+    worst = max(known, key=lambda r: r[2]) if known else None
+    print("goal on %s: (b) <= %.1fx the RMS wheel voltage of (a) at >= 1 m/s: %s%s"
+          % (rides, GOAL_RATIO, "met" if met else "NOT met",
+             " (worst %.2f, %s at %.1f m/s; %d of %d with both up)" % (worst[2], worst[0], worst[1], len(known), len(ratios))
+             if worst else ""))
 
 
 def _speed_estimate(params, gains, seed):

@@ -10,7 +10,8 @@ event per line, `#` starts a comment):
 Built-in scenarios (`builtin(name, params, speed_m_s)`), all at the app's 100 % (q) = the ride speed:
 figure8 (two opposite full circles), slalom (steering back and forth), start-stop (full speed, stop,
 half speed, stop), link-loss (in a turn the app falls silent: after the link timeout the drive stops
-and the bars straighten while the bike keeps balancing). Turns are sized to a lateral acceleration
+and the bars straighten while the bike keeps balancing), tour (turns of half and full steer, a lane
+change at half speed, a stop and a start into a turn: the ride riding-lqr's weights were not tuned on). Turns are sized to a lateral acceleration
 of 0.2 g and at most 20 deg of steer (the model's valid range).
 """
 
@@ -32,7 +33,7 @@ from sbmb.sim.board import SimBoard
 from sbmb.sim.riding_plant import RidingPlant
 from sbmb.sim.scenario import Recorder, run_simulation
 
-BUILTIN = ("figure8", "slalom", "start-stop", "link-loss")
+BUILTIN = ("figure8", "slalom", "start-stop", "link-loss", "tour")
 RESEND_S = 0.05  # an RC app resends a held button every 50 ms
 TURN_LATERAL_ACC_G = 0.2
 TURN_MAX_STEER_DEG = 20.0
@@ -150,6 +151,35 @@ def builtin(name, params, speed_m_s):
         s.send("5")
         s.hold("F", accelerate_s)
         s.hold("S", stop_s)
+    elif name == "tour":
+        # what the tuning (figure8) never saw: half-steer turns, a half circle, a lane change at half
+        # speed, a stop in the middle and a start into a turn
+        half = max(1, n // 2)
+        half_yaw_rate = turn_yaw_rate_rad_s(params, v, servo.steer_rad(servo.centre_deg + half))
+        stop_s = abs(speed_m_s) / params.ride.accel_m_s2 + 1.0
+        description = "a quarter turn left at %d deg, half a circle right at %d deg, a lane change at half speed, " \
+                      "a stop and a start into a turn" % (half, n)
+        s.hold("G", count=half)
+        s.hold("F", max(0.0, 0.5 * math.pi / half_yaw_rate - half * RESEND_S))
+        s.hold("I", count=half)
+        s.hold("F", 1.0)
+        s.hold("I", count=n)
+        s.hold("F", max(0.0, math.pi / yaw_rate - n * RESEND_S))
+        s.hold("G", count=n)
+        s.send("5")
+        s.hold("F", 2.0)
+        s.hold("G", count=n)
+        s.hold("I", count=2 * n)
+        s.hold("G", count=n)
+        s.send("q")
+        s.hold("F", 2.0)
+        s.hold("S", stop_s)
+        s.hold("F", 0.5)
+        s.hold("I", count=half)
+        s.hold("F", 2.0)
+        s.hold("G", count=half)
+        s.hold("F", 1.0)
+        s.hold("S", abs(speed_m_s) / params.ride.accel_m_s2 + 2.0)
     else:
         description = "silent from the middle of a %d deg turn on" % n
         s.hold("I", count=n)
