@@ -160,6 +160,7 @@ SCHEMA = {
         "steer_rate_deg_s": (float, False, _POSITIVE),
         "speed_gain_v_s_m": (float, False, _NON_NEGATIVE),
         "speed_integral_gain_v_m": (float, False, _NON_NEGATIVE),
+        "speed_check_tolerance": (float, False, _within(0.01, 10.0)),
     },
     "imu": {
         "height_m": (float, False, _within(0.0, 10.0)),

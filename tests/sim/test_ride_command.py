@@ -9,15 +9,6 @@ from sbmb.cli import main
 from sbmb.params import DEFAULT_CONFIG
 
 
-@pytest.fixture(scope="module")
-def ideal_bike(tmp_path_factory):
-    """The shipped bike on idealized hardware as a --plant-config: the riding logic's figures (behind the
-    shipped L293D and 2S battery the drive's PWM, scaled for 6 V, runs faster than commanded)."""
-    path = tmp_path_factory.mktemp("ideal") / "ideal.toml"
-    text = open(DEFAULT_CONFIG).read().replace('driver = "l293d"', 'driver = "ideal"').replace('model = "li-ion"', 'model = "ideal"')
-    path.write_text(text)
-    return str(path)
-
 JSON_KEYS = ("stayed_up", "max_abs_lean_deg", "max_abs_wheel_speed_rad_s", "wheel_speed_limit_rad_s",
              "rms_wheel_voltage_v", "distance_m", "stop_reason")
 CSV_COLUMNS = ("t_s", "x_m", "y_m", "heading_deg", "speed_m_s", "true_speed_m_s", "lean_deg", "true_lean_deg",
@@ -25,9 +16,9 @@ CSV_COLUMNS = ("t_s", "x_m", "y_m", "heading_deg", "speed_m_s", "true_speed_m_s"
                "drive_voltage_v", "state")
 
 
-def test_a_ride_prints_the_summary_as_json_and_writes_the_csv_and_the_plot(tmp_path, capsys, ideal_bike):
-    code = main(["ride", "--scenario", "link-loss", "--speed", "0.5", "--json", "--out", str(tmp_path),
-                 "--plant-config", ideal_bike])
+def test_a_ride_prints_the_summary_as_json_and_writes_the_csv_and_the_plot(tmp_path, capsys):
+    """The shipped bike (its L293D and battery believed by the drive too: it rides the commanded speed)."""
+    code = main(["ride", "--scenario", "link-loss", "--speed", "0.5", "--json", "--out", str(tmp_path)])
     summary = json.loads(capsys.readouterr().out)
     assert code == 0 and summary["stayed_up"] is True
     for key in JSON_KEYS:

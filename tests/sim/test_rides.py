@@ -125,6 +125,22 @@ def test_behind_the_shipped_l293d_the_drive_believes_its_bridge():
     assert 0.9 < result.metrics["max_speed_m_s"] < 1.05
 
 
+def test_the_gyro_sees_a_speed_estimate_the_bike_contradicts(params, gains):
+    """The yaw-rate check (failsafe speed_implausible, a warning): silent on the model's bike and on a
+    carpet with the wheel sensor. On a carpet without it the bike rolls at a third of the speed the drive
+    model says, riding-lqr's gains are scheduled on the wrong speed and it falls: the warning comes
+    first."""
+    carpet = params.replace(drive__rolling_resistance=4 * params.drive.rolling_resistance)
+    assert ride(params, gains, "figure8", 1.0).metrics["speed_implausible_s"] == 0.0
+    with_sensor = ride(params, gains, "figure8", 1.0, plant_params=carpet, speed_sensor_pulses=8)
+    assert with_sensor.metrics["speed_implausible_s"] == 0.0
+    model_only = ride(params, gains, "figure8", 1.0, plant_params=carpet)
+    assert model_only.metrics["speed_implausible_s"] > 0.1
+    flagged = [r["t_s"] for r in after_release(model_only) if "speed_implausible" in (r["failsafe"] or "").split()]
+    assert not model_only.metrics["stayed_up"]
+    assert flagged and flagged[0] < model_only.metrics["ride_s"] - 0.1
+
+
 def test_a_stalled_bike_is_seen_by_the_wheel_sensor_not_by_the_model(params, gains):
     truth = params.replace(drive__rolling_resistance=0.5)  # more than the drive can push: it never rolls
     model_only = ride(params, gains, "start-stop", 1.0, plant_params=truth)

@@ -90,6 +90,8 @@ def format_summary(scenario, m, params, plant_params):
         "  RMS wheel volts  %.3f V" % m["rms_wheel_voltage_v"],
         "  distance         %.2f m, top speed %.2f m/s" % (m["distance_m"], m["max_speed_m_s"]),
         "  estimates        speed RMS error %.3f m/s, lean RMS error %.3f deg" % (m["speed_rms_error_m_s"], m["lean_rms_error_deg"]),
+        "  speed check      %s" % ("the gyro contradicted the speed estimate for %.2f s (failsafe speed_implausible)"
+                                   % m["speed_implausible_s"] if m["speed_implausible_s"] else "the gyro agreed"),
         "  simulated        %.1f s at %.0fx real time" % (m["ride_s"], m["x_real_time"] or 0.0),
         "  stopped          %s" % m["stop_reason"],
         "  wrote            %s" % ", ".join(m["files"]),

@@ -16,7 +16,8 @@ predicts the bike the sensor sees:
   is slower than the model says, and the estimate is held below twice the pulse distance over the time
   it has been moving since the last pulse (the speed a bike starting from rest reaches at that average).
 Without a sensor, a slope, a wrong rolling resistance or motor constant, a driver or a supply that do not
-give what their model says all move the true speed away from the model's, and nothing sees it.
+give what their model says all move the true speed away from the model's, and only the yaw-rate check
+(sbmb.control.speed_check) sees it, while the bike steers.
 """
 
 # Longest Euler step of the drive model [s]; its time constants are seconds.

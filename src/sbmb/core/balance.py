@@ -2,12 +2,13 @@
 
     posted requests -> [rider's commands, forward speed] -> IMU sample (checked) -> calibration ->
     gyro-bias removal -> estimator (checked) -> supervisor -> controller (output checked) -> PWM ->
-    [drive, servo] -> one telemetry row to every sink
+    [drive, servo, yaw-rate check of the speed] -> one telemetry row to every sink
 
 The bracketed parts run when the loop has a `ride` (sbmb.core.ride.RideControl): the board drives and
 steers; the forward speed goes to the estimator (`update(..., speed)`) and the controller
 (`Measured.speed_m_s`); without one the speed is unknown (None). The RC app's events it polled (arm,
-disarm, link) go to the supervisor (`Supervisor.rc_events`).
+disarm, link) go to the supervisor (`Supervisor.rc_events`); while armed, a speed estimate the gyro's
+yaw rate contradicts is its failsafe speed_implausible (a warning: the ride goes on).
 
 At start the bike is held still for `calibration_s`: the gyro bias is averaged (the estimator sees the
 bias-corrected rates meanwhile and settles on the accelerometer's lean). A frame that moved more than
@@ -132,6 +133,9 @@ class BalanceLoop:
             self.steer_cmd_rad = None
         if ride is not None:
             ride.after(enabled, self.steer_cmd_rad)
+            m = self.measured
+            warning = ride.check_speed(m.yaw_rate_rad_s, m.lean_rad, dt_s) if enabled else ""
+            sup.set_failsafe("speed_implausible", bool(warning), warning)
         if sample is not None:
             self.controller.observe_applied(self.voltage_v, self.lean_rate_rad_s, dt_s)
         if self.sinks:

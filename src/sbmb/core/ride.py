@@ -7,6 +7,9 @@
   app's servo angle through the linkage (rad, + = right), slewing at most `steer_rate_deg_s`. Returns
   the forward speed estimate (sbmb.control.speed_estimate: the drive model through its believed driver, corrected by
   `board.speed_sensor` when fitted), which the loop hands to the estimator and the controller.
+- `check_speed(yaw_rate, lean, dt_s)`, after `after` while armed: the gyro's yaw rate against the one the
+  steer and the speed estimate make (sbmb.control.speed_check); the loop turns its warning into the
+  supervisor's failsafe speed_implausible.
 - `after(armed, steer_cmd_rad)`: while armed, the drive gets the [drive] model's voltage for the
   commanded speed and its ramp (with the resisting force the speed estimate learned from the wheel
   sensor) plus a PI correction on (commanded - estimated speed), as the PWM its believed driver turns
@@ -22,6 +25,7 @@ import math
 
 from sbmb.control.drive import DriveConstants
 from sbmb.control.driver_model import drive_driver_model
+from sbmb.control.speed_check import YawSpeedCheck
 from sbmb.control.speed_estimate import SpeedEstimator
 from sbmb.control.steer_servo import SteerServo
 
@@ -40,6 +44,8 @@ class RideControl:
         self.servo = SteerServo(params)
         self.driver = drive_driver_model(params, self.drive)
         self.speed = SpeedEstimator(self.drive, self.driver, getattr(board, "speed_sensor", None))
+        # a board whose drive moves nothing (the simulated standing plant) has no speed to check
+        self.speed_check = YawSpeedCheck(params) if getattr(board, "has_drive", True) else None
         self.top_speed_m_s = r.top_speed_m_s
         self.accel_m_s2 = r.accel_m_s2
         self.steer_rate_rad_s = math.radians(r.steer_rate_deg_s)
@@ -52,6 +58,7 @@ class RideControl:
         self.target_steer_rad = 0.0
         self.drive_pwm = 0
         self.drive_voltage_v = 0.0  # what drive_pwm stands for
+        self.servo_command_rad = 0.0  # the steer sent to the servo this period
         self._setpoint = None
         self._accel_m_s2 = 0.0  # the speed command's ramp this period
         self._integral_v = 0.0  # the PI correction's integral part [V]
@@ -99,13 +106,26 @@ class RideControl:
         if board.steer_servo is not None:
             steer = steer_cmd_rad if steer_cmd_rad is not None else sp.steer_rad
             board.steer_servo.set_angle_deg(self.servo.servo_deg(steer))
+            self.servo_command_rad = steer
+
+    def check_speed(self, yaw_rate_rad_s, lean_rad, dt_s):
+        """After `after`: the yaw-rate check of the speed estimate over this period (the body's yaw rate
+        and lean measured now); "" or the warning while the gyro disagrees with the estimate."""
+        check = self.speed_check
+        if check is None or not check.update(self.speed.speed_m_s, yaw_rate_rad_s, lean_rad, self.servo_command_rad, dt_s):
+            return ""
+        return "speed estimate implausible: gyro says %.2f m/s, model %.2f m/s" % (check.gyro_speed_m_s,
+                                                                                   check.model_speed_m_s)
 
     def stop(self):
         """Drive off, bars straight."""
         self._integral_v = 0.0
         self._set_drive(0)
+        if self.speed_check is not None:
+            self.speed_check.reset()
         if self.board.steer_servo is not None:
             self.board.steer_servo.set_angle_deg(self.servo.centre_deg)
+            self.servo_command_rad = 0.0
 
     def _set_drive(self, pwm):
         pwm = max(-self.max_drive_pwm, min(self.max_drive_pwm, pwm))

@@ -33,7 +33,7 @@ FIELDS = (
     # supervisor
     ("fault", "", "the latched fault's reason (fall, sensor fault...); empty when none"),
     ("fault_code", "", "the latched fault's code (sbmb.core.failsafe: imu_stuck, fell, loop_stall...); empty when none"),
-    ("failsafe", "", "active failsafes that keep balancing, space-separated (rc_link_lost); empty when none"),
+    ("failsafe", "", "active failsafes that keep balancing, space-separated (rc_link_lost, speed_implausible); empty when none"),
     ("event", "", "the supervisor's last change or refusal this period (armed by RC app, arm refused: ...)"),
     # raw IMU: body frame as read, before the calibration file
     ("gyr_raw_x_rad_s", "rad/s", "gyro x as read"),

@@ -124,6 +124,11 @@ class RecordedRide:
     def after(self, armed, steer_cmd_rad):
         """The bike drove and steered as recorded."""
 
+    def check_speed(self, yaw_rate_rad_s, lean_rad, dt_s):
+        """The yaw-rate check's verdict as recorded (the row's failsafe column)."""
+        recorded = self._board.row.get("failsafe") or ""
+        return "speed estimate implausible (as recorded)" if "speed_implausible" in recorded.split() else ""
+
     def stop(self):
         """Nothing to stop."""
 

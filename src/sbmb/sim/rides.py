@@ -308,7 +308,14 @@ def ride_metrics(truth_params, recorder, reason, fall_lean_deg):
         "speed_rms_error_m_s": _rms([r["speed_m_s"] - r["true_speed_m_s"] for r in armed]),
         "lean_rms_error_deg": _rms([r["lean_deg"] - r["true_lean_deg"] for r in armed]),
         "ride_s": rows[-1]["t_s"] if rows else 0.0,
+        "speed_implausible_s": _failsafe_s(rows, "speed_implausible"),
     }
+
+
+def _failsafe_s(rows, name):
+    """Seconds of the rows (one per loop period) with this failsafe on."""
+    on = [b["t_s"] - a["t_s"] for a, b in zip(rows, rows[1:]) if name in (a["failsafe"] or "").split()]
+    return sum(on)
 
 
 def _rms(values):
