@@ -1,5 +1,6 @@
-"""Bluetooth parser, the ride path (speed command, drive, servo, speed estimate), L293D channel, servo,
-wheel pulses and axis alignment run under the real MicroPython binary and agree with CPython."""
+"""Bluetooth parser, the ride path (speed command, drive through its believed L293D, servo, speed estimate,
+yaw-rate speed check), L293D channel, servo, wheel pulses and axis alignment run under the real
+MicroPython binary and agree with CPython."""
 
 import contextlib
 import io
@@ -34,11 +35,15 @@ GEOMETRY = Bag(wheelbase_m=0.2, trail_m=0.01, steer_axis_tilt_rad=0.3, rear_whee
                front_frame_z_m=-0.05, front_frame_mass_kg=0.03, front_frame_ixx_kg_m2=1e-5, front_frame_iyy_kg_m2=1e-5,
                front_frame_izz_kg_m2=0.5e-5, front_frame_ixz_kg_m2=-0.2e-5, front_wheel_radius_m=0.03,
                front_wheel_mass_kg=0.03, front_wheel_ixx_kg_m2=0.8e-5, front_wheel_iyy_kg_m2=1.6e-5)
-PARAMS = Bag(geometry=GEOMETRY, bike=Bag(g_m_s2=9.81),
+PARAMS = Bag(source="test", geometry=GEOMETRY, bike=Bag(g_m_s2=9.81),
              drive=Bag(nominal_voltage_v=6.0, free_run_speed_rpm=30000.0, free_run_current_a=0.06, stall_current_a=0.75,
                        gear_ratio=30.0, rotor_inertia_kg_m2=2.5e-8, rolling_resistance=0.02),
              ride=Bag(top_speed_m_s=1.0, accel_m_s2=0.5, steer_rate_deg_s=20.0, speed_gain_v_s_m=2.0,
-                      speed_integral_gain_v_m=4.0),
+                      speed_integral_gain_v_m=4.0, speed_check_tolerance=0.3),
+             actuator=Bag(driver="l293d", supply_voltage_v=6.0, pwm_max=255, pwm_generator="pi-hardware",
+                          pwm_frequency_hz=1000.0, decay="fast", high_side_drop_v=1.4, low_side_drop_v=1.2,
+                          clamp_diode_v=1.3, drop_slope_ohm=0.5),
+             battery=Bag(model="li-ion", cells_series=2, state_of_charge=0.5),
              steer_servo=Bag(centre_angle_deg=90.0, min_angle_deg=40.0, max_angle_deg=140.0, time_constant_s=0.05,
                              max_rate_deg_s=600.0, linkage_ratio=1.0))
 
@@ -58,6 +63,7 @@ rc = RcProtocol(link_timeout_s=0.3)
 pulses = PulseSpeed(clock, 8)
 ride = RideControl(Board(motor, servo, rc, pulses), PARAMS, 6.0, 255)
 setpoint = Setpoint()
+warnings, last_warning = 0, ""
 seed = 12345
 for i in range(4000):
     seed = (seed * 1103515245 + 12345) % 2147483648
@@ -70,6 +76,10 @@ for i in range(4000):
     rc.feed(bytes([byte]), clock.now_us())
     ride.before(setpoint, dt_us * 1e-6)
     ride.after(seed % 7 != 0, None)
+    warning = ride.check_speed((seed % 1000) * 1e-3 - 0.5, 0.01, dt_us * 1e-6)
+    if warning:
+        warnings, last_warning = warnings + 1, warning
+print(warnings, last_warning)
 print(rc.direction, rc.speed, rc.steer_deg, rc.unknown_bytes, rc.link_losses)
 print(motor.pwm, en.value, in1.value, in2.value, "%.6f" % servo.angle_deg, "%.6f" % pwm.value, clock.now_us())
 print("%.9f %.9f %.9f %d" % (setpoint.speed_m_s, setpoint.steer_rad, ride.speed.speed_m_s, ride.drive_pwm))
@@ -83,4 +93,4 @@ def test_outputs_and_parser_run_under_micropython_like_cpython():
     with contextlib.redirect_stdout(cpython_out):
         exec(SCRIPT, {})
     assert run_micropython(SCRIPT) == cpython_out.getvalue()
-    assert cpython_out.getvalue().count("\n") == 4
+    assert cpython_out.getvalue().count("\n") == 5
