@@ -165,3 +165,4 @@ def test_envelope_says_why_a_controller_holds_nothing(capsys):
     assert main(["envelope", "--controller", "pid", "--hold", "60", "--tolerance", "4"]) == 0
     out = capsys.readouterr().out
     assert "ideal sensors      0.000 deg" in out and "pid does not hold even 0.1 deg for 60 s" in out
+    assert "no wheel-speed feedback" in out  # the reason is the PID's, and named only for the PID

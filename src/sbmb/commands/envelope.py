@@ -53,10 +53,11 @@ def run(args):
     if "steady_lean_noisy_deg" in e:
         print("    steady lean after it: %+.3f deg" % e["steady_lean_noisy_deg"])
     if e["max_lean_deg"] == 0.0:
-        print("  %s does not hold even 0.1 deg for %.0f s with its lean steady within %.1f deg: it never "
-              "settles (the thesis PID has no wheel-speed feedback: its wheel spins up and it falls after some "
-              "tens of seconds; `sbmb bench control` measures how long it survives)"
-              % (e["controller"], e["hold_s"], STEADY_LIMIT_DEG))
+        why = ("the thesis PID has no wheel-speed feedback: its wheel spins up and it falls after some tens of "
+               "seconds; `sbmb bench control` measures how long it survives" if e["controller"] == "pid" else
+               "it keeps circling upright or falls; `sbmb sim --controller %s` shows which" % e["controller"])
+        print("  %s does not hold even 0.1 deg for %.0f s with its lean steady within %.1f deg: it never settles (%s)"
+              % (e["controller"], e["hold_s"], STEADY_LIMIT_DEG, why))
     print("  physical limit     %.3f deg  (full PWM until upright through the %s driver and the %s supply; "
           "static bound %.3f deg)" % (e["physical_limit_deg"], e["driver"], e["supply"], e["static_limit_deg"]))
     print("  idealized twin     %.3f deg  physical limit with an ideal driver and supply (%.0f %% of it here)"
