@@ -32,7 +32,8 @@ def ideal_hardware(params):
 
 def thesis_model(params):
     """The thesis's simulation: the 3-state plant (no inductance, no friction) on idealized hardware."""
-    return ideal_hardware(params).replace(sim__plant="3state")
+    return ideal_hardware(params).replace(sim__plant="3state", motor__viscous_friction_n_m_s=0.0,
+                                          motor__static_friction_n_m=0.0)  # believed as simulated
 
 
 def without_driver_model(params):
