@@ -16,7 +16,8 @@ bias-corrected rates meanwhile and settles on the accelerometer's lean). A frame
 
 Nothing ends the loop but `stop()`: after a fall or a fault the motor is off and the supervisor waits
 for a reset and an arm request (sbmb.core.supervisor). A failed IMU read is retried every period; a
-driver with `start()` is restarted once a second while it fails.
+driver with `start()` is restarted once a second while it fails. When the supervisor arms, a board
+with `arm_outputs()` (the bridge: the Nano disarms itself when its watchdog fires) arms its outputs.
 """
 
 import math
@@ -124,6 +125,10 @@ class BalanceLoop:
                 sup.latch("loop_stall", "loop stalled: the step took %.0f ms (limit %.0f ms)"
                           % (took_us / 1e3, sup.settings["stall_s"] * 1e3))
             enabled = sup.motor_enabled
+        if enabled and not self._stepped:
+            arm_outputs = getattr(self.board, "arm_outputs", None)  # a board whose outputs disarm themselves
+            if arm_outputs is not None:
+                arm_outputs()
         self._stepped = enabled
         if enabled:
             self._apply(voltage)

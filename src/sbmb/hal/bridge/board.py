@@ -9,9 +9,8 @@ that the Nano runs the MPU-9250 at the board file's full scale ([imu] accel_rang
 a mismatch is a ConfigError naming both. The actuators share one SET_OUTPUTS frame: it is sent when a
 value changes and at least every `heartbeat_s`, which keeps the Nano's 200 ms link watchdog fed.
 When the Nano disarmed itself (its link watchdog, a lost MPU-9250, or unseen while the port was gone:
-it answers NOT_ARMED) the next read raises SensorFault once; the first motor command other than 0
-after that (the supervisor was reset and re-armed) arms the Nano again before it is sent, and the
-Nano must confirm it within `open_timeout_s`.
+it answers NOT_ARMED) the next read raises SensorFault once, and motor commands stay refused until `arm_outputs()` (the loop calls it when the supervisor
+arms again, after a reset) sends ARM; the Nano must confirm it within `open_timeout_s`.
 `close()` always tries to stop the motors and disarm the Nano, and never raises.
 """
 
@@ -275,9 +274,12 @@ class BridgeBoard:
         self._stops_seen = dict(self.link.error_codes)
         self._send(self.clock.now_us())
 
-    def _rearm(self):
-        """Arms the Nano again without waiting (the loop runs on): its ARM goes out before the command."""
-        log.info("bridge: arming the Nano's outputs again (the supervisor re-armed)")
+    def arm_outputs(self):
+        """Arms the Nano again if it disarmed itself, without waiting (the loop runs on: the ARM goes out
+        before the next command; check_faults wants its confirmation)."""
+        if self._armed_expected or self._sent is None:
+            return
+        log.info("bridge: arming the Nano's outputs again (the supervisor armed)")
         if self.link.arm(True):
             self._armed_expected = True
             self._rearm_status = (self.link.status_count, self.clock.now_us())
@@ -285,8 +287,6 @@ class BridgeBoard:
     # --- running ---
     def set_output(self, index, value):
         self.outputs[index] = value
-        if index < 2 and value and not self._armed_expected and self._sent is not None:
-            self._rearm()
         now = self.clock.now_us()
         if tuple(self.outputs) != self._sent or now - self._sent_us >= self.heartbeat_us:
             self._send(now)
