@@ -185,13 +185,13 @@ def test_the_board_file_full_scale_converts_the_counts(nano):
 
 
 @pytest.mark.parametrize("section, key, value, words", [
-    ("steer_servo", "max_deg", 190.0, r"\[steer_servo\] max_deg = 190.0 must be a number from 0 to 180"),
-    ("steer_servo", "min_deg", -5, r"\[steer_servo\] min_deg = -5 must be a number from 0 to 180"),
+    ("steer_servo", "max_deg", 190.0, r"\[steer_servo\] max_deg = 190.0 is out of range: expected 0 \.\.\. 180"),
+    ("steer_servo", "min_deg", -5, r"\[steer_servo\] min_deg = -5.0 is out of range: expected 0 \.\.\. 180"),
     ("steer_servo", "centre_deg", 150.0, r"\[steer_servo\] needs min_deg < centre_deg < max_deg, got 40, 150, 140"),
     ("steer_servo", "max_deg", float("nan"), r"\[steer_servo\] max_deg: expected a finite number, got nan"),
     ("drive_motor", "max_pwm", 300, r"\[drive_motor\] max_pwm = 300"),
-    ("link", "heartbeat_s", 0.5, r"\[link\] heartbeat_s = 0.5 must be a number from 0.001 to 0.19"),
-    ("link", "baud", "fast", r"\[link\] baud = 'fast'"),
+    ("link", "heartbeat_s", 0.5, r"\[link\] heartbeat_s = 0.5 is out of range: expected 0.001 \.\.\. 0.19"),
+    ("link", "baud", "fast", r"\[link\] baud: expected an integer, got 'fast'"),
     ("imu", "accel_range_g", 3, r"\[imu\] accel_range_g = 3 is not one of 2, 4, 8, 16"),
 ])
 def test_bad_board_values_are_refused_when_the_file_is_read(section, key, value, words):

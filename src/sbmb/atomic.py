@@ -1,18 +1,32 @@
-"""Writing a file atomically: the text goes to a temporary file beside it, then replaces it in one
-rename, so a reader sees the old file or the new one, never half. The temporary file is removed on
-every way out but SIGKILL (an error, Ctrl-C, SIGTERM: the CLI turns it into KeyboardInterrupt)."""
+"""Writing a file atomically: the bytes go to a temporary file beside it, are synced to the disk, then
+replace it in one rename, so a reader (or a reboot) sees the old file or the new one, never half. The
+temporary file is removed on every way out but SIGKILL (an error, Ctrl-C, SIGTERM: the CLI turns it
+into KeyboardInterrupt). The one place sbmb writes configuration, calibration, gains, overlays, logs'
+metadata and plots."""
 
 import os
 
 
-def write_text_atomic(path, text):
-    """Writes text to path atomically; OSError names the path."""
+def write_atomic(path, write, check=None):
+    """Writes path atomically: write(f) fills the temporary file f (opened binary: f.write(bytes),
+    or a matplotlib savefig(f, format=...)); check(temporary_path), when given, reads it back before
+    it replaces path, and what it raises leaves path as it was. OSError names the path."""
     tmp = "%s.%d.tmp" % (path, os.getpid())
     try:
-        with open(tmp, "w") as f:
-            f.write(text)
+        with open(tmp, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        if check is not None:
+            check(tmp)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.remove(tmp)
         raise
+
+
+def write_text_atomic(path, text, check=None):
+    """write_atomic() of text, UTF-8."""
+    data = text.encode("utf-8")
+    write_atomic(path, lambda f: f.write(data), check)

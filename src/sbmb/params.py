@@ -7,7 +7,7 @@ Every error names the file, the key and what was expected.
 import math
 import os
 
-from sbmb.checks import number
+from sbmb import checks
 from sbmb.errors import ConfigError
 from sbmb.tomlfile import read_toml
 
@@ -397,26 +397,13 @@ def _describe(kind):
 _VECTORS = {"vec2": 2, "vec3": 3, "vec4": 4}
 
 
-def _number(value, where):
-    return number(value, where)
-
-
 def _typed(value, kind, where):
     if kind is float:
-        return _number(value, where)
+        return checks.number(value, where)
     if kind is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError("%s: expected an integer, got %r" % (where, value))
-        return value
+        return checks.integer(value, where)
     if kind is str:
-        if not isinstance(value, str):
-            raise ConfigError("%s: expected a string, got %r" % (where, value))
-        return value
+        return checks.string(value, where)
     if kind in _VECTORS:
-        n = _VECTORS[kind]
-        if not isinstance(value, (list, tuple)) or len(value) != n:
-            raise ConfigError("%s: expected a list of %d numbers, got %r" % (where, n, value))
-        return tuple(_number(v, where) for v in value)
-    if not isinstance(value, (list, tuple)) or len(value) != 3 or not all(isinstance(r, (list, tuple)) and len(r) == 3 for r in value):
-        raise ConfigError("%s: expected a 3x3 matrix (3 lists of 3 numbers), got %r" % (where, value))
-    return tuple(tuple(_number(v, where) for v in row) for row in value)
+        return checks.numbers(value, _VECTORS[kind], where)
+    return checks.matrix(value, 3, 3, where)

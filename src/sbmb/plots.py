@@ -2,6 +2,8 @@
 
 import os
 
+from sbmb.atomic import write_atomic
+
 
 def _pyplot():
     import matplotlib
@@ -12,10 +14,15 @@ def _pyplot():
     return plt
 
 
+def save_png(fig, path):
+    """Writes a matplotlib figure to path as a PNG, atomically (sbmb.atomic); every plot sbmb draws."""
+    write_atomic(path, lambda f: fig.savefig(f, format="png", dpi=110))
+
+
 def _save(fig, path):
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_png(fig, path)
 
 
 def plot_sim(result, path):

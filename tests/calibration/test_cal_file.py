@@ -68,8 +68,9 @@ def test_failed_write_leaves_the_old_file(tmp_path, monkeypatch):
         raise OSError("disk full")
 
     monkeypatch.setattr(os, "replace", broken_replace)
+    section = json.loads(before)["gyro"]
     with pytest.raises(OSError, match="disk full"):
-        calfile.write_atomic(path, "{}")
+        calfile.save_section(path, "sim:MPU-9250", "gyro", dict(section, bias_rad_s=[0.5, 0.5, 0.5]))
     assert open(path).read() == before
     assert os.listdir(tmp_path) == ["cal.json"]
 

@@ -173,7 +173,10 @@ def test_temperature_is_converted():
     ("gyro_range_dps", 300, "250, 500, 1000, 2000"),
     ("dlpf_hz", 50, "dlpf_hz"),
     ("sample_rate_hz", 300, "1000 / n"),
-    ("stale_limit", -1, "whole number"),
+    ("stale_limit", -1, "stale_limit = -1 is out of range: expected at least 0"),
+    ("retries", 2.5, "retries: expected an integer, got 2.5"),
+    ("sample_rate_hz", "fast", "sample_rate_hz: expected an integer, got 'fast'"),  # was a TypeError
+    ("mag", "yes", "mag = 'yes': expected true or false"),
     ("alignment", ("+x", "+y", "-z"), "mirror"),
     ("alignment", ("+x", "+x", "+z"), "twice"),
     ("alignment", ("+x", "+q", "+z"), "+q"),

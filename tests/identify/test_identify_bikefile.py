@@ -42,7 +42,7 @@ def test_the_written_file_gives_the_identified_groups_and_keeps_the_rest(tmp_pat
             if not any(line.strip().startswith(key + " ") for _, key in values)]
     lines = text.splitlines()
     assert all(line in lines for line in kept)
-    assert not os.path.exists(out + ".tmp")
+    assert os.listdir(str(tmp_path)) == ["identified.toml"]  # no temporary file left beside it
     unchanged = {s: d for s, d in believed.as_dict().items() if s not in ("bike", "motor", "geometry")}
     assert {s: d for s, d in written.as_dict().items() if s in unchanged} == unchanged
 

@@ -78,10 +78,10 @@ def test_gains_round_trip_and_bad_files(gains, tmp_path):
     save_gains(path, gains)
     assert load_gains(path) == gains
     (tmp_path / "bad.json").write_text('{"version": 2, "model": {}, "lqr": [1, 2]}')
-    with pytest.raises(ConfigError, match="lqr must be a list of 3 finite numbers"):
+    with pytest.raises(ConfigError, match=r"bad.json: lqr: expected a list of 3 numbers, got \[1, 2\]"):
         load_gains(str(tmp_path / "bad.json"))
     (tmp_path / "nan.json").write_text(json.dumps(dict(gains, lqr_fast_discrete=[float("nan"), 1.0, 1.0])))
-    with pytest.raises(ConfigError, match="lqr_fast_discrete must be a list of 3 finite numbers"):
+    with pytest.raises(ConfigError, match=r"nan.json: lqr_fast_discrete\[0\]: expected a finite number, got nan"):
         load_gains(str(tmp_path / "nan.json"))
     (tmp_path / "old.json").write_text('{"version": 1, "lqr": [1, 2, 3]}')
     with pytest.raises(ConfigError, match="gains version 1, expected 2"):

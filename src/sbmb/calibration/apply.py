@@ -11,7 +11,7 @@ All vectors are in the body frame FRD, the frame `board.imu.read()` reports. A c
 import json
 
 from sbmb.core.messages import ImuSample
-from sbmb.checks import number
+from sbmb import checks
 from sbmb.errors import ConfigError
 
 FILE_FORMAT = "sbmb-calibration"
@@ -58,16 +58,6 @@ class Calibration:
         return ImuSample(sample.t, gyr, acc, mag, sample.flags)
 
 
-def _number(value, where):
-    return number(value, where)
-
-
-def _three_numbers(value, where):
-    if not isinstance(value, list) or len(value) != 3:
-        raise ConfigError("%s: expected a list of 3 numbers, got %r" % (where, value))
-    return tuple(_number(value[i], "%s[%d]" % (where, i)) for i in range(3))
-
-
 # The largest correction a calibration may hold: a gyro bias [rad/s] at the 2000 deg/s range, an
 # accelerometer offset [m/s^2] at 16 g, a magnetometer offset [uT] at the AK8963's 4912 uT; matrices
 # whose elements stay within MATRIX_ELEMENT_MAX and whose determinant lies in DETERMINANT_RANGE (a
@@ -80,7 +70,7 @@ DETERMINANT_RANGE = (1e-3, 1e3)
 def _vector(section, key, where):
     if key not in section:
         raise ConfigError("%s: missing field %r" % (where, key))
-    v = _three_numbers(section[key], "%s.%s" % (where, key))
+    v = checks.numbers(section[key], 3, "%s.%s" % (where, key))
     limit = VECTOR_MAX[key]
     if max(abs(x) for x in v) > limit:
         raise ConfigError("%s.%s = %r is out of range: expected each within +-%g" % (where, key, v, limit))
@@ -92,9 +82,7 @@ def _matrix(section, key, where):
         raise ConfigError("%s: missing field %r" % (where, key))
     value = section[key]
     where = "%s.%s" % (where, key)
-    if not isinstance(value, list) or len(value) != 3:
-        raise ConfigError("%s: expected a 3x3 matrix (3 rows of 3 numbers), got %r" % (where, value))
-    rows = tuple(_three_numbers(value[i], "%s[%d]" % (where, i)) for i in range(3))
+    rows = checks.matrix(value, 3, 3, where)
     (a, b, c), (d, e, f), (g, h, i) = rows
     if max(abs(x) for row in rows for x in row) > MATRIX_ELEMENT_MAX:
         raise ConfigError("%s: an element is out of range: expected each within +-%g" % (where, MATRIX_ELEMENT_MAX))

@@ -17,8 +17,8 @@ import datetime
 import json
 import math
 import os
-import tempfile
 
+from sbmb.atomic import write_text_atomic
 from sbmb.calibration.apply import FILE_FORMAT, FILE_VERSION, calibration_from_dict
 from sbmb.errors import ConfigError
 
@@ -93,22 +93,7 @@ def save_section(path, sensor, name, section):
         data = {"format": FILE_FORMAT, "version": FILE_VERSION, "sensor": sensor}
     data[name] = section
     data["updated_utc"] = section["date_utc"]
-    write_atomic(path, format_json(data) + "\n")
-
-
-def write_atomic(path, text):
-    """Writes `text` to a temporary file beside `path`, syncs it and renames it over `path`."""
-    directory = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".%s." % os.path.basename(path), suffix=".tmp", dir=directory)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
+    write_text_atomic(path, format_json(data) + "\n")
 
 
 def format_json(value, indent=""):

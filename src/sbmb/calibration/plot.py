@@ -1,21 +1,17 @@
 """Raw vs calibrated plots (thesis Figs. 4.10-4.13): the XY plane and 3-D; gyro rates with the bias."""
 
-import os
-
 import numpy as np
+
+from sbmb.plots import save_png
 
 
 def _save(fig, path):
     import matplotlib.pyplot as plt
 
-    tmp = "%s.tmp%d.png" % (path, os.getpid())
     try:
-        fig.savefig(tmp, dpi=110)
-        os.replace(tmp, path)
+        save_png(fig, path)
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def plot_ellipsoid(path, raw, calibrated, title, unit):

@@ -10,8 +10,9 @@ import io
 import math
 import os
 import sys
-import tempfile
 
+from sbmb.atomic import write_text_atomic
+from sbmb.checks import parse_number
 from sbmb.errors import ConfigError, UserError
 from sbmb.fusion.registry import ESTIMATORS, make_estimator
 from sbmb.imu_csv import read_imu_csv
@@ -44,7 +45,7 @@ def run(args):
     rows = fuse(samples, args.filter, settings)
     text = format_csv(rows)
     if args.out:
-        write_atomic(args.out, text)
+        write_text_atomic(args.out, text)
     else:
         sys.stdout.write(text)
     if args.plot:
@@ -84,13 +85,7 @@ def parse_settings(name, pairs):
                 raise ConfigError("--set %s=%s: expected true or false" % (key, text))
             settings[key] = text.lower() in ("true", "1")
         else:
-            try:
-                value = float(text)
-            except ValueError:
-                raise ConfigError("--set %s=%s: expected a number (%s)" % (key, text, known[key][1])) from None
-            if not math.isfinite(value):
-                raise ConfigError("--set %s=%s: expected a finite number" % (key, text))
-            settings[key] = value
+            settings[key] = parse_number(text, "--set %s (%s)" % (key, known[key][1]))
     make_estimator(name, **settings)  # reject wrong kinds early, with the estimator's message
     return settings
 
@@ -132,21 +127,6 @@ def format_csv(rows):
     return out.getvalue()
 
 
-def write_atomic(path, text):
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".fuse-", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
-
-
 def roll_series(samples, name, settings):
     """[(label, t [s], roll [deg])]: the chosen estimator first (with its settings), then the thesis's
     Fig. 4.21 methods. Roll is unwrapped (continuous through +-180 deg), so a turn over is a line,
@@ -168,6 +148,9 @@ def plot_roll(series, png, title):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    from sbmb.plots import save_png
+
     fig, ax = plt.subplots(figsize=(9, 4.5))
     for k, (label, t, roll) in enumerate(series):
         ax.plot(t, roll, label=label, linewidth=1.8 if k == 0 else 0.8, zorder=3 if k == 0 else 2)
@@ -177,13 +160,7 @@ def plot_roll(series, png, title):
     ax.grid(True)
     ax.legend()
     fig.tight_layout()
-    folder = os.path.dirname(os.path.abspath(png))
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".fuse-", suffix=".png")
-    os.close(fd)
     try:
-        fig.savefig(tmp, format="png", dpi=110)
-        os.replace(tmp, png)
+        save_png(fig, png)
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.remove(tmp)

@@ -13,11 +13,11 @@ log's own record), and the replay then reproduces the recorded commands exactly.
 """
 
 import json
-import math
 import os
 import time
 import tomllib
 
+from sbmb import checks
 from sbmb.errors import ConfigError, UserError
 from sbmb.logs.reader import read_log
 
@@ -118,8 +118,7 @@ def show_live(rows, address, params, names, speed, wait):
         from sbmb.live.session import DEFAULT_LIVE, parse_address, view_info
     except ImportError as exc:
         raise UserError("--live: the live view is not in this install (%s)" % exc) from None
-    if speed < 0 or not math.isfinite(speed):
-        raise UserError("--speed %r: expected a finite number >= 0" % speed)
+    checks.number(speed, "--speed", lo=0.0)
     host, port = parse_address(address or DEFAULT_LIVE)
     feed = TelemetryFeed()
     server = LiveServer(host, port, feed, dict(view_info(params), source="replay", **names)).start()
@@ -155,7 +154,7 @@ def split_settings(pairs):
         elif section in SCHEMA and name in SCHEMA[section]:
             config["%s__%s" % (section, name)] = _toml_value(text, pair)
         elif section == "controller":
-            gains[name] = _number(text, pair)
+            gains[name] = checks.parse_number(text, "--set %s" % pair)
         elif section in SCHEMA:
             raise ConfigError("--set %s: no key %s in [%s] (known: %s)" % (pair, name, section, ", ".join(SCHEMA[section])))
         else:
@@ -169,16 +168,6 @@ def _toml_value(text, pair):
         return tomllib.loads("v = " + text.strip())["v"]
     except tomllib.TOMLDecodeError:
         return text.strip()  # a bare word: a string value (checked by the configuration's schema)
-
-
-def _number(text, pair):
-    try:
-        value = float(text)
-    except ValueError:
-        raise ConfigError("--set %s: expected a number" % pair) from None
-    if not math.isfinite(value):
-        raise ConfigError("--set %s: expected a finite number" % pair)
-    return value
 
 
 GAIN_KEYS = {"pid": ("kp", "ki", "kd"), "lqr": ("k_lean", "k_rate", "k_wheel")}

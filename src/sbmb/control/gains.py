@@ -6,9 +6,9 @@ gains ship. Designing them (python-control) is `sbmb.control.gain_design`, never
 """
 
 import json
-import math
 import os
 
+from sbmb.checks import numbers
 from sbmb.core.failsafe import check_capture_table
 from sbmb.errors import ConfigError
 
@@ -72,19 +72,13 @@ def load_gains(path):
     if not isinstance(gains.get("model"), dict):
         raise ConfigError("%s: no \"model\" the gains were designed for (design it again: sbmb design)" % path)
     for key, n in REQUIRED_VECTORS.items():
-        k = gains.get(key)
-        if not (isinstance(k, list) and len(k) == n and all(_finite_number(v) for v in k)):
-            raise ConfigError("%s: %s must be a list of %d finite numbers, got %r" % (path, key, n, k))
+        numbers(gains.get(key), n, "%s: %s" % (path, key))
     try:
         check_capture_table(gains.get("capture"), "capture")
     except ValueError as exc:
         raise ConfigError("%s: %s (the capture region the supervisor's cut-off needs; design it again: sbmb design)"
                           % (path, exc)) from None
     return gains
-
-
-def _finite_number(v):
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def save_gains(path, gains):

@@ -13,8 +13,7 @@ belongs to (`controller_name`); `overlay_text()` writes it, `load_overlay(data, 
 only holds and checks values: `sbmb.live.tuning.Tuner` moves them into the loop. MicroPython-safe.
 """
 
-import math
-
+from sbmb import checks
 from sbmb.errors import ConfigError, UserError
 
 SAVED = "saved"
@@ -90,11 +89,7 @@ class Tunables:
         """The value as a float if it is a finite number (not text, not a bool) in range; UserError
         saying why not otherwise."""
         t = self.get(name)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise UserError("%s: expected a number, got %r" % (name, value))
-        number = float(value)
-        if not math.isfinite(number):
-            raise UserError("%s: expected a finite number, got %r" % (name, value))
+        number = checks.number(value, name)
         if not t.lo <= number <= t.hi:
             raise UserError("%s: %s %s is out of range [%s, %s]" % (name, fmt(number), t.unit, fmt(t.lo), fmt(t.hi)))
         return number
@@ -102,11 +97,7 @@ class Tunables:
     def parse(self, name, text):
         """check() of a value typed as text (the line protocol)."""
         self.get(name)
-        try:
-            number = float(text)
-        except ValueError:
-            raise UserError("%s: expected a number, got %r" % (name, text)) from None
-        return self.check(name, number)
+        return self.check(name, checks.parse_number(text, name))
 
     def changed(self):
         """{name: applied value} of the tunables whose applied value differs from the configuration's."""

@@ -33,6 +33,7 @@ every error, repair and dropped sample; `fault` is the last SensorFault (None wh
 
 import struct
 
+from sbmb import checks
 from sbmb.core.messages import STALE, ImuSample
 from sbmb.errors import ABSENT, GARBAGE, IO, NOT_RUNNING, REGISTER, STALE as STALE_REASON
 from sbmb.errors import STUCK, WRONG_PART, ConfigError, SensorFault
@@ -122,7 +123,8 @@ def check_settings(settings):
         if key not in SETTINGS:
             raise ConfigError("imu: unknown setting %r; known: %s" % (key, ", ".join(sorted(SETTINGS))))
     for key in SETTINGS:
-        merged[key] = settings.get(key, SETTINGS[key][0])
+        default = SETTINGS[key][0]
+        merged[key] = checks.typed_like(settings[key], default, "imu: %s" % key) if key in settings else default
     for key, table in (("accel_range_g", ACCEL_LSB_PER_G), ("gyro_range_dps", GYRO_LSB_PER_DPS),
                        ("dlpf_hz", DLPF_CODE)):
         if merged[key] not in table:
@@ -133,8 +135,7 @@ def check_settings(settings):
         raise ConfigError("imu: sample_rate_hz = %r must be 1000 / n for n = 1 ... 256" % rate)
     for key in ("retries", "stale_limit", "repair_limit", "accel_saturation_limit", "gyro_saturation_limit",
                 "stuck_samples", "mag_stale_limit", "mag_overflow_limit"):
-        if not isinstance(merged[key], int) or isinstance(merged[key], bool) or merged[key] < 0:
-            raise ConfigError("imu: %s = %r must be a whole number >= 0" % (key, merged[key]))
+        checks.integer(merged[key], "imu: %s" % key, lo=0)
     merged["alignment"] = axes.parse_alignment(merged["alignment"], "imu.alignment")
     return merged
 

@@ -5,6 +5,7 @@ bus), `pin_factory` (a gpiozero pin factory), `serial_port` (a pyserial-like por
 (where the sysfs PWM chips are, for sections with hardware_pwm = true).
 """
 
+from sbmb import checks
 from sbmb.core.clock import MonotonicClock
 from sbmb.errors import ConfigError
 from sbmb.hal.board_sections import read_board_sections
@@ -57,9 +58,8 @@ def read_sections(board_config):
     s = read_board_sections(board_config, SECTIONS, OPTIONAL, "pi board")
     where = board_config.get("_path", "pi board")
     for (section, key), (lo, hi) in RANGES.items():
-        if s[section] is not None and not lo <= s[section][key] <= hi:
-            raise ConfigError("%s: [%s] %s = %r is out of range: expected %g ... %g"
-                              % (where, section, key, s[section][key], lo, hi))
+        if s[section] is not None:
+            checks.number(s[section][key], "%s: [%s] %s" % (where, section, key), lo, hi)
     try:
         check_imu_settings(s["imu"])
     except ConfigError as exc:

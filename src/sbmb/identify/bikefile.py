@@ -21,6 +21,7 @@ import json
 import math
 import os
 
+from sbmb.atomic import write_text_atomic
 from sbmb.control.plant_constants import KG_CM_TO_N_M, RPM_TO_RAD_S, PlantConstants
 from sbmb.errors import ConfigError
 from sbmb.params import DEFAULT_CONFIG, load_params
@@ -198,22 +199,18 @@ def write_identified(path, params, groups, header_lines):
     data = params.as_dict()
     believed = {(s, k): data.get(s, {}).get(k) for s, k in values}
     text = render(text, values, data, [HEADER_BEGIN] + header_lines + notes_lines(notes) + [HEADER_END], believed)
-    tmp = path + ".tmp"
-    try:
-        with open(tmp, "w") as f:
-            f.write(text)
-        written = load_params(tmp)
-        back = groups_from_constants(PlantConstants(written))
+
+    def round_trip(tmp):
+        back = groups_from_constants(PlantConstants(load_params(tmp)))
         for name in GROUP_NAMES:
             if abs(back[name] - groups[name]) > ROUND_TRIP_TOLERANCE * max(abs(groups[name]), 1e-9):
                 raise ConfigError("%s: internal error, the written file gives %s = %r, not %r"
                                   % (path, name, back[name], groups[name]))
-        os.replace(tmp, path)
+
+    try:
+        write_text_atomic(path, text, check=round_trip)
     except OSError as exc:
         raise ConfigError("%s: cannot write the identified configuration: %s" % (path, exc)) from None
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
     return values, notes
 
 

@@ -8,6 +8,7 @@ import numpy as np
 from sbmb.control.plant_constants import PlantConstants
 from sbmb.identify.model import GROUPS, GROUP_NAMES, time_constant_s
 from sbmb.identify.session import INPUTS
+from sbmb.plots import save_png
 
 NOT_SEPARABLE = (
     "each mass, length and inertia: only a = M g l / J and r = I2 / J (the scale: I2 kept as believed)",
@@ -181,8 +182,10 @@ def plot(path, ident, runs):
         ax.legend(loc="upper right", fontsize=8)
     axes[-1, 0].set_xlabel("time since arming [s]")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        save_png(fig, path)
+    finally:
+        plt.close(fig)
 
 
 def _segments_plot(ax, t, values, label):

@@ -14,7 +14,7 @@ import queue
 import threading
 import time
 
-from sbmb.calibration.calfile import write_atomic
+from sbmb.atomic import write_text_atomic
 from sbmb.core.tunables import PENDING, SAVED, same
 from sbmb.errors import ConfigError, UserError
 from sbmb.tomlfile import read_toml
@@ -100,7 +100,7 @@ class Tuner:
             text = self.tunables.overlay_text()
             applied = [(t, t.applied) for t in self.tunables]
         try:
-            write_atomic(self.overlay_path, text)
+            write_text_atomic(self.overlay_path, text)
         except OSError as exc:
             raise UserError("%s: cannot write the tunables overlay: %s" % (self.overlay_path, exc)) from None
         for t, value in applied:

@@ -13,6 +13,7 @@ value changes and at least every `heartbeat_s`, which keeps the Nano's 200 ms li
 
 import logging
 
+from sbmb import checks
 from sbmb.core.clock import MonotonicClock
 from sbmb.core.messages import ImuSample
 from sbmb.errors import LINK, NANO, REGISTER, ConfigError, SensorFault
@@ -63,9 +64,7 @@ def read_sections(board_config):
     sections = read_board_sections(board_config, SECTIONS, (), "bridge board")
     source = board_config.get("_path", "bridge board")
     for section, key, low, high in RANGES:
-        value = sections[section][key]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not low <= value <= high:
-            raise ConfigError("%s: [%s] %s = %r must be a number from %g to %g" % (source, section, key, value, low, high))
+        checks.number(sections[section][key], "%s: [%s] %s" % (source, section, key), low, high)
     servo = sections["steer_servo"]
     if not servo["min_deg"] < servo["centre_deg"] < servo["max_deg"]:
         raise ConfigError("%s: [steer_servo] needs min_deg < centre_deg < max_deg, got %g, %g, %g"
