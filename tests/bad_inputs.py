@@ -109,6 +109,9 @@ for label, text, names in (
         ("pi baud string", PI_BOARD + '[bluetooth]\nbaud = "fast"\n', ("board.toml", "baud")),
         ("pi i2c bus float", PI_BOARD + "[i2c]\nbus = 1.5\n", ("board.toml", "bus")),
         ("pi imu range 3", PI_BOARD + "[imu]\naccel_range_g = 3\n", ("board.toml", "accel_range_g")),
+        ("pi imu retries float", PI_BOARD + "[imu]\nretries = 2.5\n", ("board.toml", "retries")),
+        ("pi imu stale negative", PI_BOARD + "[imu]\nstale_limit = -1\n", ("board.toml", "stale_limit")),
+        ("pi imu rate string", PI_BOARD + '[imu]\nsample_rate_hz = "fast"\n', ("board.toml", "sample_rate_hz")),
         ("bridge heartbeat string", 'name = "bridge"\nfactory = "sbmb.hal.bridge.board:open_bridge_board"\n'
                                     '[link]\nheartbeat_s = "often"\n', ("board.toml", "heartbeat_s")),
         ("bridge alignment", 'name = "bridge"\nfactory = "sbmb.hal.bridge.board:open_bridge_board"\n'
@@ -145,9 +148,19 @@ for label, text in (
         ("capture nan", gains(capture=capture(lean_rate_rad_s=[float("nan")] + SHIPPED["capture"]["lean_rate_rad_s"][1:]))),
         ("capture lean 9 rad", gains(capture=capture(lean_max_rad=[[9.0] * len(r) for r in SHIPPED["capture"]["lean_max_rad"]]))),
         ("capture unsorted", gains(capture=capture(wheel_speed_rad_s=SHIPPED["capture"]["wheel_speed_rad_s"][::-1]))),
-        ("another bike", gains(model=dict(SHIPPED["model"], **{"bike.m1_kg": 9.0})))):
+        ("another bike", gains(model=dict(SHIPPED["model"], **{"bike.m1_kg": 9.0}))),
+        ("gains 1e300", gains(lqr_fast_discrete=[1e300, -37.0, -0.9]))):
     case("gains " + label, GRUN, {"g.json": text}, ("g.json",))
+case("gains k_lean beyond the tunable's range", GRUN, {"g.json": gains(lqr_fast_discrete=[-1e11, -37.0, -0.9])},
+     ("controller.k_lean", "-50000"))
 case("gains missing", GRUN, {}, ("g.json",))
+
+# --- tunables overlays (sbmb run --tunables) ---------------------------------------------------
+TRUN = RUN + ["--tunables", "{dir}/t.toml"]
+for label, value in (("nan", "nan"), ("inf", "-inf"), ("1e308", "1e308"), ("string", '"big"'), ("bool", "true"),
+                     ("out of range", "1e7")):
+    case("run tunables " + label, TRUN, {"t.toml": 'controller_name = "lqr-fast"\n[controller]\nk_lean = %s\n' % value},
+         ("t.toml", "controller.k_lean"))
 
 # --- calibration files (sbmb run --calibration) -------------------------------------------------
 CAL = '{"format": "sbmb-calibration", "version": 1, "sensor": "sim:MPU-9250", %s}'
@@ -187,6 +200,10 @@ case("fuse setting nan", FUSE + ["--filter", "kalman2", "--set", "q_angle=nan"],
      {"imu.csv": HEAD + "0,0,0,0,0,0,-9.8,,,\n0.01,0,0,0,0,0,-9.8,,,\n"}, ("q_angle",))
 case("fuse setting unknown", FUSE + ["--filter", "kalman2", "--set", "bogus=1"],
      {"imu.csv": HEAD + "0,0,0,0,0,0,-9.8,,,\n"}, ("bogus",))
+case("fuse setting text", FUSE + ["--filter", "kalman2", "--set", "q_angle=fast"],
+     {"imu.csv": HEAD + "0,0,0,0,0,0,-9.8,,,\n0.01,0,0,0,0,0,-9.8,,,\n"}, ("q_angle",))
+case("fuse setting bool", FUSE + ["--filter", "kalman2", "--set", "q_angle=true"],
+     {"imu.csv": HEAD + "0,0,0,0,0,0,-9.8,,,\n0.01,0,0,0,0,0,-9.8,,,\n"}, ("q_angle",))
 case("fuse setting 1e300", FUSE + ["--filter", "ahrs9", "--set", "acc_noise=1e300"],
      {"imu.csv": HEAD + "0,0,0,0,0,0,-9.8,,,\n0.01,0,0,0,0,0,-9.8,,,\n"}, ("acc_noise",))
 

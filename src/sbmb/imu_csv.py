@@ -10,7 +10,7 @@ Rules of the reader (the same for every command that reads a log):
 - a bad file, row or cell raises UserError naming the file, row (1 = header) and column.
 """
 
-from sbmb.checks import MAGNITUDE_MAX
+from sbmb import checks
 
 from sbmb.errors import UserError
 
@@ -72,16 +72,7 @@ class ImuCsvWriter:
 
 
 def _number(text, path, row, column):
-    try:
-        value = float(text)
-    except ValueError:
-        value = None
-    if value is None or value - value != 0.0:
-        raise UserError("%s: row %d, column %s: %r is not a finite number" % (path, row, column, text))
-    if abs(value) > MAGNITUDE_MAX:
-        raise UserError("%s: row %d, column %s: %r is out of range (magnitude above %g)"
-                        % (path, row, column, text, MAGNITUDE_MAX))
-    return value
+    return checks.parse_number(text, "%s: row %d, column %s" % (path, row, column))
 
 
 def read_imu_csv(path, need_mag=False):

@@ -90,7 +90,7 @@ def test_moved_during_gyro_log_is_refused(tmp_path, capsys):
     ("t,gyr_x,gyr_y,gyr_z,acc_x,acc_y\n", "missing column(s) acc_z, mag_x, mag_y, mag_z"),
     ("", "empty file"),
     (",".join(COLUMNS) + "\n", "the log has a header but no samples"),
-    (",".join(COLUMNS) + "\n0,0,0,0,0,0,-9.8,1,2,3\n0.01,0,0,0,0,zero,-9.8,1,2,3\n", "row 3, column acc_y: 'zero' is not a finite number"),
+    (",".join(COLUMNS) + "\n0,0,0,0,0,0,-9.8,1,2,3\n0.01,0,0,0,0,zero,-9.8,1,2,3\n", "row 3, column acc_y: expected a number, got 'zero'"),
     (",".join(COLUMNS) + "\n0,0,0,0,0,0,-9.8,1,2\n", "row 2 has 9 cells, the header 10"),
 ])
 def test_bad_logs_name_the_line_and_column(tmp_path, capsys, text, message):

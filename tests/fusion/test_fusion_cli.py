@@ -64,7 +64,7 @@ def test_list_names_every_estimator(capsys):
 
 @pytest.mark.parametrize("content,expected", [
     ("t,gyr_x,gyr_y,gyr_z,acc_x,acc_y\n0,0,0,0,0,0\n", "missing column(s) acc_z"),
-    ("t,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z\n0,0,0,0,0,0,-9.8\n0.01,0,zero,0,0,0,-9.8\n", "row 3, column gyr_y: 'zero'"),
+    ("t,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z\n0,0,0,0,0,0,-9.8\n0.01,0,zero,0,0,0,-9.8\n", "row 3, column gyr_y: expected a number, got 'zero'"),
     ("t,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z\n0,0,0,0,0,0,-9.8\n0,0,0,0,0,0,-9.8\n", "row 3, column t"),
     ("", "empty file"),
 ])

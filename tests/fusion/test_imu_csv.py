@@ -53,12 +53,12 @@ HEADER = ",".join(COLUMNS)
     ("t,gyr_x,gyr_y,gyr_z,acc_x,acc_y\n", "missing column(s) acc_z"),
     ("t,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z,mag_x\n", "missing column(s) mag_y, mag_z"),
     (HEADER + "\n", "header but no samples"),
-    (HEADER + "\n0,0,0,0,0,0,-9.8,,,,\n0.01,0,0,0,0,zero,-9.8,,,,\n", "row 3, column acc_y: 'zero' is not a finite number"),
-    (HEADER + "\n0,0,0,0,0,0,-9.8,,,,\n0.01,0,nan,0,0,0,-9.8,,,,\n", "row 3, column gyr_y: 'nan' is not a finite number"),
+    (HEADER + "\n0,0,0,0,0,0,-9.8,,,,\n0.01,0,0,0,0,zero,-9.8,,,,\n", "row 3, column acc_y: expected a number, got 'zero'"),
+    (HEADER + "\n0,0,0,0,0,0,-9.8,,,,\n0.01,0,nan,0,0,0,-9.8,,,,\n", "row 3, column gyr_y: expected a finite number, got nan"),
     (HEADER + "\n0,0,0,0,0,0,-9.8,,,\n", "row 2 has 10 cells, the header 11"),
     (HEADER + "\n0,0,0,0,0,0,-9.8,,,,\n0,0,0,0,0,0,-9.8,,,,\n", "row 3, column t: 0 does not increase"),
-    (HEADER + "\n0,0,0,0,0,0,-9.8,1,,3,\n", "row 2, column mag_y: '' is not a finite number"),
-    (HEADER + "\n0,0,0,0,0,0,-9.8,,,,fast\n", "row 2, column speed: 'fast'"),
+    (HEADER + "\n0,0,0,0,0,0,-9.8,1,,3,\n", "row 2, column mag_y: expected a number, got ''"),
+    (HEADER + "\n0,0,0,0,0,0,-9.8,,,,fast\n", "row 2, column speed: expected a number, got 'fast'"),
 ])
 def test_bad_logs_name_the_file_row_and_column(tmp_path, text, message):
     path = tmp_path / "bad.csv"

@@ -31,8 +31,8 @@ class Tunable:
         for c in name:
             if c not in NAME_CHARS:
                 raise ValueError("tunable name %r: %r is not one of %r" % (name, c, NAME_CHARS))
-        if not lo <= default <= hi:
-            raise ValueError("tunable %s: default %r outside [%r, %r]" % (name, default, lo, hi))
+        # the default is the running controller's value (its gains file's, or the configuration's)
+        checks.number(default, "%s: the controller's value (from its gains or the configuration)" % name, lo, hi)
         self.name = name
         self.default = default
         self.unit = unit

@@ -356,10 +356,10 @@ SIM_RANGES = {"lean_deg": (-45.0, 45.0), "hold_s": (0.0, 1e9), "seed": (0, 2 ** 
 
 def open_sim_board(board_config, params=None, **overrides):
     """Board factory for `sbmb.boards.open_board("sim")`; keyword overrides win over the [sim] table."""
+    from sbmb import checks
     from sbmb.errors import ConfigError
-    from sbmb.params import load_params
-
     from sbmb.hal.board_sections import read_board_sections
+    from sbmb.params import load_params
 
     where = board_config.get("_path", "sim board")
     options = read_board_sections(board_config, {"sim": SIM_OPTIONS}, (), "sim board")["sim"]
@@ -369,9 +369,8 @@ def open_sim_board(board_config, params=None, **overrides):
             raise ConfigError("%s: unknown sim board option %r (known: %s)" % (where, key, ", ".join(SIM_OPTIONS)))
         options[key] = value
     for key, (lo, hi) in SIM_RANGES.items():
-        value = options[key]
-        if value is not None and not lo <= value <= hi:
-            raise ConfigError("%s: [sim] %s = %r is out of range: expected %g ... %g" % (where, key, value, lo, hi))
+        if options[key] is not None:
+            checks.number(options[key], "%s: [sim] %s" % (where, key), lo, hi)
     board = SimBoard(
         params if params is not None else load_params(),
         seed=options["seed"], lean_deg=options["lean_deg"], ideal_sensors=options["ideal_sensors"],
