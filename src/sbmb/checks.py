@@ -17,6 +17,9 @@ def _range_text(lo, hi):
 
 
 def _in_range(value, where, lo, hi):
+    """|value| <= MAGNITUDE_MAX and, when given, lo <= value and value <= hi."""
+    if abs(value) > MAGNITUDE_MAX:
+        raise ConfigError("%s = %r is out of range: expected a magnitude at most %g" % (where, value, MAGNITUDE_MAX))
     if (lo is not None and value < lo) or (hi is not None and value > hi):
         raise ConfigError("%s = %r is out of range: expected %s" % (where, value, _range_text(lo, hi)))
 
@@ -28,8 +31,6 @@ def number(value, where, lo=None, hi=None):
         raise ConfigError("%s: expected a number, got %r" % (where, value))
     if value != value or value in (float("inf"), float("-inf")):
         raise ConfigError("%s: expected a finite number, got %r" % (where, value))
-    if abs(value) > MAGNITUDE_MAX:
-        raise ConfigError("%s = %r is out of range: expected a magnitude at most %g" % (where, value, MAGNITUDE_MAX))
     _in_range(value, where, lo, hi)
     return float(value)
 
@@ -38,8 +39,6 @@ def integer(value, where, lo=None, hi=None):
     """value as an int (a bool is not one), |value| <= MAGNITUDE_MAX and, when given, within lo ... hi."""
     if isinstance(value, bool) or not isinstance(value, int):
         raise ConfigError("%s: expected an integer, got %r" % (where, value))
-    if abs(value) > MAGNITUDE_MAX:
-        raise ConfigError("%s = %r is out of range: expected a magnitude at most %g" % (where, value, MAGNITUDE_MAX))
     _in_range(value, where, lo, hi)
     return value
 

@@ -15,8 +15,12 @@ def _pyplot():
 
 
 def save_png(fig, path):
-    """Writes a matplotlib figure to path as a PNG, atomically (sbmb.atomic); every plot sbmb draws."""
-    write_atomic(path, lambda f: fig.savefig(f, format="png", dpi=110))
+    """Writes a matplotlib figure to path as a PNG, atomically (sbmb.atomic), and closes it; every plot
+    sbmb draws."""
+    try:
+        write_atomic(path, lambda f: fig.savefig(f, format="png", dpi=110))
+    finally:
+        _pyplot().close(fig)
 
 
 def _save(fig, path):
@@ -80,7 +84,6 @@ def plot_log(log, path, params, title=None, push_at_s=None):
         axes[0].annotate(stop[1], (stop[0], 1.0), xycoords=("data", "axes fraction"), ha="right", va="top",
                          fontsize=7, color="tab:red")
     _save(fig, path)
-    plt.close(fig)
 
 
 def _lean_panel(ax, log, t, params):
@@ -161,7 +164,6 @@ def plot_replay(log, replayed_rows, path, summary):
                   fontsize=9)
     ax2.set_xlabel("time since release [s]")
     _save(fig, path)
-    plt.close(fig)
     return path
 
 
@@ -184,7 +186,6 @@ def plot_open_loop(times, responses, path):
     axes[0].set_title("Open loop from x0 = [0.1, 0, 0]: continuous vs discrete (Ts = 0.01 s)")
     axes[-1].set_xlabel("time [s]")
     _save(fig, path)
-    plt.close(fig)
 
 
 def plot_ride(result, path, title):
@@ -225,4 +226,3 @@ def plot_ride(result, path, title):
     axes[-1].set_xlabel("time since release [s]")
     axes[0].set_title(title)
     _save(fig, path)
-    plt.close(fig)

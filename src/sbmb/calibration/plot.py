@@ -5,15 +5,6 @@ import numpy as np
 from sbmb.plots import save_png
 
 
-def _save(fig, path):
-    import matplotlib.pyplot as plt
-
-    try:
-        save_png(fig, path)
-    finally:
-        plt.close(fig)
-
-
 def plot_ellipsoid(path, raw, calibrated, title, unit):
     """Writes a PNG: raw (blue) and calibrated (red) points, in the XY plane and in 3-D."""
     import matplotlib
@@ -42,7 +33,7 @@ def plot_ellipsoid(path, raw, calibrated, title, unit):
     space.legend()
     space.set_title("%s: 3-D" % title)
     fig.tight_layout()
-    _save(fig, path)
+    save_png(fig, path)
 
 
 def plot_gyro(path, t, gyr, bias):
@@ -64,4 +55,4 @@ def plot_gyro(path, t, gyr, bias):
     ax.grid(True)
     ax.legend()
     fig.tight_layout()
-    _save(fig, path)
+    save_png(fig, path)

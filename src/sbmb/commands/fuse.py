@@ -160,7 +160,4 @@ def plot_roll(series, png, title):
     ax.grid(True)
     ax.legend()
     fig.tight_layout()
-    try:
-        save_png(fig, png)
-    finally:
-        plt.close(fig)
+    save_png(fig, png)

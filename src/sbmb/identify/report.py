@@ -182,10 +182,7 @@ def plot(path, ident, runs):
         ax.legend(loc="upper right", fontsize=8)
     axes[-1, 0].set_xlabel("time since arming [s]")
     fig.tight_layout()
-    try:
-        save_png(fig, path)
-    finally:
-        plt.close(fig)
+    save_png(fig, path)
 
 
 def _segments_plot(ax, t, values, label):
