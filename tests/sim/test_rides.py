@@ -16,8 +16,8 @@ from sbmb.sim.rides import RESEND_S, builtin, load_scenario_file, simulate_ride
 
 @pytest.fixture(scope="module")
 def params():
-    # The riding logic on the thesis model (3-state, idealized hardware): behind the shipped L293D and 2S battery the drive's
-    # PWM, scaled for 6 V, runs the bike faster than commanded (reported in issue 10).
+    # The riding logic on the thesis model (3-state, idealized hardware); the shipped hardware in
+    # test_behind_the_shipped_l293d_the_drive_believes_its_bridge.
     return thesis_model(load_params())
 
 
@@ -113,6 +113,34 @@ def test_the_speed_estimate_needs_the_wheel_sensor_when_the_bike_is_not_the_mode
     assert model_only.metrics["max_speed_m_s"] < 0.9
 
 
+def test_behind_the_shipped_l293d_the_drive_believes_its_bridge():
+    """Shipped L293D and 2S battery, no wheel sensor: the speed estimate integrates what the bridge gives
+    the drive (at light load the back-EMF rises to the pulse's voltage, not to duty x supply), and the
+    drive asks the bridge for the current it wants: the bike rides at the commanded 1 m/s, the estimate
+    within a few cm/s (believing an ideal bridge: 1.34 m/s top, 0.26 m/s RMS error)."""
+    shipped = load_params()
+    result = ride(shipped, gains_for(shipped), "start-stop", 1.0)
+    assert result.metrics["stayed_up"]
+    assert result.metrics["speed_rms_error_m_s"] < 0.05
+    assert 0.9 < result.metrics["max_speed_m_s"] < 1.05
+
+
+def test_the_gyro_sees_a_speed_estimate_the_bike_contradicts(params, gains):
+    """The yaw-rate check (failsafe speed_implausible, a warning): silent on the model's bike and on a
+    carpet with the wheel sensor. On a carpet without it the bike rolls at a third of the speed the drive
+    model says, riding-lqr's gains are scheduled on the wrong speed and it falls: the warning comes
+    first."""
+    carpet = params.replace(drive__rolling_resistance=4 * params.drive.rolling_resistance)
+    assert ride(params, gains, "figure8", 1.0).metrics["speed_implausible_s"] == 0.0
+    with_sensor = ride(params, gains, "figure8", 1.0, plant_params=carpet, speed_sensor_pulses=8)
+    assert with_sensor.metrics["speed_implausible_s"] == 0.0
+    model_only = ride(params, gains, "figure8", 1.0, plant_params=carpet)
+    assert model_only.metrics["speed_implausible_s"] > 0.1
+    flagged = [r["t_s"] for r in after_release(model_only) if "speed_implausible" in (r["failsafe"] or "").split()]
+    assert not model_only.metrics["stayed_up"]
+    assert flagged and flagged[0] < model_only.metrics["ride_s"] - 0.1
+
+
 def test_a_stalled_bike_is_seen_by_the_wheel_sensor_not_by_the_model(params, gains):
     truth = params.replace(drive__rolling_resistance=0.5)  # more than the drive can push: it never rolls
     model_only = ride(params, gains, "start-stop", 1.0, plant_params=truth)
@@ -129,6 +157,21 @@ def test_the_bike_estimator_gets_the_speed_and_sees_through_the_turns(params, ga
     generic = ride(params, gains, "figure8", 2.0, estimator="ahrs9")
     assert bike.metrics["stayed_up"] and generic.metrics["stayed_up"]
     assert bike.metrics["lean_rms_error_deg"] < 0.25 * generic.metrics["lean_rms_error_deg"]
+
+
+def test_the_tour_turns_both_ways_stops_and_starts_into_a_turn(params, gains):
+    """The scoring ride the weights were not tuned on: turns of both signs, a stop mid-ride, a restart."""
+    result = ride(params, gains, "tour", 1.0)
+    assert result.metrics["stayed_up"]
+    rows = after_release(result)
+    headings = [r["heading_deg"] for r in rows]
+    assert max(headings) > 60.0 and min(headings) < -60.0  # a quarter turn one way, a half circle the other
+    speeds = [r["true_speed_m_s"] for r in rows]
+    assert max(speeds) > 0.9
+    stop = next(k for k in range(speeds.index(max(speeds)), len(speeds)) if speeds[k] < 0.02)  # the first stop
+    assert max(speeds[stop:]) > 0.3
+    restart = [r for r in rows[stop:] if r["true_speed_m_s"] > 0.05]
+    assert max(abs(r["true_steer_deg"]) for r in restart) > 2.0  # the restart is into a turn
 
 
 def test_a_scenario_file_holds_buttons_and_names_bad_lines(tmp_path):
