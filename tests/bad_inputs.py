@@ -148,6 +148,8 @@ for label, text in (
         ("capture nan", gains(capture=capture(lean_rate_rad_s=[float("nan")] + SHIPPED["capture"]["lean_rate_rad_s"][1:]))),
         ("capture lean 9 rad", gains(capture=capture(lean_max_rad=[[9.0] * len(r) for r in SHIPPED["capture"]["lean_max_rad"]]))),
         ("capture unsorted", gains(capture=capture(wheel_speed_rad_s=SHIPPED["capture"]["wheel_speed_rad_s"][::-1]))),
+        ("capture rate 1e300", gains(capture=capture(lean_rate_rad_s=[-1e300] + SHIPPED["capture"]["lean_rate_rad_s"][1:]))),
+        ("capture lean true", gains(capture=capture(lean_max_rad=[[True] * len(r) for r in SHIPPED["capture"]["lean_max_rad"]]))),
         ("another bike", gains(model=dict(SHIPPED["model"], **{"bike.m1_kg": 9.0}))),
         ("gains 1e300", gains(lqr_fast_discrete=[1e300, -37.0, -0.9]))):
     case("gains " + label, GRUN, {"g.json": text}, ("g.json",))

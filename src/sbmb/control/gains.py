@@ -75,7 +75,7 @@ def load_gains(path):
         numbers(gains.get(key), n, "%s: %s" % (path, key))
     try:
         check_capture_table(gains.get("capture"), "capture")
-    except ValueError as exc:
+    except ConfigError as exc:
         raise ConfigError("%s: %s (the capture region the supervisor's cut-off needs; design it again: sbmb design)"
                           % (path, exc)) from None
     return gains

@@ -29,7 +29,9 @@ latches what they report; the codes are stable names (telemetry, `sbmb faults`):
 
 import math
 
+from sbmb import checks
 from sbmb.core.messages import ACC_CLIPPED, GYR_CLIPPED, STALE
+from sbmb.errors import ConfigError
 
 G_M_S2 = 9.80665
 
@@ -218,24 +220,26 @@ def _cell(grid, x):
 
 
 def check_capture_table(table, where):
-    """Raises ValueError naming `where` unless table is a capture table with finite, sorted axes."""
+    """Raises ConfigError naming `where` unless table is a capture table: axes of finite numbers that
+    increase strictly, one row of leans in 0 ... pi/2 rad per lean rate (sbmb.checks)."""
     if not isinstance(table, dict):
-        raise ValueError("%s: expected an object" % where)
+        raise ConfigError("%s: expected an object, got %r" % (where, table))
     for key in ("lean_rate_rad_s", "wheel_speed_rad_s", "lean_max_rad"):
         if key not in table:
-            raise ValueError("%s: missing %r" % (where, key))
-    rates, wheels, limits = table["lean_rate_rad_s"], table["wheel_speed_rad_s"], table["lean_max_rad"]
-    for name, axis in (("lean_rate_rad_s", rates), ("wheel_speed_rad_s", wheels)):
-        if not isinstance(axis, list) or len(axis) < 2 or not all_finite(axis):
-            raise ValueError("%s.%s: expected a list of at least 2 finite numbers" % (where, name))
-        for k in range(len(axis) - 1):
-            if not axis[k] < axis[k + 1]:
-                raise ValueError("%s.%s: must increase strictly" % (where, name))
-    if not isinstance(limits, list) or len(limits) != len(rates):
-        raise ValueError("%s.lean_max_rad: expected %d rows (one per lean rate)" % (where, len(rates)))
-    for row in limits:
-        if not isinstance(row, list) or len(row) != len(wheels) or not all_finite(row):
-            raise ValueError("%s.lean_max_rad: every row needs %d finite numbers" % (where, len(wheels)))
-        for v in row:
-            if not 0.0 <= v <= math.pi / 2:
-                raise ValueError("%s.lean_max_rad: %r is not a lean in 0 ... pi/2 rad" % (where, v))
+            raise ConfigError("%s: missing %r" % (where, key))
+    rates = _capture_axis(table["lean_rate_rad_s"], where + ".lean_rate_rad_s")
+    wheels = _capture_axis(table["wheel_speed_rad_s"], where + ".wheel_speed_rad_s")
+    limits = checks.matrix(table["lean_max_rad"], len(rates), len(wheels), where + ".lean_max_rad")
+    for k in range(len(rates)):
+        for j in range(len(wheels)):
+            checks.number(limits[k][j], "%s.lean_max_rad[%d][%d]" % (where, k, j), 0.0, math.pi / 2)
+
+
+def _capture_axis(axis, where):
+    if not isinstance(axis, list) or len(axis) < 2:
+        raise ConfigError("%s: expected a list of at least 2 numbers, got %r" % (where, axis))
+    values = checks.numbers(axis, len(axis), where)
+    for k in range(len(values) - 1):
+        if not values[k] < values[k + 1]:
+            raise ConfigError("%s: must increase strictly" % where)
+    return values
