@@ -1,21 +1,8 @@
 """Raw vs calibrated plots (thesis Figs. 4.10-4.13): the XY plane and 3-D; gyro rates with the bias."""
 
-import os
-
 import numpy as np
 
-
-def _save(fig, path):
-    import matplotlib.pyplot as plt
-
-    tmp = "%s.tmp%d.png" % (path, os.getpid())
-    try:
-        fig.savefig(tmp, dpi=110)
-        os.replace(tmp, path)
-    finally:
-        plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+from sbmb.plots import save_png
 
 
 def plot_ellipsoid(path, raw, calibrated, title, unit):
@@ -46,7 +33,7 @@ def plot_ellipsoid(path, raw, calibrated, title, unit):
     space.legend()
     space.set_title("%s: 3-D" % title)
     fig.tight_layout()
-    _save(fig, path)
+    save_png(fig, path)
 
 
 def plot_gyro(path, t, gyr, bias):
@@ -68,4 +55,4 @@ def plot_gyro(path, t, gyr, bias):
     ax.grid(True)
     ax.legend()
     fig.tight_layout()
-    _save(fig, path)
+    save_png(fig, path)
