@@ -17,7 +17,10 @@ import random
 import shutil
 import tempfile
 
+from sbmb.hal.bridge import protocol as P
 from sbmb.sim import fault_campaign as fc
+
+FLIP_EVERY = 97  # bytes per bit flip on the Nano -> Pi line: about one IMU frame in 3 (31 bytes each)
 
 # Faults of fault_campaign that cannot be made through the bridge, and why.
 NOT_ON_BRIDGE = {
@@ -61,8 +64,23 @@ def _garbage_bytes(rig):
     rig.link_fault = "garbage"
 
 
+def _flip_nano_bits(rig):
+    rig.link_fault = "flips"
+
+
 def _link_clean(rig):
     rig.link_fault = None
+
+
+def _nano_took_the_rest(rig):
+    """The garbage went out, and the Nano still took the Pi's frames (it stayed armed: watchdog fed)."""
+    return {"garbage_bytes_sent": rig.garbage_sent, "nano_stayed_armed": int(rig.board.link.error_codes.get(
+        P.ERR_LINK_TIMEOUT, 0) == 0)}
+
+
+def _pi_dropped_frames(rig):
+    link = rig.board.link
+    return {"bits_flipped": rig.flipped, "pi_frames_dropped": link.decoder.bad_crc + link.decoder.bad_length}
 
 
 # Faults of this board alone.
@@ -72,7 +90,10 @@ BRIDGE_ONLY = (
     fc.Fault("pi frames bad crc", "the Nano takes none of them: its link watchdog cuts the motor", 0.2,
              ("imu_nano",), _break_crc, _link_clean, boards=("bridge",)),
     fc.Fault("garbage between frames", "the Nano's parser skips the bytes and resynchronises; keeps balancing",
-             None, (), _garbage_bytes, _link_clean, latches=False, boards=("bridge",)),
+             None, (), _garbage_bytes, _link_clean, latches=False, boards=("bridge",), evidence=_nano_took_the_rest),
+    fc.Fault("nano frames bit flips", "the Pi drops the frames that fail their CRC (1 byte in %d flipped) and "
+             "resynchronises; keeps balancing on the rest" % FLIP_EVERY, None, (), _flip_nano_bits, _link_clean,
+             latches=False, boards=("bridge",), evidence=_pi_dropped_frames),
 )
 
 
@@ -152,12 +173,26 @@ class PinProbe:
 
 
 class CorruptingPort:
-    """The Pi's pyserial port with a fault on its way out: `rig.link_fault` "crc" flips the last CRC
-    bit of every frame, "garbage" sends 6 random bytes before each frame."""
+    """The Pi's pyserial port with a fault on the line: `rig.link_fault` "crc" flips the last CRC bit of
+    every frame the Pi sends, "garbage" sends 6 random bytes before each, "flips" flips one bit in
+    every FLIP_EVERY-th byte the Pi receives."""
 
     def __init__(self, port, rig):
         self.port = port
         self.rig = rig
+        self.received = 0
+
+    def read(self, n):
+        data = self.port.read(n)
+        if self.rig.link_fault != "flips" or not data:
+            return data
+        out = bytearray(data)
+        for i in range(len(out)):
+            self.received += 1
+            if self.received % FLIP_EVERY == 0:
+                out[i] ^= 0x10
+                self.rig.flipped += 1
+        return bytes(out)
 
     def __getattr__(self, name):
         return getattr(self.port, name)
@@ -168,6 +203,7 @@ class CorruptingPort:
             data = bytes(data[:-1]) + bytes((data[-1] ^ 0x01,))
         elif fault == "garbage":
             data = bytes(self.rig.rng.randrange(256) for _ in range(6)) + bytes(data)
+            self.rig.garbage_sent += 6
         return self.port.write(data)
 
 
@@ -217,6 +253,8 @@ class BridgeRig(fc.Rig):
 
         self.rng = random.Random(seed)
         self.link_fault = None
+        self.flipped = 0  # bits flipped on the Nano -> Pi line
+        self.garbage_sent = 0  # garbage bytes the Pi sent between its frames
         self._tmp = tempfile.mkdtemp(prefix="sbmb-faults-")
         self.harness = Harness(self.firmware["harness"], self.firmware["bridge"],
                                link=os.path.join(self._tmp, "nano"))

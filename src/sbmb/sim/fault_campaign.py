@@ -123,10 +123,11 @@ class FaultyImu:
 class Fault:
     """One row: `inject(rig)` starts it, `clear(rig)` ends it; `expected` reaction; `deadline_s`;
     `codes`: the fault codes that count as the expected reaction; `latches`: False for a failsafe that
-    keeps balancing."""
+    keeps balancing; `evidence(rig)`: {name: count} that shows the fault really happened (each must be
+    above 0 for the row to pass), for a fault that leaves the bike balancing."""
 
     def __init__(self, name, expected, deadline_s, codes, inject, clear=None, latches=True, boards=BOARDS,
-                 rides=False, encoder=False, emulated=None, refaults=False):
+                 rides=False, encoder=False, emulated=None, refaults=False, evidence=None):
         self.name = name
         self.expected = expected
         self.deadline_s = deadline_s
@@ -139,13 +140,14 @@ class Fault:
         self.encoder = encoder  # a wheel encoder fitted (the wheel's speed is measured, not estimated)
         self.refaults = refaults  # the cause is invisible while disarmed: a re-arm faults again at once
         self.emulated = emulated or {}  # what differs through the real driver: expected, deadline_s, codes, latches
+        self.evidence = evidence
 
     def on(self, board_name):
         """The row as it applies to a board (the emulated chip behind the real driver may differ)."""
         if board_name != "emulated" or not self.emulated:
             return self
         row = Fault(self.name, self.expected, self.deadline_s, self.codes, self.inject, self.clear, self.latches,
-                    self.boards, self.rides, self.encoder, refaults=self.refaults)
+                    self.boards, self.rides, self.encoder, refaults=self.refaults, evidence=self.evidence)
         for key, value in self.emulated.items():
             setattr(row, key, value)
         return row
@@ -383,6 +385,8 @@ def _run_fault(rig, params, fault, board_name):
     row["motor_off_s"] = (off_us - t_inject_us) * 1e-6 if off_us is not None and fault.latches else None
     row["reaction"] = sup.fault_code or ", ".join(sorted(sup.failsafes)) or sup.state
     row["detail"] = sup.fault or "; ".join(sup.failsafes.values())
+    if fault.evidence is not None:
+        row["evidence"] = fault.evidence(rig)
     if not fault.latches:
         return _failsafe_row(rig, fault, row, t_inject_us, drive_before)
     rig.pick_up()
@@ -435,7 +439,8 @@ def _failsafe_row(rig, fault, row, t_inject_us, drive_before):
                              and "rc_link_lost" in sup.failsafes)
     else:  # the driver rides through it (a brown-out, failed transfers): the bike goes on balancing
         row["passed"] = bool(row["armed_before"] and sup.state == ARMED and not sup.fault
-                             and abs(rig.sim.plant.x[0]) < math.radians(2.0))
+                             and abs(rig.sim.plant.x[0]) < math.radians(2.0)
+                             and all(v > 0 for v in row.get("evidence", {}).values()))
     return row
 
 
