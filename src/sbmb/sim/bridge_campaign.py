@@ -7,7 +7,7 @@ the time to motor off is read at the Nano's pins (the harness's pwm and in1/in2 
 L293D channel is on while its enable duty is not 0 and IN1 differs from IN2), and the faults go where
 they happen on this board: IMU faults in the harness's emulated MPU-9250 registers (or its bus:
 off, intermittent NACKs, a brown-out), link faults on the pty (unplugged, every Pi frame's CRC
-broken, garbage bytes between the Pi's frames), a stall in the Pi's loop. Rows that need a part the
+broken, garbage bytes between the Pi's frames, bit flips in the Nano's), a stall in the Pi's loop. Rows that need a part the
 bridge board does not have are listed in NOT_ON_BRIDGE with the reason.
 """
 
