@@ -149,6 +149,8 @@ def test_bad_config_is_a_clear_error_not_a_traceback(tmp_path, capsys):
     (["sim", "--duration", "-3"], "argument --duration: expected a duration > 0 s, got -3"),
     (["sim", "--duration", "0"], "argument --duration: expected a duration > 0 s, got 0"),
     (["run", "--board", "sim", "--duration", "nan"], "argument --duration: expected a duration > 0 s, got nan"),
+    (["sim", "--duration", "1e300"], "argument --duration: expected a duration of at most 1e+06 s, got 1e300"),
+    (["ride", "--speed", "1e9"], "argument --speed: expected a speed of at most 50 m/s, got 1e9"),
     (["sim", "--duration", "5", "--push-at", "9"], "--push-at 9 s is outside the run (0 to --duration 5 s)"),
 ])
 def test_durations_and_push_times_outside_the_run_are_refused(argv, words, capsys):

@@ -4,8 +4,8 @@ import argparse
 import math
 
 
-def _positive(number, quantity, unit):
-    """A parser of finite values > 0; the messages name the number and the quantity with its unit."""
+def _positive(number, quantity, unit, most):
+    """A parser of finite values > 0 and <= most; the messages name the number and the quantity with its unit."""
 
     def parse(text):
         try:
@@ -14,13 +14,15 @@ def _positive(number, quantity, unit):
             raise argparse.ArgumentTypeError("expected %s, got %r" % (number, text)) from None
         if not (math.isfinite(value) and value > 0.0):
             raise argparse.ArgumentTypeError("expected %s > 0 %s, got %s" % (quantity, unit, text))
+        if value > most:
+            raise argparse.ArgumentTypeError("expected %s of at most %g %s, got %s" % (quantity, most, unit, text))
         return value
 
     return parse
 
 
-positive_seconds = _positive("a number of seconds", "a duration", "s")  # [s]
-positive_speed = _positive("a speed in m/s", "a speed", "m/s")  # [m/s]
+positive_seconds = _positive("a number of seconds", "a duration", "s", 1e6)  # [s]; 1e6 s = 11.6 days
+positive_speed = _positive("a speed in m/s", "a speed", "m/s", 50.0)  # [m/s]; the riding model holds to a few m/s
 
 
 def _within(quantity, unit, lo, hi):
