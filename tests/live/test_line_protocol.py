@@ -9,7 +9,7 @@ import tomllib
 import pytest
 
 from live_loop import PARAMS, gains, shipped_k
-from sbmb.commands.run import ride
+from sbmb.commands.run import StopFlag, ride
 from sbmb.control.controllers import make_controller
 from sbmb.fusion.registry import make_bike_estimator
 from sbmb.hal.bluetooth import LINE_MAX, RcLink, RcProtocol
@@ -63,15 +63,6 @@ def test_an_unfinished_line_expires():
     assert rc.feed(b"3", 1600000) == [] and rc.speed == 0.3 and rc.line_errors == 1
 
 
-def read_answers(master, until, timeout_s=5.0):
-    data = b""
-    while until not in data:
-        ready, _, _ = select.select([master], [], [], timeout_s)
-        assert ready, "no answer on the pty; got %r" % data
-        data += os.read(master, 4096)
-    return data.decode().split("\r\n")
-
-
 def test_get_set_save_list_from_a_terminal_reach_the_loop_and_the_overlay(pty_port, tmp_path, capsys):
     master, port = pty_port
     board = SimBoard(PARAMS, hold_until_s=PARAMS.loop.calibration_s)
@@ -85,14 +76,34 @@ def test_get_set_save_list_from_a_terminal_reach_the_loop_and_the_overlay(pty_po
             rows.append(dict(row))
 
     overlay = tmp_path / "tunables.toml"
+
+    answered = bytearray()
+
+    class UntilSaved(StopFlag):
+        """Ends the loop once the save's answer is on the pty (the redesign and the save run in the tuner's
+        thread, however slowly the machine lets them), or after 60 s simulated."""
+
+        periods = 0
+
+        @property
+        def reason(self):
+            self.periods += 1
+            if select.select([master], [], [], 0)[0]:
+                answered.extend(os.read(master, 4096))
+            return "answered" if b"saved " in answered else "no answer in 60 s" if self.periods > 6000 else None
+
+        @reason.setter
+        def reason(self, value):
+            pass
+
     session = RunSession("lqr-fast", PARAMS, str(overlay))
     controller = make_controller("lqr-fast", PARAMS, gains())
     try:
-        ride(board, PARAMS, make_bike_estimator("kalman2", PARAMS), controller, [Rows()], duration_s=0.5,
+        ride(board, PARAMS, make_bike_estimator("kalman2", PARAMS), controller, [Rows()], stop_flag=UntilSaved(),
              session=session)
     finally:
         session.close()
-    answers = read_answers(master, b"saved ")
+    answers = bytes(answered).decode().split("\r\n")
     n = len(session.tuner.tunables.names())
     assert answers[:n + 1][-1] == "ok %d parameters" % n
     assert answers[0].startswith("balance.target_deg = 0 deg (saved) [range -5..5]")
