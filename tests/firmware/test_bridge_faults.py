@@ -58,3 +58,9 @@ def test_a_fault_of_another_board_is_one_line(capsys):
     assert cli.main(["faults", "--board", "sim", "--fault", "bridge link lost"]) == 2
     err = capsys.readouterr().err
     assert "not a row of the sim board" in err and len(err.strip().splitlines()) == 1
+
+
+def test_frames_the_nano_drops_are_seen_on_the_pi_as_a_link_down(rows):
+    """The Nano's stream still arrives while every Pi frame fails its CRC: only the STATUS the Pi asks for
+    (board.link_ok) shows that the Nano takes nothing, and that refuses the reset while it lasts."""
+    assert "link is down" in rows["pi frames bad crc"]["reset_refusal"]

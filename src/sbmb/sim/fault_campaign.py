@@ -391,7 +391,8 @@ def _run_fault(rig, params, fault, board_name):
         return _failsafe_row(rig, fault, row, t_inject_us, drive_before)
     rig.pick_up()
     rig.run_s(0.6)  # held upright and still, the fault still present
-    row["reset_refused_during"] = bool(sup.request_reset())
+    row["reset_refusal"] = sup.request_reset()  # the reason given, "" when accepted
+    row["reset_refused_during"] = bool(row["reset_refusal"])
     row["arm_refused_during"] = bool(sup.request_arm("RC app"))
     if not row["arm_refused_during"] and fault.refaults:
         # Nothing the supervisor watches while disarmed shows this cause: re-armed, it must fault again

@@ -10,7 +10,9 @@ a mismatch is a ConfigError naming both. The actuators share one SET_OUTPUTS fra
 value changes and at least every `heartbeat_s`, which keeps the Nano's 200 ms link watchdog fed.
 When the Nano disarmed itself (its link watchdog, a lost MPU-9250, or unseen while the port was gone:
 it answers NOT_ARMED) the next read raises SensorFault once, and motor commands stay refused until `arm_outputs()` (the loop calls it when the supervisor
-arms again, after a reset) sends ARM; the Nano must confirm it within `open_timeout_s`.
+arms again, after a reset) sends ARM; the Nano must confirm it within `open_timeout_s`. `link_ok()`
+(the supervisor's link check) asks for STATUS every 0.1 s: no answer for 0.3 s is a link down, which
+also shows a Pi -> Nano direction that is broken while the IMU stream still arrives.
 `close()` always tries to stop the motors and disarm the Nano, and never raises.
 """
 
@@ -41,6 +43,8 @@ log = logging.getLogger(__name__)
 FIRMWARE_MAJOR = 2
 REPAIR_LIMIT = 3  # register repairs the Nano may report within REPAIR_WINDOW_US before a sensor fault
 REPAIR_WINDOW_US = 1000000
+STATUS_EVERY_US = 100000  # link_ok() asks for STATUS this often ...
+LINK_DOWN_US = 300000  # ... and the link is down when none came for this long
 
 SECTIONS = {
     "link": {"port": "/dev/ttyUSB0", "baud": 115200, "imu_timeout_s": 0.05, "heartbeat_s": 0.05,
@@ -215,6 +219,9 @@ class BridgeBoard:
         self._rearm_status = None  # (status count, time) of an ARM sent and not confirmed yet
         self._repairs_seen = 0
         self._repair_times_us = []
+        self._status_seen = 0  # link_ok(): the STATUS count and the time it last grew
+        self._status_us = None
+        self._asked_us = None
 
     # --- start-up ---
     def wait_status(self):
@@ -254,6 +261,7 @@ class BridgeBoard:
                               % (self.link.port_name, status["accel_range_g"], status["gyro_range_dps"],
                                  imu.accel_range_g, imu.gyro_range_dps))
         imu.asa = tuple(asa_factor(a) for a in (status["asa_x"], status["asa_y"], status["asa_z"]))
+        self._status_seen, self._status_us = self.link.status_count, self.clock.now_us()
         if arm:
             self.arm()
 
@@ -299,6 +307,19 @@ class BridgeBoard:
         if self.link.set_outputs(wheel, drive, servo):
             self._sent = tuple(self.outputs)
             self._sent_us = now
+
+    def link_ok(self):
+        """False when the Nano answered no GET_STATUS (asked every 0.1 s) for 0.3 s: it does not take the
+        Pi's frames, even while its IMU stream still arrives (the supervisor's link_down)."""
+        if self._status_us is None:
+            return True  # not started
+        link, now = self.link, self.clock.now_us()
+        if link.status_count != self._status_seen:
+            self._status_seen, self._status_us = link.status_count, now
+        if self._asked_us is None or now - self._asked_us >= STATUS_EVERY_US:
+            link.send(P.GET_STATUS)
+            self._asked_us = now
+        return now - self._status_us < LINK_DOWN_US
 
     def check_faults(self):
         """SensorFault when the Nano stopped the outputs itself (link watchdog, IMU fault) or keeps
