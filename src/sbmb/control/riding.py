@@ -59,11 +59,10 @@ class _Riding:
     def __init__(self, voltage_max_v, wheel_speed_estimator):
         self.voltage_max_v = voltage_max_v
         self.estimator = wheel_speed_estimator
+        self.wheel_speed_rad_s = 0.0
 
     def reset(self):
-        self.wheel_speed_rad_s = 0.0
-        if self.estimator is not None:
-            self.estimator.reset()
+        """On arming: nothing to forget; the wheel-speed estimate is kept (StateFeedback.reset says why)."""
 
     def _wheel_speed(self, m):
         if m.wheel_speed_rad_s is not None:
@@ -133,7 +132,6 @@ class RidingLQR(_Riding):
         self.reset()
 
     def reset(self):
-        _Riding.reset(self)
         self.steer_command_rad = 0.0
         self.steer_rad = 0.0  # the estimate of where the servo is now
         self._turn_lag_rad = self.turn_steer_rad = 0.0  # the turn command through the first lag, the second

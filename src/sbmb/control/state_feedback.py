@@ -23,13 +23,13 @@ class StateFeedback:
         self.voltage_max_v = voltage_max_v
         self.estimator = wheel_speed_estimator
         self.driver = driver if driver is not None else IdealDriverModel(voltage_max_v)
+        self.wheel_speed_rad_s = 0.0
         self.reset()
 
     def reset(self):
-        self.wheel_speed_rad_s = 0.0
+        """On arming: the last step's terms go; the wheel-speed estimate is kept (it follows the wheel
+        through observe_applied armed or not: a wheel still coasting after a fall is still spinning)."""
         self.terms = (0.0, 0.0, 0.0)
-        if self.estimator is not None:
-            self.estimator.reset()
 
     def step(self, m, sp, dt_s):
         """(wheel command [V], None) for the measurements m and setpoint sp (sbmb.core.messages)."""

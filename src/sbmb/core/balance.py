@@ -75,6 +75,7 @@ class BalanceLoop:
         self.voltage_v = 0.0
         self._raw = self._sample = None
         self._stepped = False
+        self._controller_armed_at_s = None  # the arm the controller was last reset for
         self.acc_lean_rad = None
         self._scripted_arm = None
         self._imu_failed_at_s = None
@@ -203,7 +204,6 @@ class BalanceLoop:
         if scripted is not None and sup.calibrated and t_s >= scripted[0]:
             self._scripted_arm = None
             sup.request_arm(scripted[1])
-        was_armed = sup.state == ARMED
         wheel = m.wheel_speed_rad_s
         if wheel is None:
             wheel = getattr(self.controller, "wheel_speed_rad_s", None)
@@ -212,8 +212,9 @@ class BalanceLoop:
         enabled = sup.update(t_s, self.lean_rad, self.lean_rate_rad_s, wheel, self.setpoint.lean_rad,
                              self.acc_lean_rad, battery() if battery is not None else None,
                              link() if link is not None else None, m.speed_m_s)
-        if enabled and not was_armed:
-            self.controller.reset()
+        if enabled and sup.armed_at_s != self._controller_armed_at_s:
+            self.controller.reset()  # armed since the last step, by whatever asked (script, RC app, live view)
+            self._controller_armed_at_s = sup.armed_at_s
         return enabled
 
     def stop(self, reason):
