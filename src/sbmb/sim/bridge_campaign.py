@@ -273,13 +273,6 @@ class BridgeRig(fc.Rig):
         self.port = RcApp(self.harness, self.board.clock.now_us(), fc.rc_app_keys(params, rides))
         self.board.clock.add_listener(self.port.advance)
 
-    def run_s(self, seconds, action=None):
-        fc.Rig.run_s(self, seconds, action)
-        # On to the next deadline, so that the next run_s keeps the schedule: a restarted FixedRateLoop
-        # starts at once, and after a step that waited for the Nano's sample that would shift the loop
-        # against the stream and cost overruns (which hold off arming).
-        self.board.clock.sleep_until_us(self.last_start_us + self.period_us)
-
     def imu_fault(self, kind):
         self.harness.chip(kind != "off")
         self.coupling.imu_fault = None

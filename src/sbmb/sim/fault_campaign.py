@@ -215,7 +215,8 @@ IMU_ROWS = (
     _imu("off", ("imu_off", "imu_io", "imu_not_running"), 0.03, "motor off: sensor fault",
          {"deadline_s": 0.06, "expected": "motor off: sensor fault (the driver's retries, then 5 stale reads)"}),
     _imu("stuck", ("imu_stuck",), 0.35, "motor off: the IMU repeats its samples"),
-    _imu("garbage", ("imu_garbage", "imu_saturated", "imu_nonfinite"), 0.3, "motor off: impossible values"),
+    _imu("garbage", ("imu_garbage", "imu_saturated", "imu_nonfinite", "fell"), 0.3,
+         "motor off: impossible values (or the fall the first garbage rate fakes at once)"),
     _imu("wrong", ("fell", "imu_garbage"), 1.5, "motor off when the wrong values make it fall (capture region)"),
     _imu("slow", ("imu_slow", "imu_stale"), 0.55, "motor off: fresh samples below half the loop rate"),
     _imu("delayed", ("imu_delayed", "fell"), 0.3, "motor off: samples 100 ms late (or the fall they cause)",
@@ -343,6 +344,9 @@ class Rig:
             return self.balance.step(t_us)
 
         self.loop.run(step, self.loop.stats.iterations + int(round(seconds * 1e6 / self.period_us)))
+        # On to the next deadline, so that the next run_s keeps the schedule: a restarted FixedRateLoop
+        # starts at once, which would step twice at the same instant.
+        self.board.clock.sleep_until_us(self.last_start_us + self.period_us)
 
     def pick_up(self):
         """A hand holds the frame upright and still."""
