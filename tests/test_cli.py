@@ -152,6 +152,7 @@ def test_bad_config_is_a_clear_error_not_a_traceback(tmp_path, capsys):
     (["sim", "--duration", "1e300"], "argument --duration: expected a duration of at most 1e+06 s, got 1e300"),
     (["ride", "--speed", "1e9"], "argument --speed: expected a speed of at most 50 m/s, got 1e9"),
     (["sim", "--duration", "5", "--push-at", "9"], "--push-at 9 s is outside the run (0 to --duration 5 s)"),
+    (["sim", "--duration", "2", "--push-at", "3"], "--push-at 3 s is outside the run (0 to --duration 2 s)"),
 ])
 def test_durations_and_push_times_outside_the_run_are_refused(argv, words, capsys):
     if words.startswith("argument"):
@@ -168,3 +169,9 @@ def test_envelope_says_why_a_controller_holds_nothing(capsys):
     out = capsys.readouterr().out
     assert "ideal sensors      0.000 deg" in out and "pid does not hold even 0.1 deg for 60 s" in out
     assert "no wheel-speed feedback" in out  # the reason is the PID's, and named only for the PID
+
+
+def test_a_run_shorter_than_the_default_push_time_has_no_push(tmp_path, capsys):
+    assert main(["sim", "--duration", "2", "--no-plot", "--json", "--out", str(tmp_path)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["stop_reason"].startswith("duration") and "push_settling_time_s" not in summary

@@ -10,7 +10,7 @@ from sbmb.fusion.registry import ESTIMATORS
 from sbmb.errors import UserError
 from sbmb.logs.meta import meta_path
 from sbmb.params import load_params
-from sbmb.sim.scenario import DEFAULT_PUSH_N_M, SETTLE_BAND_DEG, Scenario, simulate
+from sbmb.sim.scenario import DEFAULT_PUSH_AT_S, DEFAULT_PUSH_N_M, SETTLE_BAND_DEG, Scenario, simulate
 
 
 
@@ -27,7 +27,8 @@ def add_arguments(parser):
     parser.add_argument("--lean", type=lean_degrees, default=3.0, metavar="DEG", help="initial lean [deg] (default 3)")
     parser.add_argument("--duration", type=positive_seconds, default=20.0, metavar="S", help="simulated time after release [s] (default 20)")
     parser.add_argument("--seed", type=int, default=0, metavar="N", help="random seed of the sensor noise (default 0)")
-    parser.add_argument("--push-at", type=time_seconds, default=3.0, metavar="S", help="time of the push [s] (default 3)")
+    parser.add_argument("--push-at", type=time_seconds, metavar="S",
+                        help="time of the push [s] (default %g, or no push when the run ends before)" % DEFAULT_PUSH_AT_S)
     parser.add_argument("--push", type=push_torque, default=DEFAULT_PUSH_N_M, metavar="NM",
                         help="push torque on the frame [N m] for 0.05 s, 0 for none (default %g: a kick of 0.25 rad/s, two "
                              "thirds of what the shipped bike survives)" % DEFAULT_PUSH_N_M)
@@ -43,13 +44,17 @@ def add_arguments(parser):
 
 
 def run(args):
-    if args.push and not 0.0 <= args.push_at < args.duration:
-        raise UserError("--push-at %g s is outside the run (0 to --duration %g s); move it, or --push 0 for none"
-                        % (args.push_at, args.duration))
+    push_at = DEFAULT_PUSH_AT_S if args.push_at is None else args.push_at
+    push = args.push
+    if push and not 0.0 <= push_at < args.duration:
+        if args.push_at is not None:
+            raise UserError("--push-at %g s is outside the run (0 to --duration %g s); move it, or --push 0 for none"
+                            % (args.push_at, args.duration))
+        push = 0.0  # a run shorter than the default push time: no push
     params = load_params(args.config)
     scenario = Scenario(
         controller=args.controller, estimator=args.filter, lean_deg=args.lean, duration_s=args.duration,
-        seed=args.seed, push_at_s=args.push_at, push_torque_n_m=args.push, ideal_sensors=args.ideal_sensors,
+        seed=args.seed, push_at_s=push_at, push_torque_n_m=push, ideal_sensors=args.ideal_sensors,
         imu=args.imu,
     )
     os.makedirs(args.out, exist_ok=True)

@@ -22,6 +22,7 @@ SETTLE_BAND_DEG = 0.5
 # Two thirds of what the shipped bike (L293D, battery, timing) survives 3 s after recovering from 3 deg: its
 # push margin, 0.075 N m (sbmb bench robust --tune).
 DEFAULT_PUSH_N_M = 0.05
+DEFAULT_PUSH_AT_S = 3.0  # after the release [s]
 
 
 class Scenario:
@@ -29,7 +30,7 @@ class Scenario:
     imu: "model" (the error model's samples) or "emulated" (the real driver over the emulated chip)."""
 
     def __init__(self, controller="lqr-fast", estimator="kalman2", lean_deg=3.0, duration_s=20.0, seed=0,
-                 push_at_s=3.0, push_torque_n_m=DEFAULT_PUSH_N_M, push_duration_s=0.05, ideal_sensors=False,
+                 push_at_s=DEFAULT_PUSH_AT_S, push_torque_n_m=DEFAULT_PUSH_N_M, push_duration_s=0.05, ideal_sensors=False,
                  estimator_settings=None, imu="model"):
         self.controller = controller
         self.estimator = estimator
