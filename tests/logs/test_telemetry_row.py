@@ -94,6 +94,41 @@ def test_text_with_commas_and_quotes_stays_one_cell(tmp_path):
     assert rows == [{"t_s": "0", "state": "stopped", "fault": 'fell, "hard" at once', "pwm": ""}]
 
 
+def test_the_fast_csv_log_writes_the_bytes_of_the_plain_one(tmp_path):
+    """FastCsvLog (sbmb.logs.sinks, what open_log returns) formats its rows a batch at a time, column by
+    column: the same text as CsvLog for every kind of cell (text that needs quotes, values of other
+    types, a column of mixed types in one batch), the last rows written at close."""
+    from sbmb.logs.sinks import FastCsvLog
+
+    class Other:
+        def __str__(self):
+            return "other, with a comma"
+
+    rows = [
+        {"t_s": -1.0, "state": "calibrating", "fault": "", "pwm": 0, "lean_deg": 0.1 + 0.2, "acc_lean_deg": 1 / 3.0,
+         "event": None, "overruns": True},
+        {"t_s": 0.01, "state": "armed", "fault": 'fell, "hard"\nat once', "pwm": -17, "lean_deg": None,
+         "acc_lean_deg": 2, "event": Other(), "overruns": 3},
+        {"t_s": 0.02, "state": "armed", "fault": "", "pwm": 255, "lean_deg": -1e-300, "acc_lean_deg": float("nan"),
+         "event": "a,b", "overruns": 3, "gyr_raw_x_rad_s": float("inf")},
+        {"t_s": 0.03, "state": "armed", "fault": "", "pwm": 255, "lean_deg": -1e-300, "acc_lean_deg": 12345678.9,
+         "event": "plain", "overruns": 4},
+    ]
+    columns = tuple(rows[2])
+    texts = []
+    rows += [dict(rows[3], t_s=0.04 + 0.01 * k, pwm=k) for k in range(4)]  # columns of one type each
+    for cls, every in ((CsvLog, 1), (FastCsvLog, 3), (FastCsvLog, 1)):
+        path = str(tmp_path / ("%s-%d.csv" % (cls.__name__, every)))
+        log = cls(path, columns=columns, flush_every=every)
+        for row in rows:
+            log.write(row)
+        log.close()
+        with open(path) as f:
+            texts.append(f.read())
+    assert texts[0] == texts[1] == texts[2] and len(texts[0].splitlines()) == 9
+    assert '"fell, ""hard"" at once"' in texts[1] and '"other, with a comma"' in texts[1]
+
+
 def test_a_run_log_is_on_disk_row_by_row_while_the_loop_runs(tmp_path):
     """sbmb run flushes every row: a kill loses at most the row being written."""
     path = str(tmp_path / "run.csv")

@@ -1,10 +1,11 @@
 """Opening the log sinks a command asks for (`--log PATH`, `--imu-log PATH`), each a `write(row)` sink
 for `BalanceLoop.sinks`."""
 
+import itertools
 import math
 import os
 
-from sbmb.core.telemetry import CsvLog
+from sbmb.core.telemetry import CsvLog, _exact, _short
 from sbmb.errors import UserError
 from sbmb.logs.meta import write_meta
 
@@ -18,9 +19,62 @@ def open_log(path, metadata, flush_every=1):
 
             return McapLog(path, metadata)
         write_meta(path, metadata)
-        return CsvLog(path, flush_every=flush_every)
+        return FastCsvLog(path, flush_every=flush_every)
     except OSError as exc:
         raise UserError("%s: cannot write the log (%s)" % (path, exc.strerror or exc)) from None
+
+
+class FastCsvLog(CsvLog):
+    """CsvLog writing the same bytes, `flush_every` rows at a time (as CsvLog flushes them), formatted
+    column by column in CPython's C loops instead of one Python call per cell; flush_every 1: CsvLog."""
+
+    def __init__(self, path, columns=None, flush_every=1):
+        CsvLog.__init__(self, path, columns, flush_every)
+        self._rows = []
+
+    def write(self, row):
+        if self._flush_every <= 1:
+            CsvLog.write(self, row)
+            return
+        if self._formats is None:
+            self._start(row)
+        self._rows.append(row)
+        if len(self._rows) >= self._flush_every:
+            self._write_rows()
+
+    def _write_rows(self):
+        rows, self._rows = self._rows, []
+        if not rows or self._file is None:
+            return
+        n = len(rows)
+        columns = [_cells(list(map(dict.get, rows, itertools.repeat(c, n))), f is _exact)
+                   for c, f in zip(self.columns, self._formats)]
+        self._file.write("\n".join(map(",".join, zip(*columns))) + "\n")
+        self._file.flush()
+
+    def close(self):
+        if self._file is not None:
+            self._write_rows()
+        CsvLog.close(self)
+
+
+def _cells(values, exact):
+    """One column's cells as CsvLog.write writes them."""
+    kinds = set(map(type, values))
+    if kinds == _FLOAT:
+        return list(map(repr if exact else "%.6g".__mod__, values))
+    if kinds == _NONE:
+        return [""] * len(values)
+    if kinds == _INT:
+        return list(map(str, values))
+    text = "".join(values) if kinds == _STR else ","
+    if "," not in text and '"' not in text and "\n" not in text:
+        return values
+    f = _exact if exact else _short
+    return ["" if v is None else (repr(v) if exact else "%.6g" % v) if type(v) is float else f(v) for v in values]
+
+
+_FLOAT, _NONE, _INT, _STR = {float}, {type(None)}, {int}, {str}
 
 
 class ImuLog:
