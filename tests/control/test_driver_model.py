@@ -113,6 +113,29 @@ def test_l293d_command_gives_the_current_the_voltage_asks_for(shipped):
     assert math.isnan(model.command_v(float("nan"), 0.0))
 
 
+def test_l293d_command_is_the_step_nearest_the_wanted_current_from_any_last_answer(shipped):
+    """command_v's search (from the last answer, by the current's slope) ends on the whole step a scan
+    of every step finds: of the last step whose mean current is at most the wanted one and the next, the
+    nearer; the full command when even that gives less."""
+    model = driver_model(shipped)
+    c = PlantConstants(shipped)
+    rng = random.Random(5)
+    for _ in range(300):
+        u, w = rng.uniform(-7.0, 7.0), rng.choice((0.0, rng.uniform(-60.0, 60.0)))
+        model._last_step = rng.randrange(0, model.pwm_max + 1)
+        model._slope = rng.choice((0.0, 1e-4, 0.003, 0.5))
+        e = c.k_e_v_s * w
+        wanted = (u - e) / c.resistance_ohm
+        d = 1 if wanted > 0.0 else -1
+        currents = [0.0] + [model._step_current(s, d, e) for s in range(1, model.pwm_max + 1)]
+        lo = max(s for s in range(model.pwm_max + 1) if currents[s] <= d * wanted)
+        if lo == model.pwm_max:
+            expected = lo
+        else:
+            expected = lo if d * wanted - currents[lo] <= currents[lo + 1] - d * wanted else lo + 1
+        assert model.command_v(u, w) == d * expected * c.voltage_max_v / model.pwm_max, (u, w)
+
+
 def test_thesis_lqr_settles_behind_the_l293d(shipped):
     """The thesis-weight LQR from 2 deg on the shipped bike (L293D, battery, friction, timing, noisy IMU):
     upright within 0.3 deg at the end; the same gains believing an ideal, frictionless driver keep

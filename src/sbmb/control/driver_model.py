@@ -55,6 +55,7 @@ class L293DDriverModel:
         self.k_e_v_s = k_e_v_s
         self._duties = [generator.duty(step) for step in range(pwm_max + 1)]  # of each whole PWM step
         self._last_step = 0  # where command_v's search starts: the commands change little period to period
+        self._slope = 0.0  # the current's growth per PWM step there [A]; 0: not known yet
 
     def _step_current(self, step, d, back_emf_v):
         """The mean current [A] of PWM d x step (a whole step > 0) in the direction d, >= 0."""
@@ -93,40 +94,36 @@ class L293DDriverModel:
             return self._step_current(step, d, back_emf) if step else 0.0
 
         # The whole step where the current crosses wanted: current(lo) <= wanted < current(hi = lo + 1),
-        # found from the last answer outwards, then by bisection (the current grows with the step, so
-        # the pair is the one a bisection over 0 ... pwm_max finds).
+        # unique as the current grows with the step. Found from the last answer by the current's slope
+        # per step there (it is nearly linear in the step: two or three evaluations), then interpolating
+        # inside the bracket, and by doubling or bisection where that is slow.
         top = self.pwm_max
-        g = min(self._last_step, top - 1)
-        i_g = current(g)
-        span = 1
-        if i_g <= wanted:
-            lo, i_lo = g, i_g
-            hi = lo + 1
-            i_hi = current(hi)
-            while i_hi <= wanted:
-                if hi == top:
+        slope = self._slope
+        lo = hi = None
+        c = min(self._last_step, top - 1)
+        tries = 0
+        while True:
+            i_c = current(c)
+            tries += 1
+            if i_c <= wanted:
+                if c == top:
                     self._last_step = top
                     return d * self.voltage_max_v
-                lo, i_lo = hi, i_hi
-                span *= 2
-                hi = min(lo + span, top)
-                i_hi = current(hi)
-        else:
-            hi, i_hi = g, i_g
-            lo = hi - 1
-            i_lo = current(lo)
-            while i_lo > wanted:
-                hi, i_hi = lo, i_lo
-                span *= 2
-                lo = max(hi - span, 0)
-                i_lo = current(lo)
-        while hi - lo > 1:  # current(lo) <= wanted < current(hi)
-            mid = (lo + hi) // 2
-            i_mid = current(mid)
-            if i_mid <= wanted:
-                lo, i_lo = mid, i_mid
+                lo, i_lo = c, i_c
             else:
-                hi, i_hi = mid, i_mid
+                hi, i_hi = c, i_c
+            if hi is None:
+                jump = int((wanted - i_lo) / slope) if slope and tries < 4 else 1 << tries
+                c = min(top, lo + max(1, jump))
+            elif lo is None:
+                jump = int((i_hi - wanted) / slope) + 1 if slope and tries < 4 else 1 << tries
+                c = max(0, hi - max(1, jump))
+            elif hi - lo > 1:
+                c = lo + int((wanted - i_lo) / (i_hi - i_lo) * (hi - lo)) if tries < 6 else (lo + hi) // 2
+                c = min(max(c, lo + 1), hi - 1)
+            else:
+                break
+        self._slope = i_hi - i_lo
         step = lo if wanted - i_lo <= i_hi - wanted else hi
         self._last_step = step
         return d * step * self.voltage_max_v / self.pwm_max
