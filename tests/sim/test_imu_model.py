@@ -67,6 +67,19 @@ def test_bias_and_misalignment_from_config():
     assert a[:2] == pytest.approx((math.cos(math.radians(10)), -math.sin(math.radians(10))))
 
 
+def test_the_noise_draws_are_the_stream_of_random_gauss():
+    """The model's 12 draws per read are what random.Random(seed).gauss(0, 1) gives, read after read."""
+    import random
+
+    model = ImuErrorModel(load_params(), 100.0, seed=11)
+    reference = random.Random(11)
+    for _ in range(5):
+        assert model._normals() == [reference.gauss(0.0, 1.0) for _ in range(12)]
+    model._rng.gauss(0.0, 1.0)  # half a pair left over
+    reference.gauss(0.0, 1.0)
+    assert model._normals() == [reference.gauss(0.0, 1.0) for _ in range(12)]
+
+
 def test_same_seed_same_samples_other_seed_other_samples():
     p = load_params()
     a, b, c = (SimBoard(p, seed=s, lean_deg=2.0) for s in (7, 7, 8))

@@ -32,6 +32,7 @@ from sbmb.hal.imu_frames import (
 )
 
 DEG = math.pi / 180.0
+_TWO_PI = 2.0 * math.pi  # as random.Random.gauss scales its uniform draw
 
 
 def rotation_xyz(angles_rad):
@@ -101,8 +102,20 @@ class ImuErrorModel:
         self.gyro_noise_rad_s = gyro * math.sqrt(gyro_hz)
 
     def _normals(self):
-        gauss = self._rng.gauss
-        return [gauss(0.0, 1.0) for _ in range(12)]
+        """12 standard normal draws: the values random.Random.gauss(0, 1) gives, made in its pairs in one
+        call (its per-draw method call is half the IMU model's time)."""
+        rng = self._rng
+        if rng.gauss_next is not None:  # a pair half used: only gauss itself continues it
+            gauss = rng.gauss
+            return [gauss(0.0, 1.0) for _ in range(12)]
+        rand, sqrt, log, cos, sin = rng.random, math.sqrt, math.log, math.cos, math.sin
+        out = []
+        for _ in range(6):
+            x2pi = rand() * _TWO_PI
+            g2rad = sqrt(-2.0 * log(1.0 - rand()))
+            out.append(0.0 + cos(x2pi) * g2rad)
+            out.append(0.0 + sin(x2pi) * g2rad)
+        return out
 
     def chip_values(self, gyr_body, acc_body, mag_body):
         """Noisy, unquantized (gyr [rad/s], acc [m/s^2]) in chip axes and mag [uT] in AK8963 axes."""
