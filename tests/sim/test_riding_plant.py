@@ -227,3 +227,66 @@ def test_the_pulse_sensor_sees_the_rear_wheel_turn(params):
     assert wheel_rad_s == pytest.approx(0.8 / 0.03, rel=0.01)
     assert board.speed_sensor.pulses == math.floor(plant.rear_wheel_angle_rad / (2 * math.pi / 8))
     assert board.speed_sensor.read_rad_s() == pytest.approx(wheel_rad_s, rel=1e-3)
+
+
+def _turning_plant(params, physics_hz, held=False):
+    """A riding plant at 1 m/s, leaned, its bars swinging the other way, pushed, the wheel driven."""
+    p = RidingPlant(params, physics_hz, lean_rad=0.05, speed_m_s=1.0)
+    p.set_wheel_drive(3.0, 2.0)
+    p.set_drive_drive(4.0, 1.0)
+    p.set_steer_command_rad(0.2)
+    p.push(0.02, 1.0)
+    p.advance(0.3)
+    p.set_steer_command_rad(-0.3)
+    p.held = held
+    return p
+
+
+def _copy(plant, params, physics_hz):
+    other = RidingPlant(params, physics_hz)
+    for name in ("x", "t_s", "source_v", "series_ohm", "drive_source_v", "drive_series_ohm", "steer_cmd_rad", "held",
+                 "_push_torque_n_m", "push_until_s"):
+        setattr(other, name, getattr(plant, name))
+    return other
+
+
+@pytest.mark.parametrize("plant_kind", ["3state", "4state"])
+def test_dense_output_reads_within_a_tenth_of_the_chips_resolution(plant_kind):
+    """The IMU's motion at instants inside a 100 Hz step, from the step's ends (Hermite), against RK4 at
+    10 us from the same start: within a tenth of the configured ranges' one count (the chip cannot tell
+    less), while the step itself stays the grid's."""
+    from sbmb.sim.imu_model import ACCEL_LSB_PER_G, GYRO_LSB_PER_DPS
+
+    params = load_params().replace(sim__plant=plant_kind)
+    gyro_count = math.radians(1.0) / GYRO_LSB_PER_DPS[params.imu.gyro_full_scale_dps]  # [rad/s]
+    accel_count = params.bike.g_m_s2 / ACCEL_LSB_PER_G[params.imu.accel_full_scale_g]  # [m/s^2]
+    coarse = _turning_plant(params, 100.0)
+    grid = _copy(coarse, params, 100.0)
+    t0, h = coarse.t_s, 0.0085
+    instants = [t0 + h * k / 7 for k in range(1, 7)] + [t0 + h + 1e-3]
+    motions = coarse.advance_sampled(h, instants, params.imu.height_m)
+    assert [m[0] for m in motions] == [t0 + h * k / 7 for k in range(1, 7)]
+    assert instants == [t0 + h + 1e-3]  # the one after the step is left for the next
+    for t, gyr, acc, _ in motions:
+        fine = _copy(grid, params, 1e5)
+        fine.advance(t - t0)
+        true_gyr, true_acc, _ = fine.imu_motion(params.imu.height_m)
+        assert max(abs(a - b) for a, b in zip(gyr, true_gyr)) < 0.1 * gyro_count
+        assert max(abs(a - b) for a, b in zip(acc, true_acc)) < 0.1 * accel_count
+    grid.advance(h)
+    assert coarse.x == grid.x and coarse.t_s == grid.t_s  # bit for bit the plain step
+
+
+def test_dense_output_of_a_held_frame_is_side_steps_from_the_steps_start(params):
+    """Held by hand the frame's motion is taken by side steps (bit for bit what a side step gives)."""
+    plant = _turning_plant(params, 100.0, held=True)
+    side = _copy(plant, params, 100.0)
+    t0 = plant.t_s
+    motions = plant.advance_sampled(0.02, [t0 + 0.004, t0 + 0.013], 0.1)
+    side.advance(0.01)
+    x, t = side.x, side.t_s
+    side.advance((t0 + 0.013 - t0) - 0.01)
+    assert motions[1][1:] == side.imu_motion(0.1)
+    side.x, side.t_s = x, t
+    side.advance(0.01)
+    assert plant.x == side.x and len(motions) == 2 and motions[0][0] == t0 + 0.004

@@ -98,11 +98,13 @@ class RidingWheel(_Riding):
 
 
 class GainSchedule:
-    """Gain matrices K(v) tabled at increasing speeds, linearly interpolated, clamped at the ends."""
+    """Gain matrices K(v) tabled at increasing speeds, linearly interpolated, clamped at the ends. `at`
+    allocates nothing: it returns a tabled matrix or its own matrix rewritten by each call."""
 
     def __init__(self, speeds_m_s, gains):
         self.speeds = [float(v) for v in speeds_m_s]
         self.gains = [[[float(k) for k in row] for row in K] for K in gains]
+        self._between = [list(row) for row in self.gains[0]]
 
     def at(self, speed_m_s):
         s = self.speeds
@@ -114,8 +116,12 @@ class GainSchedule:
         while s[i] < speed_m_s:
             i += 1
         f = (speed_m_s - s[i - 1]) / (s[i] - s[i - 1])
-        lo, hi = self.gains[i - 1], self.gains[i]
-        return [[a + f * (b - a) for a, b in zip(ra, rb)] for ra, rb in zip(lo, hi)]
+        out = self._between
+        for ra, rb, ro in zip(self.gains[i - 1], self.gains[i], out):
+            for j in range(len(ro)):
+                a = ra[j]
+                ro[j] = a + f * (rb[j] - a)
+        return out
 
 
 class RidingLQR(_Riding):
@@ -156,9 +162,9 @@ class RidingLQR(_Riding):
         v = max(0.0, _speed(m, sp))
         turn_steer = self.turn_lean.feasible_steer_rad(v, self._turn_command(sp.steer_rad, dt_s))
         lean_error = m.lean_rad - sp.lean_rad - self.turn_lean.lean_rad(v, turn_steer)
-        r = (lean_error, m.lean_rate_rad_s, self._wheel_speed(m), self.steer_rad - turn_steer, steer_rate)
+        r0, r1, r2, r3 = lean_error, m.lean_rate_rad_s, self._wheel_speed(m), self.steer_rad - turn_steer
         k_u, k_s = self.schedule.at(v)
-        u = -sum(k * x for k, x in zip(k_u, r))
-        wanted = turn_steer - sum(k * x for k, x in zip(k_s, r))
+        u = -(k_u[0] * r0 + k_u[1] * r1 + k_u[2] * r2 + k_u[3] * r3 + k_u[4] * steer_rate)
+        wanted = turn_steer - (k_s[0] * r0 + k_s[1] * r1 + k_s[2] * r2 + k_s[3] * r3 + k_s[4] * steer_rate)
         self.steer_command_rad = self.servo.limit(wanted, self.steer_command_rad, dt_s)
         return self._clamp_voltage(u), self.steer_command_rad

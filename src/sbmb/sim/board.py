@@ -402,6 +402,9 @@ class SimBoard:
         instants (taken from the front of the list) inside it by dense output: a side step from the
         start of the step that contains each, the plant's state left as the grid's."""
         plant = self.plant
+        if self.hand_motion is None and hasattr(plant, "advance_sampled"):  # the plant's own dense output
+            self._history.extend(plant.advance_sampled(dt_s, instants, self.params.imu.height_m))
+            return
         steps = max(1, int(math.ceil(dt_s / plant.max_dt_s - 1e-9)))
         h = dt_s / steps
         done = 0

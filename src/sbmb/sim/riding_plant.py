@@ -78,6 +78,7 @@ class RidingPlant:
         self.wheelbase_m = gm.wheelbase_m
         self.trail_m = gm.trail_m
         self.cos_lambda = math.cos(gm.steer_axis_tilt_rad)
+        self._k_psi = self.cos_lambda / self.wheelbase_m  # yaw rate per (v tan(steer) / cos(lean) + trail steer')
         self.four_state = params.sim.plant == "4state"
         self.max_dt_s = 1.0 / physics_rate_hz
         # the 4-state motor's friction; the 3-state motor has none
@@ -199,26 +200,42 @@ class RidingPlant:
 
     def imu_motion(self, height_m):
         """True (gyr [rad/s], specific force [m/s^2], both body FRD, at an IMU height_m above the rear
-        contact point; attitude quaternion body->NED). Body = heading, then lean (no pitch)."""
+        contact point; attitude quaternion body->NED). Body = heading, then lean (no pitch). Written out
+        (the board asks at every remembered instant): the terms of steer_rate_rad_s, lean_rate_rad_s,
+        _lean_momentum_rate and the drive's acceleration, in their order."""
+        sin, cos, tanh = math.sin, math.cos, math.tanh
+        (tc, lim, mf, mls, c1, gk11, gk12, k2, k_t, r_w, ke, visc, stat, _, _, _, trail, _, _, _, _, _, _,
+         _) = self._constants
         x = self.x
         lean, p, steer, v, psi = x[0], x[1], x[3], x[4], x[8]
-        sv = self.servo
-        steer_rate = self.steer_rate_rad_s(steer)
-        rate = self.lean_rate_rad_s()
-        cl, sl = math.cos(lean), math.sin(lean)
+        steer_rate = (self.steer_cmd_rad - steer) / tc
+        if steer_rate > lim:
+            steer_rate = lim
+        elif steer_rate < -lim:
+            steer_rate = -lim
+        cl, sl = cos(lean), sin(lean)
         tan_steer = math.tan(steer)
-        k = self.cos_lambda / self.wheelbase_m
-        psi_rate = (v * tan_steer / cl + self.trail_m * steer_rate) * k
+        k = self._k_psi
+        psi_rate = (v * tan_steer / cl + trail * steer_rate) * k
         # lean'' from p' = Mf lean'' + M_ls steer''; steer'' of the lag (0 while the rate limit holds)
-        steer_acc = 0.0 if abs(steer_rate) >= sv.max_rate_rad_s else -steer_rate / sv.time_constant_s
+        steer_acc = 0.0 if abs(steer_rate) >= lim else -steer_rate / tc
         if self.held:
-            lean_acc = v_dot = 0.0
+            rate = lean_acc = v_dot = 0.0
         else:
-            lean_acc = (self._lean_momentum_rate(lean, sl, steer, steer_rate, tan_steer, v, x[2] - rate)
-                        - self.m12 * steer_acc) / self.frame_inertia_kg_m2
-            v_dot = self.drive.acceleration(self.drive_source_v, self.drive_series_ohm, v)
-        psi_acc = k * (v_dot * tan_steer / cl + v * steer_rate / (math.cos(steer) ** 2 * cl)
-                       + v * tan_steer * sl * rate / (cl * cl) + self.trail_m * steer_acc)
+            rate = (p - mls * steer_rate) / mf
+            w = x[2] - rate
+            tau = k_t * ((self.source_v - ke * w) / (r_w + self.series_ohm)) - visc * w
+            if stat:
+                tau -= stat * tanh(w / W_STICTION_RAD_S)
+            push = self._push_torque_n_m if self.t_s < self.push_until_s else 0.0
+            dp = push - tau - v * c1 * steer_rate - gk11 * sl - gk12 * steer - k2 * v * v * tan_steer
+            lean_acc = (dp - mls * steer_acc) / mf
+            dr = self.drive
+            traction = dr.k_v_s * ((self.drive_source_v - dr.k_v_s * v / dr.wheel_radius_m)
+                                   / (dr.resistance_ohm + self.drive_series_ohm)) / dr.wheel_radius_m
+            v_dot = (traction - dr.resist_force_n * tanh(v / V_STICTION_M_S)) / dr.effective_mass_kg
+        psi_acc = k * (v_dot * tan_steer / cl + v * steer_rate / (cos(steer) ** 2 * cl)
+                       + v * tan_steer * sl * rate / (cl * cl) + trail * steer_acc)
         wx, wy, wz = rate, psi_rate * sl, psi_rate * cl
         ax, ay = lean_acc, psi_acc * sl + psi_rate * cl * rate
         h = height_m
@@ -227,7 +244,7 @@ class RidingPlant:
         acc = (v_dot - h * (ay + wx * wz),
                cl * lateral + h * (ax - wy * wz) - sl * g,
                -sl * lateral + h * (wx * wx + wy * wy) - cl * g)
-        ch, sh, cr, sr = math.cos(0.5 * psi), math.sin(0.5 * psi), math.cos(0.5 * lean), math.sin(0.5 * lean)
+        ch, sh, cr, sr = cos(0.5 * psi), sin(0.5 * psi), cos(0.5 * lean), sin(0.5 * lean)
         return (wx, wy, wz), acc, (ch * cr, ch * sr, sh * sr, sh * cr)
 
     def _wheel_torque_n_m(self, w):
@@ -274,6 +291,48 @@ class RidingPlant:
                     self.x = self.x[:9] + (self._settled_current_a(self.wheel_speed_rad_s) + transient,)
         self.t_s += duration_s
 
+    def advance_sampled(self, duration_s, instants, height_m):
+        """advance(duration_s), and the IMU's motion (imu_motion) at each instant inside it, taken from the
+        front of the sorted list `instants`: [(t, gyr, acc, q)]. Dense output: the state at an instant is
+        the cubic Hermite interpolant of its step's two ends and their rates (error O(h^4), within the
+        RK4 step's own); held still by hand, a side step from the step's start."""
+        steps = max(1, int(math.ceil(duration_s / self.max_dt_s - 1e-9)))
+        h = duration_s / steps
+        t_start, t_end, motions = self.t_s, self.t_s + duration_s, []
+        for k in range(steps):
+            t0 = t_start + k * h
+            if not instants or instants[0] >= t_end - 1e-9 or instants[0] >= t0 + h and k < steps - 1:
+                self.advance(h)
+                continue
+            if self.held:
+                self._sample_by_side_steps(t_start, k, h, instants, motions, height_m)
+                continue
+            x1, x0, f0, f1 = self._rk4_fast(h, 1, ends=True)
+            while instants and instants[0] < t0 + h - 1e-9 and instants[0] < t_end - 1e-9:
+                t = instants.pop(0)
+                s = (t - t0) / h
+                s2, s3 = s * s, s * s * s
+                a0, a1 = 2.0 * s3 - 3.0 * s2 + 1.0, 3.0 * s2 - 2.0 * s3
+                b0, b1 = h * (s3 - 2.0 * s2 + s), h * (s3 - s2)
+                self.x = tuple(a0 * y0 + b0 * r0 + a1 * y1 + b1 * r1
+                               for y0, r0, y1, r1 in zip(x0, f0, x1, f1)) + (x1[9],)
+                self.t_s = t
+                motions.append((t,) + self.imu_motion(height_m))
+            self.x, self.t_s = x1, t0 + h
+        self.t_s = t_end
+        return motions
+
+    def _sample_by_side_steps(self, t_start, k, h, instants, motions, height_m):
+        """Step k of h from t_start (frame held), the motion at the instants inside it from side steps of
+        its start."""
+        x, t = self.x, self.t_s
+        while instants and instants[0] < t_start + (k + 1) * h - 1e-9:
+            instant = instants.pop(0)
+            self.advance((instant - t_start) - k * h)
+            motions.append((instant,) + self.imu_motion(height_m))
+            self.x, self.t_s = x, t
+        self.advance(h)
+
     def _electrical_transient(self, h):
         """The 4-state winding over one step of h with the wheel speed held: gives frame and wheel the
         torque impulse of the current's decaying difference from its settled value; returns that
@@ -297,9 +356,10 @@ class RidingPlant:
         k4 = f(tuple(xi + h * ki for xi, ki in zip(x, k3)))
         return tuple(xi + h6 * (a + 2.0 * (b + cc) + d) for xi, a, b, cc, d in zip(x, k1, k2, k3, k4))
 
-    def _rk4_fast(self, h, steps):
+    def _rk4_fast(self, h, steps, ends=False):
         """RK4 of _derivatives with the frame free, written out (the ride's hot path); with the 4-state
-        motor, each step starts with _electrical_transient's impulse and ends with its current."""
+        motor, each step starts with _electrical_transient's impulse and ends with its current. `ends`
+        (one step): also the first nine states after the impulse and their rates there and at the end."""
         sin, cos, tan, tanh = math.sin, math.cos, math.tan, math.tanh
         (tc, lim, mf, mls, c1, gk11, gk12, k2, k_t, r_w, ke, visc, stat, inv_ws, i2, inv_i2, trail, kpsi,
          kd, r_d, m_eff, a_f, inv_vs, inductance) = self._constants
@@ -347,6 +407,9 @@ class RidingPlant:
                 w_abs += impulse / i2
             a1, b1, c1_, d1, e1, f1 = f(lean, p, w_abs, d, v, psi)
             v1, n1, s1 = v, v * cos(psi), v * sin(psi)
+            if ends:
+                start = (lean, p, w_abs, d, v, dist, north, east, psi)
+                start_rates = (a1, b1, c1_, d1, e1, v1, n1, s1, f1)
             x2 = (lean + h2 * a1, p + h2 * b1, w_abs + h2 * c1_, d + h2 * d1, v + h2 * e1, psi + h2 * f1)
             a2, b2, c2, d2, e2, f2 = f(*x2)
             v2, n2, s2 = x2[4], x2[4] * cos(x2[5]), x2[4] * sin(x2[5])
@@ -367,4 +430,8 @@ class RidingPlant:
             east += h6 * (s1 + 2.0 * (s2 + s3) + s4)
             if self.four_state:
                 current = (u - ke * wheel_speed(p, w_abs, d)) / (r_w + series) + difference * decay
-        return (lean, p, w_abs, d, v, dist, north, east, psi, current)
+        x = (lean, p, w_abs, d, v, dist, north, east, psi, current)
+        if not ends:
+            return x
+        a, b, c, dd, e, f_ = f(lean, p, w_abs, d, v, psi)
+        return x, start, start_rates, (a, b, c, dd, e, v, v * cos(psi), v * sin(psi), f_)
