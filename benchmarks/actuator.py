@@ -20,16 +20,19 @@ from sbmb.sim.pwm_edges import edge_mean_current
 
 DATASHEET = (("source (high side)", 1.4, 1.8), ("sink (low side)", 1.2, 1.8), ("clamp diode", 1.3, None))
 GENERATORS = (("nano-phase-correct", nano_frequencies_hz("nano-phase-correct")[3], "analogWrite D3/D9-11"),
-              ("pi-hardware", 1000.0, "pi.toml"), ("nano-fast", nano_frequencies_hz("nano-fast")[3], "analogWrite D5/D6"),
+              ("pi-hardware", 1000.0, "pi.toml"),
+              ("nano-fast", nano_frequencies_hz("nano-fast")[3], "analogWrite D5/D6"),
               ("nano-fast", nano_frequencies_hz("nano-fast")[1], "bridge firmware"))
 DUTIES = (0.1, 0.2, 0.4, 0.6, 0.8)
 
 
 def add_arguments(parser):
     parser.add_argument("--config", help="bike configuration TOML (default: the shipped bike)")
-    parser.add_argument("--supply", type=float, default=7.4, metavar="V", help="supply voltage for the PWM table (default 7.4)")
+    parser.add_argument("--supply", type=float, default=7.4, metavar="V",
+                        help="supply voltage for the PWM table (default 7.4)")
     parser.add_argument("--back-emf", type=float, default=2.0, metavar="V",
-                        help="back-EMF of the turning motor in the PWM table (default 2.0 V: about 1/3 of no-load speed)")
+                        help="back-EMF of the turning motor in the PWM table (default 2.0 V: about 1/3 of "
+                        "no-load speed)")
 
 
 def _channel(params, **changes):
@@ -56,35 +59,45 @@ def run(args):
           % (params.source, c.resistance_ohm, 1e3 * c.inductance_h, 1e3 * c.inductance_h / c.resistance_ohm))
     print("\noutput drop [V] against current (datasheet: typical / maximum at %.1f A)" % DATASHEET_CURRENT_A)
     print("%-20s %s %18s" % ("", " ".join("%7.1f A" % i for i in (0.1, 0.3, 0.6, 0.9, 1.2)), "datasheet"))
-    for (name, typ, worst), fn in zip(DATASHEET, (chip.high_side_drop_v, chip.low_side_drop_v, chip.clamp_diode_v)):
+    for (name, typ, worst), fn in zip(DATASHEET,
+                                      (chip.high_side_drop_v, chip.low_side_drop_v, chip.clamp_diode_v)):
         print("%-20s %s %10.1f / %s  (model at 0.6 A / typ %.3f)" % (
-            name, " ".join("%9.2f" % fn(i) for i in (0.1, 0.3, 0.6, 0.9, 1.2)), typ, "-" if worst is None else "%.1f" % worst,
-            fn(DATASHEET_CURRENT_A) / typ))
-    print("  per channel: %.1f A continuous, %.1f A peak; junction %.0f C/W, shutdown %.0f C, back on at %.0f C"
-          % (chip.continuous_a, chip.peak_a, chip.thermal_resistance_c_per_w, chip.shutdown_temp_c, chip.recovery_temp_c))
+            name, " ".join("%9.2f" % fn(i) for i in (0.1, 0.3, 0.6, 0.9, 1.2)), typ,
+            "-" if worst is None else "%.1f" % worst, fn(DATASHEET_CURRENT_A) / typ))
+    print("  per channel: %.1f A continuous, %.1f A peak; junction %.0f C/W, shutdown %.0f C, back on at "
+          "%.0f C"
+          % (chip.continuous_a, chip.peak_a, chip.thermal_resistance_c_per_w, chip.shutdown_temp_c,
+             chip.recovery_temp_c))
 
     for decay in ("fast", "slow"):
-        print("\nPWM, %s decay: mean current [mA], mean terminal voltage [V] and model / edges at %.1f V supply;"
-              " beside an ideal driver: (duty x supply - back-EMF) / R" % (decay, args.supply))
-        print("%-38s %-9s %s" % ("generator", "motor", " ".join("%17s" % ("duty %.0f %%" % (100 * d)) for d in DUTIES)))
+        print("\nPWM, %s decay: mean current [mA], mean terminal voltage [V] and model / edges at %.1f V "
+              "supply; beside an ideal driver: (duty x supply - back-EMF) / R" % (decay, args.supply))
+        print("%-38s %-9s %s"
+              % ("generator", "motor", " ".join("%17s" % ("duty %.0f %%" % (100 * d)) for d in DUTIES)))
         for kind, hz, where in GENERATORS:
             for label, emf in (("stalled", 0.0), ("turning", args.back_emf)):
                 cells = []
                 for d in DUTIES:
                     wheel = _channel(params, pwm_generator=kind, pwm_frequency_hz=hz, decay=decay)
                     model, volts = _mean(wheel, d, args.supply, emf, c.resistance_ohm)
-                    edge = edge_mean_current(chip, d, hz, emf, args.supply, c.resistance_ohm, c.inductance_h, decay)
-                    cells.append("%5.0f %5.2fV %4s" % (1e3 * model, volts, "%.2f" % (model / edge) if edge > 1e-4 else "-"))
-                print("%-38s %-9s %s" % ("%s %.1f Hz (%s)" % (kind, hz, where), label, " ".join("%17s" % x for x in cells)))
+                    edge = edge_mean_current(chip, d, hz, emf, args.supply, c.resistance_ohm, c.inductance_h,
+                                             decay)
+                    cells.append("%5.0f %5.2fV %4s"
+                                 % (1e3 * model, volts, "%.2f" % (model / edge) if edge > 1e-4 else "-"))
+                print("%-38s %-9s %s"
+                      % ("%s %.1f Hz (%s)" % (kind, hz, where), label, " ".join("%17s" % x for x in cells)))
         for label, emf in (("stalled", 0.0), ("turning", args.back_emf)):
-            cells = ["%5.0f %5.2fV" % (1e3 * (d * args.supply - emf) / c.resistance_ohm, d * args.supply) for d in DUTIES]
+            cells = ["%5.0f %5.2fV"
+                     % (1e3 * (d * args.supply - emf) / c.resistance_ohm, d * args.supply) for d in DUTIES]
             print("%-38s %-9s %s" % ("ideal driver", label, " ".join("%17s" % x for x in cells)))
 
-    print("\nbattery [V] under the drivers' current (and the electronics' %.1f W) (%s)" % (params.battery.load_w, params.battery.model))
+    print("\nbattery [V] under the drivers' current (and the electronics' %.1f W) (%s)"
+          % (params.battery.load_w, params.battery.model))
     print("%-22s %s" % ("state of charge", " ".join("%8.1f A" % i for i in (0.0, 0.3, 0.6, 1.0))))
     for soc in (0.05, 0.5, 1.0):
         pack = make_supply(params.replace(battery__state_of_charge=soc))
-        print("%-22s %s" % ("%.0f %%" % (100 * soc), " ".join("%10.3f" % pack.voltage_v(i) for i in (0.0, 0.3, 0.6, 1.0))))
+        print("%-22s %s" % ("%.0f %%" % (100 * soc),
+                            " ".join("%10.3f" % pack.voltage_v(i) for i in (0.0, 0.3, 0.6, 1.0))))
 
     print("\ncost of one driver evaluation [us] (this machine)")
     for name, p in (("l293d", params), ("ideal", ideal_actuator(params))):

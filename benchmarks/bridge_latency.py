@@ -29,7 +29,8 @@ STREAM = b"S"  # the RC app's "stop", over and over: anything but it arriving at
 def add_arguments(parser):
     parser.add_argument("--frames", type=int, default=200, help="commands to time (default 200)")
     parser.add_argument("--build", metavar="DIR", help="build directory (default: a temporary one)")
-    parser.add_argument("--flood-s", type=float, default=6.0, help="ride length with the HC-05 stream (default 6)")
+    parser.add_argument("--flood-s", type=float, default=6.0,
+                        help="ride length with the HC-05 stream (default 6)")
     parser.add_argument("--no-flood", action="store_true", help="skip the HC-05 flood rides")
 
 
@@ -102,7 +103,8 @@ def flood_ride(harness_path, elf_path, seconds, stream):
         elapsed_s = (clock.now_us() - t0) / 1e6
         sent = harness.state()["rc_sent"] - sent0
         return {"imu_hz": (board.link.imu_count - frames0) / elapsed_s, "rc_sent": sent,
-                "rc_forwarded": len(forwarded), "rc_misframed": sum(1 for b in forwarded if b not in (stream or b"")),
+                "rc_forwarded": len(forwarded),
+                "rc_misframed": sum(1 for b in forwarded if b not in (stream or b"")),
                 "steps": result["loop"]["iterations"], "overruns": result["loop"]["overruns"],
                 "reason": result["reason"]}
     finally:
@@ -126,25 +128,29 @@ def run(args):
     n = len(latencies)
     mean = sum(latencies) / n
     frame_bytes = len(P.set_outputs(0, 0, 0, 90))
-    print("SET_OUTPUTS (%d bytes) -> wheel PWM, %d commands, simulated time at 115200 baud" % (frame_bytes, n))
+    print("SET_OUTPUTS (%d bytes) -> wheel PWM, %d commands, simulated time at 115200 baud"
+          % (frame_bytes, n))
     print("  ours: mean %.0f us, median %.0f us, max %.0f us" % (mean, latencies[n // 2], latencies[-1]))
     print("  target 2000 us: max is %.2f of it" % (latencies[-1] / TARGET_US))
     wire_sim = frame_bytes * SIMAVR_US_PER_BYTE
-    print("  floor: the frame's wire time %.0f us in simavr (%.0f us on a real 8N1 line); processing after the"
-          " last byte: mean %.0f us, max %.0f us" % (wire_sim, frame_bytes * WIRE_US_PER_BYTE, mean - wire_sim,
-                                                     latencies[-1] - wire_sim))
+    print("  floor: the frame's wire time %.0f us in simavr (%.0f us on a real 8N1 line); processing after "
+          "the last byte: mean %.0f us, max %.0f us"
+          % (wire_sim, frame_bytes * WIRE_US_PER_BYTE, mean - wire_sim,
+             latencies[-1] - wire_sim))
     print("  on the chip the new duty starts at the next PWM period: + up to 128 us at 7.8 kHz")
     if args.no_flood:
         return 0
     unlimited = build_firmware(os.path.join(build, "rc-unlimited"), defines="-DSBMB_RC_UNLIMITED")
     rides = (("no HC-05 stream", paths, None), ("stream, HC-05 budget (ours)", paths, STREAM),
              ("stream, no budget (before)", unlimited, STREAM))
-    print("HC-05 flood: %.0f s balancing through the firmware (+1 s calibration), 9600 baud back to back" % args.flood_s)
+    print("HC-05 flood: %.0f s balancing through the firmware (+1 s calibration), 9600 baud back to back"
+          % args.flood_s)
     print("  %-30s %8s %9s %9s %9s %13s" % ("", "IMU Hz", "RC sent", "forwarded", "misframed", "overruns"))
     for label, built, stream in rides:
         r = flood_ride(built["harness"], built["bridge"], args.flood_s, stream)
-        print("  %-30s %8.1f %9d %9d %9d %6d / %4d   %s" % (label, r["imu_hz"], r["rc_sent"], r["rc_forwarded"],
-                                                           r["rc_misframed"], r["overruns"], r["steps"], r["reason"]))
-    print("  physical limit: 100 IMU frames/s (the firmware's rate), 0 overruns; the budget forwards at most 3 bytes"
-          " at once and 50/s, and none while the line never goes idle")
+        print("  %-30s %8.1f %9d %9d %9d %6d / %4d   %s"
+              % (label, r["imu_hz"], r["rc_sent"], r["rc_forwarded"],
+                 r["rc_misframed"], r["overruns"], r["steps"], r["reason"]))
+    print("  physical limit: 100 IMU frames/s (the firmware's rate), 0 overruns; the budget forwards at most "
+          "3 bytes at once and 50/s, and none while the line never goes idle")
     return 0

@@ -20,11 +20,13 @@ from sbmb.sim.calibration_motion import DEMO_DISTORTION, _rotation_zyx, scripted
 from sbmb.params import load_params
 
 
-BROAD_TRIALS = ("02_undisturbed_slow_rotation_B", "07_undisturbed_fast_rotation_B", "21_undisturbed_fast_combined")
+BROAD_TRIALS = ("02_undisturbed_slow_rotation_B", "07_undisturbed_fast_rotation_B",
+                "21_undisturbed_fast_combined")
 
 
 def add_arguments(parser):
-    parser.add_argument("--data", metavar="DIR", help="folder of BROAD .mat trials (default: $SBMB_BROAD_DIR, else "
+    parser.add_argument("--data", metavar="DIR",
+                        help="folder of BROAD .mat trials (default: $SBMB_BROAD_DIR, else "
                         "../shared/data/broad beside the checkout; absent: part 3 is skipped)")
 
 
@@ -67,8 +69,10 @@ def synthetic(rng):
     acc_scale = np.array([[1.03, 0.012, -0.008], [0.012, 0.975, 0.015], [-0.008, 0.015, 1.021]])
     acc_bias = np.array([0.31, -0.22, 0.45])
     cases = (
-        ("mag 1500 pts, 0.2 uT noise", 49.25 * _directions(1500, rng) @ soft.T + hard, 0.2, hard, np.linalg.inv(soft) / 49.25),
-        ("accel 30 poses, 3 mm/s^2", 9.81 * _directions(30, rng) @ acc_scale.T + acc_bias, 0.003, acc_bias, np.linalg.inv(acc_scale) / 9.81),
+        ("mag 1500 pts, 0.2 uT noise", 49.25 * _directions(1500, rng) @ soft.T + hard, 0.2, hard,
+         np.linalg.inv(soft) / 49.25),
+        ("accel 30 poses, 3 mm/s^2", 9.81 * _directions(30, rng) @ acc_scale.T + acc_bias, 0.003, acc_bias,
+         np.linalg.inv(acc_scale) / 9.81),
     )
     for label, clean, noise, offset_true, w_true in cases:
         raw = clean + rng.normal(scale=noise, size=clean.shape)
@@ -88,7 +92,8 @@ def synthetic(rng):
 def ride(duration_s=40.0, rate_hz=100.0):
     """A full turn in 40 s, leaning +-15 deg at 0.25 Hz and pitching +-3 deg: (roll, pitch, yaw) [rad]."""
     t = np.arange(0.0, duration_s, 1.0 / rate_hz)
-    return np.radians(15.0) * np.sin(2 * np.pi * t / 4.0), np.radians(3.0) * np.sin(2 * np.pi * t / 7.0), 2 * np.pi * t / duration_s
+    return (np.radians(15.0) * np.sin(2 * np.pi * t / 4.0), np.radians(3.0) * np.sin(2 * np.pi * t / 7.0),
+            2 * np.pi * t / duration_s)
 
 
 def heading_rms_deg(mag, roll, pitch, yaw, declination):
@@ -137,25 +142,28 @@ def simulated():
     soft = np.array(m.mag_soft_iron)
     a_true = np.linalg.inv(soft) * np.cbrt(np.linalg.det(soft))
     field = np.linalg.norm(m.mag_field_ut) * np.cbrt(np.linalg.det(soft))
-    print("   mag (%s): b error %.3f uT, A error %.2e, field %.3f uT (true %.3f), norm spread %.2f %% -> %.3f %% "
-          "(%d points of %d samples)" % (
-              mag.kind, np.abs(mag.hard_iron - m.mag_hard_iron_ut).max(), np.abs(mag.soft_iron - a_true).max(),
-              mag.field_strength_ut, field, mag.quality["norm_spread_before_pct"], mag.quality["norm_spread_after_pct"],
-              mag.quality["points"], MAG_BLOCK))
+    print("   mag (%s): b error %.3f uT, A error %.2e, field %.3f uT (true %.3f), norm spread %.2f %% -> "
+          "%.3f %% (%d points of %d samples)" % (
+              mag.kind, np.abs(mag.hard_iron - m.mag_hard_iron_ut).max(),
+              np.abs(mag.soft_iron - a_true).max(),
+              mag.field_strength_ut, field, mag.quality["norm_spread_before_pct"],
+              mag.quality["norm_spread_after_pct"], mag.quality["points"], MAG_BLOCK))
     roll, pitch, yaw = ride(rate_hz=params.loop.rate_hz)
     declination = math.atan2(m.mag_field_ut[1], m.mag_field_ut[0])
     noisy = ride_mag(params, roll, pitch, yaw)
     clean = ride_mag(params.replace(sensor_model__mag_noise_ut=0.0), roll, pitch, yaw)
-    means = [a.reshape(-1, MAG_BLOCK, *a.shape[1:]).mean(axis=1) for a in (mag.calibrate(noisy), roll, pitch, yaw)]
+    means = [a.reshape(-1, MAG_BLOCK,
+                       *a.shape[1:]).mean(axis=1) for a in (mag.calibrate(noisy), roll, pitch, yaw)]
     horizontal = math.hypot(m.mag_field_ut[0], m.mag_field_ut[1])
     print("   compass heading RMS on a 40 s ride (roll +-15 deg, a full turn), true roll/pitch:")
-    print("     uncalibrated %.2f deg | calibrated: per sample %.2f deg (noise %.1f uT / %.1f uT horizontal = %.2f deg), "
-          "0.1 s means %.2f deg, noise-free readings %.3f deg" % (
+    print("     uncalibrated %.2f deg | calibrated: per sample %.2f deg (noise %.1f uT / %.1f uT horizontal "
+          "= %.2f deg), 0.1 s means %.2f deg, noise-free readings %.3f deg" % (
               heading_rms_deg(noisy, roll, pitch, yaw, declination),
-              heading_rms_deg(mag.calibrate(noisy), roll, pitch, yaw, declination), m.mag_noise_ut, horizontal,
-              math.degrees(m.mag_noise_ut / horizontal), heading_rms_deg(*means, declination),
+              heading_rms_deg(mag.calibrate(noisy), roll, pitch, yaw, declination), m.mag_noise_ut,
+              horizontal, math.degrees(m.mag_noise_ut / horizontal), heading_rms_deg(*means, declination),
               heading_rms_deg(mag.calibrate(clean), roll, pitch, yaw, declination)))
-    print("   per-sample norm spread after calibration %.2f %% (noise %.1f uT on a %.1f uT field: %.2f %%)" % (
+    print("   per-sample norm spread after calibration %.2f %% (noise %.1f uT on a %.1f uT field: %.2f %%)"
+          % (
         norm_spread_pct(mag.calibrate(noisy)), m.mag_noise_ut, field, 100 * m.mag_noise_ut / field))
 
 

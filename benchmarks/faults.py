@@ -15,8 +15,9 @@ def add_arguments(parser):
     parser.add_argument("--config", help="bike configuration TOML (default: the thesis prototype)")
     parser.add_argument("--seeds", type=int, default=5, help="seeds per board (default 5)")
     parser.add_argument("--board", action="append", choices=BOARDS,
-                        help="this board (repeatable; default sim and emulated; bridge: the firmware in simavr, "
-                             "about 4 minutes per seed, needs a source checkout)")
+                        help="this board (repeatable; default sim and emulated; bridge: the firmware in "
+                        "simavr, "
+                        "about 4 minutes per seed, needs a source checkout)")
     add_jobs(parser)
 
 
@@ -41,10 +42,12 @@ def run(args):
             for row in rows:
                 results.setdefault((row["fault"], board), []).append(row)
     print("sbmb bench faults: %d seeds per board, simulated time; %s" % (args.seeds, usage))
-    print("%-22s %-9s %-16s %9s %10s %7s %7s" % ("fault", "board", "reaction", "deadline", "worst off", "ratio", "passed"))
+    print("%-22s %-9s %-16s %9s %10s %7s %7s"
+          % ("fault", "board", "reaction", "deadline", "worst off", "ratio", "passed"))
     all_passed = True
     for (name, board), rows in results.items():
-        times = [r.get("motor_off_s") if r.get("motor_off_s") is not None else r.get("drive_off_s") for r in rows]
+        times = [r.get("motor_off_s") if r.get("motor_off_s") is not None else r.get("drive_off_s")
+                 for r in rows]
         times = [t for t in times if t is not None]
         worst = max(times) if times else None
         deadline = rows[0]["deadline_s"]

@@ -41,7 +41,8 @@ def add_arguments(parser):
     parser.add_argument("--data", metavar="DIR", help="folder with the BROAD .mat trials (default: $%s, else "
                         "../shared/data/broad beside the checkout)" % fusion_broad.broad.ENV)
     parser.add_argument("--no-broad", action="store_true", help="synthetic data only")
-    parser.add_argument("--quick", action="store_true", help="100 Hz synthetic sets only, 20 s each; no BROAD")
+    parser.add_argument("--quick", action="store_true",
+                        help="100 Hz synthetic sets only, 20 s each; no BROAD")
     parser.add_argument("--broad-only", action="store_true", help="the cost table and BROAD (defaults, and "
                         "inertial9 leave-one-out) beside vqf; no synthetic sets, no other peers on BROAD")
     parser.add_argument("--json", action="store_true", help="with --broad-only: the figures as JSON on "
@@ -85,10 +86,12 @@ def print_table(title, results):
         heading = err["heading"] if is9 else float("nan")
         ratio = ""
         if is_ours:
-            ratio = "  %5.2f %5.2f %5s" % (err["roll"] / best["roll"], err["inclination"] / best["inclination"],
-                                          "%.2f" % (heading / best["heading"]) if is9 else "-")
-        print("%-22s %s %s %s %s %9.1f %s" % (("* " if is_ours else "  ") + label, _cell(err["roll"]), _cell(err["pitch"]),
-                                            _cell(err["inclination"]), _cell(heading), us, ratio))
+            heading_ratio = "%.2f" % (heading / best["heading"]) if is9 else "-"
+            ratio = "  %5.2f %5.2f %5s" % (err["roll"] / best["roll"],
+                                          err["inclination"] / best["inclination"], heading_ratio)
+        print("%-22s %s %s %s %s %9.1f %s"
+              % (("* " if is_ours else "  ") + label, _cell(err["roll"]), _cell(err["pitch"]),
+                 _cell(err["inclination"]), _cell(heading), us, ratio))
 
 
 def frame_check():
@@ -97,13 +100,15 @@ def frame_check():
     labels = ("gyro", "compass", "qcomplementary 9D", "ahrs6", "ahrs9", "bike")
     rows = [r for r in entries(labels) if r[0] != "filterpy 2-state"]
     results = evaluate(data, rows, data["t"] >= SETTLE_S)
-    print("== frame check: noise-free all-angle rotation, 100 Hz (inclination / heading RMS, deg; ~0 expected)")
+    print("== frame check: noise-free all-angle rotation, 100 Hz (inclination / heading RMS, deg; ~0 "
+          "expected)")
     print("   " + ", ".join("%s %.3f/%s" % (k, v[2]["inclination"], "%.3f" % v[2]["heading"] if v[1] else "-")
                             for k, v in results.items()))
-    print("   (a wrong frame mapping shows as tens of degrees. Left: Madgwick, Mahony and imufusion integrate\n"
-          "   the gyro to first order and keep a gain on the accelerometer; bike assumes the IMU rides above\n"
-          "   a contact line, which a rotation about the IMU itself breaks. The per-axis 2-state filters,\n"
-          "   kalman2 and filterpy, cannot follow all-angle rotation; tests/fusion checks them on roll.)")
+    print("   (a wrong frame mapping shows as tens of degrees. Left: Madgwick, Mahony and imufusion "
+          "integrate\n   the gyro to first order and keep a gain on the accelerometer; bike assumes the IMU "
+          "rides above\n   a contact line, which a rotation about the IMU itself breaks. The per-axis "
+          "2-state filters,\n   kalman2 and filterpy, cannot follow all-angle rotation; tests/fusion checks "
+          "them on roll.)")
 
 
 def cost_table(seconds):
@@ -127,14 +132,16 @@ def ride_table(rate_hz, seconds):
         q, us = fusion_peers.run(fusion_peers.ours("bike"), variant)
         results["bike, speed %s" % label] = (True, True, fusion_metrics.errors(q, data["quat"], mask), us)
     del results["bike"]  # the same as "bike, speed encoder"
-    print_table("synthetic bike ride (independent generator), %g Hz, %d samples; bike filter with the speed of "
-                "a wheel encoder, the drive-motor model, exact, scaled, none" % (rate_hz, len(mask)), results)
+    print_table("synthetic bike ride (independent generator), %g Hz, %d samples; bike filter with the speed "
+                "of a wheel encoder, the drive-motor model, exact, scaled, none" % (rate_hz, len(mask)),
+                results)
 
 
 def run(args):
     missing = fusion_peers.missing_peers()
     if missing:
-        raise UserError("bench fusion needs the peers %s: %s" % (", ".join(missing), fusion_peers.MISSING_HINT))
+        raise UserError("bench fusion needs the peers %s: %s"
+                        % (", ".join(missing), fusion_peers.MISSING_HINT))
     folder = None
     if not (args.quick or args.no_broad):
         folder = fusion_broad.broad.find_folder(args.data)
@@ -162,7 +169,8 @@ def run(args):
         data = synthetic_imu.make_dataset(name, rate, duration_s=None if name == "magnet" else
                                           (seconds if rate == 100.0 else 30.0))
         mask = data["t"] >= SETTLE_S
-        print_table("synthetic %s, %g Hz, %d samples" % (name, rate, len(mask)), evaluate(data, entries(), mask))
+        print_table("synthetic %s, %g Hz, %d samples" % (name, rate, len(mask)),
+                    evaluate(data, entries(), mask))
     if folder is None:
         print("\nBROAD skipped (--quick / --no-broad)")
     else:

@@ -51,7 +51,8 @@ def leave_one_out(scores):
 
 
 def _spread(values):
-    return "%.3f +- %.3f (min %.3f, max %.3f)" % (np.mean(values), np.std(values), np.min(values), np.max(values))
+    return ("%.3f +- %.3f (min %.3f, max %.3f)"
+            % (np.mean(values), np.std(values), np.min(values), np.max(values)))
 
 
 def _parallel(fn, items):
@@ -120,8 +121,9 @@ def run_leave_one_out(paths, trial_names, name, grid):
     """Tunes `name` over `grid` on each fold's eight trials, scores the ninth; prints the picks and
     returns [(incl, heading, chosen settings)] per held-out trial."""
     configs = grid_settings(grid)
-    print("\n== BROAD leave-one-out: %s tuned over %s on eight trials (lowest mean total error), scored on the "
-          "ninth" % (name, ", ".join("%s %s" % (k, list(v)) for k, v in sorted(grid.items()))), flush=True)
+    print("\n== BROAD leave-one-out: %s tuned over %s on eight trials (lowest mean total error), scored on "
+          "the ninth" % (name, ", ".join("%s %s" % (k, list(v)) for k, v in sorted(grid.items()))),
+          flush=True)
     flat = _parallel(_score, [(name, settings, p) for settings in configs for p in paths])
     scores = [flat[c * len(paths):(c + 1) * len(paths)] for c in range(len(configs))]
     picks = leave_one_out(scores)

@@ -38,7 +38,8 @@ MISSING_HINT = "pip install 'sbmb[bench]' (vqf, imufusion, ahrs, scipy)"
 def missing_peers():
     """Names of the peer packages that cannot be imported (empty: all there)."""
     import importlib.util
-    return [name for name in ("vqf", "imufusion", "ahrs", "filterpy", "scipy") if importlib.util.find_spec(name) is None]
+    return [name for name in ("vqf", "imufusion", "ahrs", "filterpy",
+                              "scipy") if importlib.util.find_spec(name) is None]
 
 
 def _identity(q):

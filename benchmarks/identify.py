@@ -60,15 +60,20 @@ def add_arguments(parser):
     parser.add_argument("--bikes", default="check",
                         help="comma-separated bikes or sets: check (default: %s), tune (%s), named (%s)"
                              % (", ".join(CHECK), ", ".join(TUNING), ", ".join(NAMED)))
-    parser.add_argument("--hold", type=float, default=20.0, metavar="S", help="envelope hold time [s] (default 20)")
-    parser.add_argument("--tolerance", type=float, default=0.01, metavar="DEG", help="envelope bisection tolerance [deg]")
+    parser.add_argument("--hold", type=float, default=20.0, metavar="S",
+                        help="envelope hold time [s] (default 20)")
+    parser.add_argument("--tolerance", type=float, default=0.01, metavar="DEG",
+                        help="envelope bisection tolerance [deg]")
     parser.add_argument("--no-envelope", action="store_true", help="identification only")
-    parser.add_argument("--seed", type=int, default=0, metavar="N", help="sensor-noise seed of the experiments")
-    parser.add_argument("--json", action="store_true", help="print the figures as JSON (bikes; rows: each bike's "
-                                                             "entries of A and B per case; summary per case)")
+    parser.add_argument("--seed", type=int, default=0, metavar="N",
+                        help="sensor-noise seed of the experiments")
+    parser.add_argument("--json", action="store_true",
+                        help="print the figures as JSON (bikes; rows: each bike's "
+                        "entries of A and B per case; summary per case)")
     parser.add_argument("--no-driver-model", action="store_true",
-                        help="the controllers believe an ideal driver and a frictionless motor (as before they "
-                             "modelled them)")
+                        help="the controllers believe an ideal driver and a frictionless motor (as before "
+                        "they "
+                        "modelled them)")
     add_jobs(parser)
 
 
@@ -139,7 +144,8 @@ def entries(idents, true_letters):
             row[case_key(source, encoder)] = {
                 "value": value, "error_pct": 100.0 * (ratio - 1.0), "low": low, "high": high,
                 "half_width_pct": 100.0 * (high - low) / 2.0 / abs(true_letters[k]),
-                "identified": ident.letter_identified[k], "verdict": verdict(k, ratio, holds, ident.letter_identified[k])}
+                "identified": ident.letter_identified[k],
+                "verdict": verdict(k, ratio, holds, ident.letter_identified[k])}
         rows.append(row)
     return rows
 
@@ -164,8 +170,9 @@ def _print_bike(result):
         print("  experiments that did not complete: " + "; ".join(result["stopped"]))
     keys = [case_key(*case) for case in CASES]
     print("    %-8s %11s" % ("entry", "true") + "".join("  %-36s" % CASE_TITLES[key] for key in keys))
-    print("    %-8s %11s" % ("", "") + "".join("  %11s %8s %11s %-4s" % ("identified", "error", "interval", "")
-                                             for _ in keys))
+    print("    %-8s %11s"
+          % ("", "") + "".join("  %11s %8s %11s %-4s" % ("identified", "error", "interval", "")
+                               for _ in keys))
     for row in result["entries"]:
         cells = ["  %11.5g %+7.2f%% %11s %-4s" % (row[key]["value"], row[key]["error_pct"],
                                                  "+-%.2g%%" % row[key]["half_width_pct"], row[key]["verdict"])
@@ -173,17 +180,20 @@ def _print_bike(result):
         print("    %-8s %11.5g" % ("%s (%s)" % (row["entry"], row["letter"]), row["true"]) + "".join(cells))
     for key in keys:
         n = result["cases"][key]
-        cv = "" if n["cross_validation_gyro_rad_s"] is None else ", cross-validation gyro %.4f rad/s (believed " \
-            "model %.4f)" % (n["cross_validation_gyro_rad_s"], n["believed_cross_validation_gyro_rad_s"])
+        cv = ""
+        if n["cross_validation_gyro_rad_s"] is not None:
+            cv = ", cross-validation gyro %.4f rad/s (believed model %.4f)" % (
+                n["cross_validation_gyro_rad_s"], n["believed_cross_validation_gyro_rad_s"])
         print("    %s: delays in/imu %s ms, fit gyro RMS %.4f rad/s%s%s" % (
             CASE_TITLES[key], "/".join("%.1f" % n["delays_ms"][d] for d in ("input_delay_s", "imu_delay_s")),
             n["fit_gyro_rms_rad_s"], cv, "; not identified: " + ", ".join(n["not_identified"])
             if n["not_identified"] else ""))
     for e in result["envelope"]:
-        print("    %-12s envelope on the true plant: identified gains %.3f deg (%.4f of the limit %.3f deg%s), "
-              "nominal gains %.3f deg (%.4f)" % (e["controller"], e["identified_deg"], e["identified_ratio"],
-                                                 e["limit_deg"], "" if e["identified_ratio"] >= ENVELOPE_TARGET
-                                                 else ", below 0.98", e["nominal_deg"], e["nominal_ratio"]))
+        print("    %-12s envelope on the true plant: identified gains %.3f deg (%.4f of the limit %.3f "
+              "deg%s), nominal gains %.3f deg (%.4f)"
+              % (e["controller"], e["identified_deg"], e["identified_ratio"],
+                 e["limit_deg"], "" if e["identified_ratio"] >= ENVELOPE_TARGET
+                 else ", below 0.98", e["nominal_deg"], e["nominal_ratio"]))
 
 
 def _envelope(believed, identified, truth, hold_s, tol, driver_model=True):
@@ -198,12 +208,13 @@ def _envelope(believed, identified, truth, hold_s, tol, driver_model=True):
     limit = dynamic_limit_deg(truth)
     out = []
     for controller in ENVELOPE_CONTROLLERS:
-        mine = max_recoverable_lean_deg(identified, controller, hold_s, False, tol, gains=design_gains(identified),
-                                        plant_params=truth)
-        nominal = max_recoverable_lean_deg(believed, controller, hold_s, False, tol, gains=gains_for(believed),
-                                           plant_params=truth)
+        mine = max_recoverable_lean_deg(identified, controller, hold_s, False, tol,
+                                        gains=design_gains(identified), plant_params=truth)
+        nominal = max_recoverable_lean_deg(believed, controller, hold_s, False, tol,
+                                           gains=gains_for(believed), plant_params=truth)
         out.append({"controller": controller, "limit_deg": limit, "identified_deg": mine,
-                    "identified_ratio": mine / limit, "nominal_deg": nominal, "nominal_ratio": nominal / limit})
+                    "identified_ratio": mine / limit, "nominal_deg": nominal,
+                    "nominal_ratio": nominal / limit})
     return out
 
 
@@ -234,9 +245,12 @@ def _bike(name, believed, gains, controller_belief, seed, hold_s, tolerance, env
     truth = believed.replace(**BIKES[name])
     true = groups_from_constants(PlantConstants(truth))
     print("\n%s: %s" % (name, ", ".join("%s = %.6g" % (k.replace("__", "."), v) if isinstance(v, float) else
-                                        "%s = %s" % (k.replace("__", "."), v) for k, v in BIKES[name].items())))
-    runs = {encoder: run_experiments("sim", [wheel_experiment(), balance_experiment()], controller_belief, gains,
-                                     plant_params=truth, encoder=encoder, seed=seed) for encoder in (True, False)}
+                                        "%s = %s"
+                                        % (k.replace("__", "."), v) for k, v in BIKES[name].items())))
+    runs = {encoder: run_experiments("sim", [wheel_experiment(), balance_experiment()], controller_belief,
+                                     gains,
+                                     plant_params=truth, encoder=encoder,
+                                     seed=seed) for encoder in (True, False)}
     idents = {}
     for source, encoder in CASES:
         records = [r for _, r, _ in runs[encoder] if r is not None]
@@ -244,7 +258,8 @@ def _bike(name, believed, gains, controller_belief, seed, hold_s, tolerance, env
     print("  groups (measured input, encoder):")
     _groups_table(idents[("measured", True)], true)
     print("    %-8s %-7s %-9s %-9s %-9s %-9s %-9s %-22s %s" % ("input", "encoder", "a", "b", "d", "e", "f",
-                                                               "cv gyro [rad/s] believed", "delays in/imu [ms]"))
+                                                               "cv gyro [rad/s] believed",
+                                                               "delays in/imu [ms]"))
     for source, encoder in CASES:
         _case_line(source, encoder, idents[(source, encoder)], true)
     if envelope:
@@ -258,12 +273,13 @@ def _bike(name, believed, gains, controller_belief, seed, hold_s, tolerance, env
     changes = true_changes(believed, name)
     truth = believed.replace(**changes)
     true_letters = letters(groups_from_constants(PlantConstants(truth)))
-    runs = run_experiments("sim", identify_experiments(), controller_belief, gains, plant_params=truth, encoder=True,
-                           seed=seed)
+    runs = run_experiments("sim", identify_experiments(), controller_belief, gains, plant_params=truth,
+                           encoder=True, seed=seed)
     records = [r for _, r, _ in runs if r is not None]
     idents = {}
     for source, encoder in CASES:
-        idents[(source, encoder)] = identify(records if encoder else without_encoder(records), believed, source)
+        idents[(source, encoder)] = identify(records if encoder else without_encoder(records), believed,
+                                             source)
     envelopes = _envelope(believed, identified_params(believed, idents[("measured", True)]), truth, hold_s,
                           tolerance, driver_model) if envelope else []
     return {"bike": name, "changes": changes, "stopped": ["%s: %s" % (e.kind, note) for e, r, note in runs
@@ -281,17 +297,17 @@ def run(args):
     believed = load_params()
     usage = Usage(args.jobs)
     names = bike_names(args.bikes)
-    head = ("sbmb bench identify: believed %s, the true bikes behind its hardware (%s driver, %s supply); default "
-            "experiments of sbmb identify, once per bike on a board with a wheel encoder (held wheel 2 x (15 s "
-            "spin-up + 25 s coast) + validation; balancing 30 s PRBS of 0.5 deg + %g s sweep of %g deg + 15 s "
-            "chirp; %d drops with the wheel free, %d tied); seed %d" % (
-                believed.source, believed.actuator.driver, believed.battery.model, SWEEP_S, SWEEP_DEG, DROPS, DROPS,
-                args.seed))
+    head = ("sbmb bench identify: believed %s, the true bikes behind its hardware (%s driver, %s supply); "
+            "default experiments of sbmb identify, once per bike on a board with a wheel encoder (held wheel "
+            "2 x (15 s spin-up + 25 s coast) + validation; balancing 30 s PRBS of 0.5 deg + %g s sweep of %g "
+            "deg + 15 s chirp; %d drops with the wheel free, %d tied); seed %d" % (
+                believed.source, believed.actuator.driver, believed.battery.model, SWEEP_S, SWEEP_DEG, DROPS,
+                DROPS, args.seed))
     targets = ("targets: a within %.0f %%, e (B2) within %.0f %%, d (A33) and f (B3) within %.0f %%, or not "
-               "identified (std above 20 %% of the value) with an interval (+-%g std) that holds the truth; ok: met "
-               "and the interval holds the truth, out: met but the truth outside the interval, ni: not identified, "
-               "the truth inside, MISS: a target missed or a truth outside a not-identified interval"
-               % (100 * TARGETS["a"], 100 * TARGETS["e"], 100 * TARGETS["d"], INTERVAL_SIGMAS))
+               "identified (std above 20 %% of the value) with an interval (+-%g std) that holds the truth; "
+               "ok: met and the interval holds the truth, out: met but the truth outside the interval, ni: "
+               "not identified, the truth inside, MISS: a target missed or a truth outside a not-identified "
+               "interval" % (100 * TARGETS["a"], 100 * TARGETS["e"], 100 * TARGETS["d"], INTERVAL_SIGMAS))
     if not args.json:
         print(head)
         print(targets)
@@ -299,8 +315,8 @@ def run(args):
     controller_belief = believed if not args.no_driver_model else without_driver_model(believed)
     if args.no_driver_model and not args.json:
         print("the controllers believe an ideal driver and a frictionless motor (--no-driver-model)")
-    tasks = [(name, believed, gains, controller_belief, args.seed, args.hold, args.tolerance, not args.no_envelope,
-              not args.no_driver_model) for name in names]
+    tasks = [(name, believed, gains, controller_belief, args.seed, args.hold, args.tolerance,
+              not args.no_envelope, not args.no_driver_model) for name in names]
     results = []
     for result in each(_bike_task, tasks, args.jobs):
         results.append(result)
@@ -314,7 +330,8 @@ def run(args):
     else:
         print("\nsummary over %d bikes:" % len(results))
         for key, t in totals.items():
-            print("  %-36s %s; largest |error| %s" % (t["title"], ", ".join("%s %d" % kv for kv in t["verdicts"].items()),
-                                                    ", ".join("%s %.2f %%" % kv for kv in t["worst_error_pct"].items())))
+            print("  %-36s %s; largest |error| %s"
+                  % (t["title"], ", ".join("%s %d" % kv for kv in t["verdicts"].items()),
+                     ", ".join("%s %.2f %%" % kv for kv in t["worst_error_pct"].items())))
     usage.report("sbmb bench identify")
     return 0

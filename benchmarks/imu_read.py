@@ -2,11 +2,11 @@
 to the data the 100 Hz loop gets.
 
 Cost per read: our driver over the register-level emulated chip (its defaults: the FIFO's 200 Hz
-samples averaged, the full-scale pair and one table register checked, the AK8963); the peer driver micropython-mpu9250 (acceleration +
-gyro + magnetic, four transfers, no FIFO, no checks, no axis alignment) over the same chip, when
-installed (`bench` extra); our driver alone over a bus that only copies stored register bytes; ours
-under MicroPython when its binary is installed. Beside them: the time the transfers take on the wire
-at 400 kHz and 100 kHz (the physical floor of an I2C read) and the 10 ms budget of a 100 Hz loop.
+samples averaged, the full-scale pair and one table register checked, the AK8963); the peer driver
+micropython-mpu9250 (acceleration + gyro + magnetic, four transfers, no FIFO, no checks, no axis alignment)
+over the same chip, when installed (`bench` extra); our driver alone over a bus that only copies stored
+register bytes; ours under MicroPython when its binary is installed. Beside them: the time the transfers take
+on the wire at 400 kHz and 100 kHz (the physical floor of an I2C read) and the 10 ms budget of a 100 Hz loop.
 
 Filter and FIFO: each configuration read every 10 ms through the emulated chip (its DLPF model: a
 first-order low-pass at the datasheet's bandwidth plus the datasheet's delay; our model, not the
@@ -71,7 +71,8 @@ class NoisySource:
 
     def __call__(self, t_s):
         g = self.rng.gauss
-        return (tuple(v + 0.001 * g(0, 1) for v in self.gyr), tuple(v + 0.005 * g(0, 1) for v in self.acc), self.mag)
+        return (tuple(v + 0.001 * g(0, 1) for v in self.gyr), tuple(v + 0.005 * g(0, 1) for v in self.acc),
+                self.mag)
 
 
 class RecordedBus:
@@ -177,7 +178,8 @@ def measure_micropython(reads):
         return None
     src = os.path.dirname(os.path.dirname(os.path.abspath(sbmb.__file__)))  # what holds the sbmb package
     script = "import sys\nsys.path.insert(0, %r)\n" % src + MICROPYTHON_SCRIPT % (reads, reads)
-    out = subprocess.run([binary, "-X", "heapsize=512K", "-c", script], capture_output=True, text=True, timeout=300)
+    out = subprocess.run([binary, "-X", "heapsize=512K", "-c", script], capture_output=True, text=True,
+                         timeout=300)
     if out.returncode != 0:
         raise RuntimeError("micropython failed: %s" % out.stderr)
     return float(out.stdout.strip())
@@ -242,7 +244,8 @@ class _Reader:
         self.clock = VirtualClock()
         self.chip = EmulatedMPU9250(self.clock, source)
         self.counter = WireCounter(self.chip)
-        self.imu = MPU9250(self.counter, self.clock, alignment=("+x", "+y", "+z"), mag=False, accel_range_g=16,
+        self.imu = MPU9250(self.counter, self.clock, alignment=("+x", "+y", "+z"), mag=False,
+                           accel_range_g=16,
                            gyro_range_dps=2000, **(settings if settings is not None else BEFORE))
         self.imu.start()
         if settings is None:  # the old read: the data registers every 10 ms (INT_STATUS burst)
@@ -274,17 +277,19 @@ def measure_filter(settings, reads=1000, seed=0):
     sa = ACCEL_DENSITY_M_S2 * math.sqrt(CHIP_RATE_HZ / 2)
 
     def noise(t_s):
-        return (0.2 + sg * rng.gauss(0, 1), 0.0, 0.0), (1.0 + sa * rng.gauss(0, 1), 0.0, 9.8), (20.0, 5.0, 40.0)
+        return (0.2 + sg * rng.gauss(0, 1), 0.0, 0.0), (1.0 + sa * rng.gauss(0, 1), 0.0,
+                                                        9.8), (20.0, 5.0, 40.0)
 
     reader = _Reader(noise, settings)
     rows = [reader.read() for _ in range(reads)]
-    out = {"noise_gyro_dps": _std([r[0] for r in rows]) / DEG, "noise_accel_mg": _std([r[1] for r in rows]) / 9.80665e-3,
-           "bytes": rows[-1][2] / 9.0}
+    out = {"noise_gyro_dps": _std([r[0] for r in rows]) / DEG,
+           "noise_accel_mg": _std([r[1] for r in rows]) / 9.80665e-3, "bytes": rows[-1][2] / 9.0}
     amplitude = 10 * DEG
     wobble = random.Random(seed + 1)
 
     def vibration(t_s):
-        return ((amplitude * math.sin(2 * math.pi * VIBRATION_HZ * t_s) + 1e-4 * wobble.gauss(0, 1), 0.0, 0.0),
+        return ((amplitude * math.sin(2 * math.pi * VIBRATION_HZ * t_s) + 1e-4 * wobble.gauss(0, 1), 0.0,
+                 0.0),
                 (0.0, 0.0, 9.8 + 0.005 * wobble.gauss(0, 1)), (20.0, 5.0, 40.0))
 
     reader = _Reader(vibration, settings)
@@ -293,7 +298,8 @@ def measure_filter(settings, reads=1000, seed=0):
     slope = 1.0  # rad/s per s
 
     def ramp(t_s):
-        return (slope * t_s + 1e-4 * wobble.gauss(0, 1), 0.0, 0.0), (0.0, 0.0, 9.8 + 0.005 * wobble.gauss(0, 1)), \
+        return (slope * t_s + 1e-4 * wobble.gauss(0, 1), 0.0,
+                0.0), (0.0, 0.0, 9.8 + 0.005 * wobble.gauss(0, 1)), \
             (20.0, 5.0, 40.0)
 
     reader = _Reader(ramp, settings)
@@ -334,13 +340,15 @@ def run(args):
             ("peer micropython-mpu9250, CPython, same chip", peer[0]),
             ("ours, CPython, driver alone (recorded bytes)", driver_us),
             ("peer, CPython, driver alone (recorded bytes)", peer[1]),
-            ("ours, MicroPython unix (512 kB heap) + chip", mp_us if mp_us is not None else "no micropython binary"),
+            ("ours, MicroPython unix (512 kB heap) + chip",
+             mp_us if mp_us is not None else "no micropython binary"),
             ("I2C wire, ours at 400 kHz (%d bits)" % bits, wire_time_us(bits, 400e3)),
-            ("I2C wire, peer at 400 kHz (4 transfers, %d bits)" % (PEER_BYTES * 9), wire_time_us(PEER_BYTES * 9, 400e3)),
+            ("I2C wire, peer at 400 kHz (4 transfers, %d bits)" % (PEER_BYTES * 9),
+             wire_time_us(PEER_BYTES * 9, 400e3)),
             ("I2C wire, ours at 100 kHz (the Pi's default)", wire_time_us(bits, 100e3)),
             ("loop budget at 100 Hz", LOOP_BUDGET_US)]
-    print("MPU-9250 read every 10 ms (defaults: FIFO at 200 Hz, mean of 2), scale pair + one table register, AK8963; "
-          "%d reads" % args.reads)
+    print("MPU-9250 read every 10 ms (defaults: FIFO at 200 Hz, mean of 2), scale pair + one table register, "
+          "AK8963; %d reads" % args.reads)
     print("%-50s %10s %10s" % ("", "us/read", "/ ours"))
     for name, us in rows:
         if isinstance(us, str):
@@ -353,7 +361,8 @@ def run(args):
     print("DLPF and FIFO, read every 10 ms (emulated chip, datasheet noise densities; closed loop: sbmb sim "
           "--imu emulated, 6 s)")
     model = closed_loop(None)["rms_voltage_v"]
-    print("%-44s %9s %9s %8s %8s %6s %8s %9s" % ("", "gyro", "accel", "95 Hz", "delay", "bytes", "wire us", "RMS V"))
+    print("%-44s %9s %9s %8s %8s %6s %8s %9s"
+          % ("", "gyro", "accel", "95 Hz", "delay", "bytes", "wire us", "RMS V"))
     print("%-44s %9s %9s %8s %8s %6s %8s %9s" % ("", "deg/s rms", "mg rms", "alias", "ms", "/read", "400 kHz",
                                                  "/ model"))
     for label, settings in CONFIGS:

@@ -29,15 +29,19 @@ from sbmb.sim.scenario import Scenario, simulate
 from sbmb.sim.timing import Timing
 
 NAME = "latency"
-HELP = "sample-to-actuation latency per part before -> after; envelope, push margin, robust worst case, PID hold"
+HELP = ("sample-to-actuation latency per part before -> after; envelope, push margin, robust worst case, PID "
+        "hold")
 
 BEFORE = {"imu_read": "fifo", "imu_dlpf_hz": 184, "imu_sample_rate_hz": 200.0}  # the FIFO mean of two samples
 CANDIDATES = (
     ("before: FIFO mean of 2 at 200 Hz, DLPF 184 Hz", BEFORE),
-    ("FIFO mean of 10 at 1 kHz, DLPF 184 Hz", {"imu_read": "fifo", "imu_dlpf_hz": 184, "imu_sample_rate_hz": 1000.0}),
-    ("newest at 1 kHz, DLPF 184 Hz", {"imu_read": "newest", "imu_dlpf_hz": 184, "imu_sample_rate_hz": 1000.0}),
+    ("FIFO mean of 10 at 1 kHz, DLPF 184 Hz",
+     {"imu_read": "fifo", "imu_dlpf_hz": 184, "imu_sample_rate_hz": 1000.0}),
+    ("newest at 1 kHz, DLPF 184 Hz",
+     {"imu_read": "newest", "imu_dlpf_hz": 184, "imu_sample_rate_hz": 1000.0}),
     ("newest at 1 kHz, DLPF 92 Hz", {"imu_read": "newest", "imu_dlpf_hz": 92, "imu_sample_rate_hz": 1000.0}),
-    ("newest at 8 kHz, DLPF 250 Hz", {"imu_read": "newest", "imu_dlpf_hz": 250, "imu_sample_rate_hz": 8000.0}),
+    ("newest at 8 kHz, DLPF 250 Hz",
+     {"imu_read": "newest", "imu_dlpf_hz": 250, "imu_sample_rate_hz": 8000.0}),
 )
 PID_LEANS_DEG = (3.0, 5.0)
 
@@ -84,21 +88,26 @@ def full(params, args):
     gains = design_gains(params)
     e = envelope(params, "lqr-fast", args.hold, args.tolerance, 0, jobs=args.jobs)
     push = robust.push_margin_n_m(params, "lqr-fast", gains, params)
-    _, (worst_label, worst_deg) = robust.worst_case(params, gains, "lqr-fast", params, args.hold, args.tolerance,
-                                                    robust.corner(params), jobs=args.jobs)
+    _, (worst_label, worst_deg) = robust.worst_case(params, gains, "lqr-fast", params, args.hold,
+                                                    args.tolerance, robust.corner(params), jobs=args.jobs)
     pid = {"%g" % lean: pid_hold_s(params, lean, args.pid_s, args.seeds) for lean in PID_LEANS_DEG}
-    return {"envelope": e, "push_margin_n_m": push, "robust_worst": {"case": worst_label, "envelope_deg": worst_deg},
-            "pid_hold_s": pid}
+    return {"envelope": e, "push_margin_n_m": push,
+            "robust_worst": {"case": worst_label, "envelope_deg": worst_deg}, "pid_hold_s": pid}
 
 
 def add_arguments(parser):
     parser.add_argument("--config", help="bike configuration TOML (default: the shipped bike)")
-    parser.add_argument("--hold", type=float, default=20.0, metavar="S", help="envelope hold time [s] (default 20)")
-    parser.add_argument("--tolerance", type=float, default=0.05, metavar="DEG", help="bisection tolerance (default 0.05)")
-    parser.add_argument("--pid-s", type=float, default=20.0, metavar="S", help="PID run length [s] (default 20)")
+    parser.add_argument("--hold", type=float, default=20.0, metavar="S",
+                        help="envelope hold time [s] (default 20)")
+    parser.add_argument("--tolerance", type=float, default=0.05, metavar="DEG",
+                        help="bisection tolerance (default 0.05)")
+    parser.add_argument("--pid-s", type=float, default=20.0, metavar="S",
+                        help="PID run length [s] (default 20)")
     parser.add_argument("--seeds", type=int, default=3, metavar="N", help="PID runs per lean (default 3)")
-    parser.add_argument("--no-full", action="store_true", help="only the parts and the candidates' closed loop")
-    parser.add_argument("--json", action="store_true", help="print the figures as JSON (the tables on stderr)")
+    parser.add_argument("--no-full", action="store_true",
+                        help="only the parts and the candidates' closed loop")
+    parser.add_argument("--json", action="store_true",
+                        help="print the figures as JSON (the tables on stderr)")
     add_jobs(parser)
 
 
@@ -111,27 +120,30 @@ def run(args):
     result = {"after_timing": after_timing, "parts_ms": {}, "candidates": []}
     for name, p in configs.items():
         result["parts_ms"][name] = parts_ms(p)
-        result["parts_ms"][name]["sum"] = sum(v for k, v in result["parts_ms"][name].items() if k != "gyro_noise_dps")
+        result["parts_ms"][name]["sum"] = sum(v for k, v in result["parts_ms"][name].items()
+                                              if k != "gyro_noise_dps")
     print("sbmb bench latency: sample to actuation [ms] per part, before -> after (shipped: %s)"
           % ", ".join("%s = %s" % kv for kv in after_timing.items()), file=out)
     b, a = result["parts_ms"]["before"], result["parts_ms"]["after"]
     for part in ("sample_hold", "dlpf", "bus", "compute", "actuation", "sum", "gyro_noise_dps"):
         print("  %-16s %7.3f -> %7.3f" % (part, b[part], a[part]), file=out)
     print("\ncandidates in the closed loop (sbmb sim, lqr-fast, noisy sensors, seed 0):", file=out)
-    print("  %-48s %9s %9s %10s %9s %8s" % ("chip and read", "sum ms", "sim ms", "noise dps", "max lean", "rms V"),
-          file=out)
+    print("  %-48s %9s %9s %10s %9s %8s"
+          % ("chip and read", "sum ms", "sim ms", "noise dps", "max lean", "rms V"), file=out)
     for label, timing in CANDIDATES:
         p = with_timing(shipped, timing)
         row = dict(closed_loop(p), label=label, timing=timing, parts_ms=parts_ms(p))
         row["sum_ms"] = sum(v for k, v in row["parts_ms"].items() if k != "gyro_noise_dps")
         result["candidates"].append(row)
         print("  %-48s %9.2f %9.2f %10.3f %8.3f° %8.3f" % (label, row["sum_ms"], row["latency_ms"],
-                                                         row["parts_ms"]["gyro_noise_dps"], row["max_abs_lean_deg"],
-                                                         row["rms_voltage_v"]), file=out)
+                                                         row["parts_ms"]["gyro_noise_dps"],
+                                                           row["max_abs_lean_deg"],
+                                                           row["rms_voltage_v"]), file=out)
     if not args.no_full:
         for name, p in configs.items():
             result[name] = full(p, args)
-        print("\nbefore -> after (lqr-fast; hold %.0f s, tolerance %.2f deg):" % (args.hold, args.tolerance), file=out)
+        print("\nbefore -> after (lqr-fast; hold %.0f s, tolerance %.2f deg):" % (args.hold, args.tolerance),
+              file=out)
         rows = (("sample to actuation (sim mean) [ms]", lambda r: r["envelope"]["latency_ms"]["mean"]),
                 ("physical limit [deg]", lambda r: r["envelope"]["physical_limit_deg"]),
                 ("envelope, noisy sensors [deg]", lambda r: r["envelope"]["max_lean_noisy_deg"]),
@@ -146,7 +158,8 @@ def run(args):
         for lean in PID_LEANS_DEG:
             key = "%g" % lean
             print("  PID holds from %g deg [s, %d seeds, of %g]: %s -> %s" % (
-                lean, args.seeds, args.pid_s, " ".join("%.2f" % s for s in result["before"]["pid_hold_s"][key]),
+                lean, args.seeds, args.pid_s,
+                " ".join("%.2f" % s for s in result["before"]["pid_hold_s"][key]),
                 " ".join("%.2f" % s for s in result["after"]["pid_hold_s"][key])), file=out)
     if args.json:
         print(json.dumps(result, indent=1))

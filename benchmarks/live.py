@@ -115,20 +115,24 @@ def add_arguments(parser):
     parser.add_argument("--clients", default="0,1,4,40", metavar="N,N,...",
                         help="WebSocket clients in the phases, 0: no page (default 0,1,4,40)")
     parser.add_argument("--client", choices=("chromium", "websockets"), default="chromium",
-                        help="the first client of a phase: a real page in headless Chromium (default), or a bare "
-                             "websockets client like the others")
+                        help="the first client of a phase: a real page in headless Chromium (default), or a "
+                        "bare "
+                        "websockets client like the others")
     parser.add_argument("--pairs", type=int, default=3, metavar="N",
                         help="rounds of the phases, each once forwards and once backwards (default 3)")
-    parser.add_argument("--phase", type=float, default=5.0, metavar="S", help="seconds per phase (default 5, at least 2)")
+    parser.add_argument("--phase", type=float, default=5.0, metavar="S",
+                        help="seconds per phase (default 5, at least 2)")
     parser.add_argument("--round-trips", type=int, default=40, metavar="N",
                         help="POST /params round trips of each kind (default 40)")
     parser.add_argument("--nice", type=int, default=-10, metavar="N",
-                        help="the loop process's niceness, as tools/systemd/sbmb.service runs it (default -10; "
-                             "kept as it is when not permitted)")
+                        help="the loop process's niceness, as tools/systemd/sbmb.service runs it (default "
+                        "-10; "
+                        "kept as it is when not permitted)")
     parser.add_argument("--fifo", type=int, default=0, metavar="PRIO",
-                        help="run the loop's thread (only it) under SCHED_FIFO at this priority, 1-99, so other "
-                             "processes on a busy machine cannot delay it and only this process's own threads "
-                             "(the server) can (default 0: off; needs root)")
+                        help="run the loop's thread (only it) under SCHED_FIFO at this priority, 1-99, so "
+                        "other "
+                        "processes on a busy machine cannot delay it and only this process's own threads "
+                        "(the server) can (default 0: off; needs root)")
     parser.add_argument("--json", action="store_true", help="print the figures as JSON (alone on stdout)")
 
 
@@ -140,7 +144,8 @@ class Client:
         if kind == "chromium":
             chromium, driver = shutil.which("chromium"), shutil.which("chromedriver")
             if chromium is None or driver is None:
-                raise SystemExit("sbmb bench live: needs Debian's chromium and chromium-driver (or --client websockets)")
+                raise SystemExit("sbmb bench live: needs Debian's chromium and chromium-driver (or --client "
+                                 "websockets)")
             argv += [chromium, driver] + list(CHROMIUM_FLAGS)
         self.kind = kind
         self.proc = subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
@@ -231,10 +236,12 @@ def run(args):
                          dict(view_info(params), board="sim", controller="lqr-fast", filter="kalman2"),
                          max_clients=max(1, max(counts)), announce=lambda line: print(line, file=sys.stderr))
     result = {}
-    conductor = threading.Thread(target=_conduct, args=(args, counts, session, recorder, stop, result), daemon=True)
+    conductor = threading.Thread(target=_conduct, args=(args, counts, session, recorder, stop, result),
+                                 daemon=True)
     conductor.start()
     try:
-        ride(board, params, make_bike_estimator("kalman2", params), make_controller("lqr-fast", params, gains),
+        ride(board, params, make_bike_estimator("kalman2", params),
+             make_controller("lqr-fast", params, gains),
              [recorder], calibration=None, stop_flag=stop, session=session, clock=clock)
     finally:
         session.close()
@@ -290,7 +297,8 @@ def _conduct(args, counts, session, recorder, stop, result):
             client.send("open", server.page_url, "1")
             recorder.phase = "round trips"
             result["round_trip_s"] = {
-                "direct": _round_trips(server, session.tuner, "balance.target_deg", (0.01, 0.0), args.round_trips),
+                "direct": _round_trips(server, session.tuner, "balance.target_deg", (0.01, 0.0),
+                                       args.round_trips),
                 "redesign": _round_trips(server, session.tuner, "lqr.q_lean", (1.1e5, 1e5), args.round_trips),
             }
             client.send("close")
@@ -330,7 +338,8 @@ def _figures(args, counts, params, recorder, result, clock, niceness):
     base = phase_values(recorder.lateness_us, counts[0])
     figures = {"loop_rate_hz": params.loop.rate_hz, "niceness": niceness, "loop_thread": recorder.policy,
                "first_client": args.client, "rounds": args.pairs, "phase_s": args.phase,
-               "load": os.getloadavg()[0], "cores": os.cpu_count(), "counts": counts, "target_gap_ms": TARGET_GAP_MS,
+               "load": os.getloadavg()[0], "cores": os.cpu_count(), "counts": counts,
+               "target_gap_ms": TARGET_GAP_MS,
                "stall_s": 0.2, "feed_rate_hz": result["feed_rate_hz"], "slips": clock.slips, "clients": {}}
     for n in counts:
         late = phase_values(recorder.lateness_us, n)
@@ -358,18 +367,21 @@ def _figures(args, counts, params, recorder, result, clock, niceness):
     figures["round_trip_ms"] = {}
     for kind in ("direct", "redesign"):
         ms = [1e3 * s for s in result["round_trip_s"][kind]]
-        figures["round_trip_ms"][kind] = {"median": percentile(ms, 50), "p95": percentile(ms, 95), "max": max(ms),
+        figures["round_trip_ms"][kind] = {"median": percentile(ms, 50), "p95": percentile(ms, 95),
+                                          "max": max(ms),
                                           "over_period": percentile(ms, 50) * params.loop.rate_hz / 1e3}
     return figures
 
 
 def _print(f):
     counts = f["counts"]
-    first = ("headless Chromium with the page (nice 19), the others" if f["first_client"] == "chromium" else "all")
-    print("sbmb bench live: sim board in real time, loop %.0f Hz, nice %d, loop thread %s; clients: %s websockets "
-          "clients parsing every row (nice 19); %d rounds of %s clients, %.0f s each, forwards and backwards; "
-          "machine load %.1f on %d cores" % (f["loop_rate_hz"], f["niceness"], f["loop_thread"], first, f["rounds"],
-                                             "/".join(map(str, counts)), f["phase_s"], f["load"], f["cores"]))
+    first = ("headless Chromium with the page (nice 19), the others" if f["first_client"] == "chromium"
+             else "all")
+    print("sbmb bench live: sim board in real time, loop %.0f Hz, nice %d, loop thread %s; clients: %s "
+          "websockets clients parsing every row (nice 19); %d rounds of %s clients, %.0f s each, forwards "
+          "and backwards; machine load %.1f on %d cores"
+          % (f["loop_rate_hz"], f["niceness"], f["loop_thread"], first, f["rounds"],
+             "/".join(map(str, counts)), f["phase_s"], f["load"], f["cores"]))
     print("%-8s %8s %8s %8s %8s %12s %8s %8s %8s %10s"
           % ("clients", "periods", "p50 us", "p99 us", "max us", "longest gap", "p99/0", "server", "process",
              "rows/s"))
@@ -377,25 +389,27 @@ def _print(f):
         c = f["clients"][str(n)]
         late = c["wall_lateness_us"]
         print("%-8d %8d %8d %8d %8d %9.1f ms %8.2f %7.1f%% %7.1f%% %10s"
-              % (n, c["periods"], late["p50"], late["p99"], late["max"], c["longest_gap_ms"], c["p99_over_no_page"],
-                 100 * c["server_cpu"], 100 * c["process_cpu"],
+              % (n, c["periods"], late["p50"], late["p99"], late["max"], c["longest_gap_ms"],
+                 c["p99_over_no_page"], 100 * c["server_cpu"], 100 * c["process_cpu"],
                  "%.1f" % c["rows_s_slowest_client"] if c["rows_s_slowest_client"] is not None else "-"))
     most = f["most"]
     noise = f["noise_p99_ratio"]
-    print("longest gap with %d clients: %.1f ms (target < %.0f ms: %s); the supervisor's stall_s is %.0f ms; p99 "
-          "with %d clients / none: %.2f, none / none (the noise floor): %s; simulation slips behind real time: %d"
+    print("longest gap with %d clients: %.1f ms (target < %.0f ms: %s); the supervisor's stall_s is %.0f ms; "
+          "p99 with %d clients / none: %.2f, none / none (the noise floor): %s; simulation slips behind real "
+          "time: %d"
           % (most["clients"], most["longest_gap_ms"], f["target_gap_ms"], "met" if most["met"] else "NOT met",
              1e3 * f["stall_s"], most["clients"], most["p99_over_no_page"], "%.2f" % noise if noise else "-",
              f["slips"]))
     streaming = [f["clients"][str(n)] for n in counts if n]
     if streaming:
-        print("WebSocket link: %.1f kB/s with one client, %.0f rows/s sent (>= %.0f rows/s needed); the slowest "
-              "client got %.1f rows/s with %d clients"
+        print("WebSocket link: %.1f kB/s with one client, %.0f rows/s sent (>= %.0f rows/s needed); the "
+              "slowest client got %.1f rows/s with %d clients"
               % (streaming[0]["link_kB_s"], f["feed_rate_hz"], MIN_ROWS_PER_S, most["rows_s_slowest_client"],
                  most["clients"]))
-    print("parameter round trip, POST sent -> swapped in by the loop [ms] (loop period %.0f ms: the floor is 0..1 "
-          "period)" % (1e3 / f["loop_rate_hz"]))
+    print("parameter round trip, POST sent -> swapped in by the loop [ms] (loop period %.0f ms: the floor is "
+          "0..1 period)" % (1e3 / f["loop_rate_hz"]))
     print("%-38s %8s %8s %8s %10s" % ("", "median", "p95", "max", "/ period"))
-    for kind, label in (("direct", "direct value (balance.target_deg)"), ("redesign", "LQR weight (lqr.q_lean, redesign)")):
+    for kind, label in (("direct", "direct value (balance.target_deg)"),
+                        ("redesign", "LQR weight (lqr.q_lean, redesign)")):
         r = f["round_trip_ms"][kind]
         print("%-38s %8.2f %8.2f %8.2f %10.2f" % (label, r["median"], r["p95"], r["max"], r["over_period"]))

@@ -36,13 +36,15 @@ GOAL_P99_US = 100.0
 
 def add_arguments(parser):
     parser.add_argument("--config", help="bike configuration TOML (default: the thesis prototype)")
-    parser.add_argument("--seconds", type=float, default=10.0, metavar="S", help="length of each loop [s] (default 10)")
+    parser.add_argument("--seconds", type=float, default=10.0, metavar="S",
+                        help="length of each loop [s] (default 10)")
     parser.add_argument("--spin-tail-us", type=int, metavar="US",
                         help="how long before each deadline the spinning loops stop sleeping (default: the "
-                             "configuration's [loop] spin_tail_us, what sbmb run uses)")
+                        "configuration's [loop] spin_tail_us, what sbmb run uses)")
     parser.add_argument("--realtime-priority", type=int, default=50, metavar="N",
                         help="SCHED_FIFO priority of the real-time cases (default 50, the service's)")
-    parser.add_argument("--json", action="store_true", help="print the figures as JSON (the tables on stderr)")
+    parser.add_argument("--json", action="store_true",
+                        help="print the figures as JSON (the tables on stderr)")
     parser.add_argument("--load", type=int, default=os.cpu_count() or 1, metavar="N",
                         help="busy processes of the loaded cases (default: one per core)")
 
@@ -57,8 +59,8 @@ def balancing_step(params):
     """The full step on a simulated board: each call advances the simulation one period, then balances."""
     board = SimBoard(params, seed=1, lean_deg=1.0, hold_until_s=params.loop.calibration_s)
     gains = gains_for(params)
-    runner = assemble(params, board, make_controller("lqr-fast", params, gains), make_bike_estimator("kalman2", params),
-                      gains, arming=SIM_TEST_STAND)
+    runner = assemble(params, board, make_controller("lqr-fast", params, gains),
+                      make_bike_estimator("kalman2", params), gains, arming=SIM_TEST_STAND)
     runner.request(Request(ARM, "test stand", at_s=0.0))  # armed as it lets go
     period_us = runner.period_us
 
@@ -92,7 +94,8 @@ class Load:
         self.gil_thread = gil_thread
 
     def __enter__(self):
-        self._busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(self.processes)]
+        self._busy = [subprocess.Popen([sys.executable, "-c",
+                                        "while True: pass"]) for _ in range(self.processes)]
         self._stop = threading.Event()
 
         def take_the_gil():  # as the live server encoding rows: 1 ms of Python in every 5 ms
@@ -163,8 +166,8 @@ def run(args):
         ("balancing step, sleep", 0, True),
         ("balancing step, spin tail %d us" % args.spin_tail_us, args.spin_tail_us, True),
     )
-    print("sbmb bench loop: %.0f Hz, %.0f s per loop, wake-up lateness = start - deadline [us]; goal p99 <= %.0f us"
-          % (params.loop.rate_hz, args.seconds, GOAL_P99_US), file=out)
+    print("sbmb bench loop: %.0f Hz, %.0f s per loop, wake-up lateness = start - deadline [us]; goal p99 <= "
+          "%.0f us" % (params.loop.rate_hz, args.seconds, GOAL_P99_US), file=out)
     print("%-34s %7s %7s %7s %9s %12s %12s %8s" % ("loop", "p50", "p99", "max", "overruns", "step p50 us",
                                                   "step p99 us", "p99/goal"), file=out)
     loops = []
@@ -178,8 +181,9 @@ def run(args):
         row["p99_over_goal"] = row["p99_us"] / GOAL_P99_US
         loops.append(row)
         print("%-34s %7d %7d %7d %9d %12d %12d %8.2f" % (label, row["p50_us"], row["p99_us"], row["max_us"],
-                                                        row["overruns"], row["step_p50_us"], row["step_p99_us"],
-                                                        row["p99_over_goal"]), file=out)
+                                                        row["overruns"], row["step_p50_us"],
+                                                         row["step_p99_us"],
+                                                         row["p99_over_goal"]), file=out)
     realtime = realtime_cases(args, params, period_us, out)
     if args.json:
         print(json.dumps({"rate_hz": params.loop.rate_hz, "seconds": args.seconds, "goal_p99_us": GOAL_P99_US,

@@ -27,7 +27,8 @@ class OneByteRule(RcProtocol):
 
 def add_arguments(parser):
     parser.add_argument("--config", help="bike configuration TOML (default: the thesis prototype)")
-    parser.add_argument("--bytes", type=int, default=1000000, help="random bytes on the link (default 1000000)")
+    parser.add_argument("--bytes", type=int, default=1000000,
+                        help="random bytes on the link (default 1000000)")
     parser.add_argument("--gesture-every", type=int, default=10000,
                         help="random bytes between two of the app's gestures (default 10000)")
     parser.add_argument("--baseline-bytes", type=int, default=100000,
@@ -50,13 +51,16 @@ def run(args):
         print(json.dumps({"gesture": gesture, "one_byte_rule": baseline}))
         return 0 if gesture["random_arms"] == 0 and gesture["gesture_arms"] == gesture["gestures"] else 1
     print("sbmb bench rc_fuzz: a held bike, seed %d, random bytes in bursts of 1-%d (silence %.0f %% of the "
-          "periods); %.1f s of CPU" % (args.seed, gesture["burst_max"], 100 * gesture["silence"], gesture["cpu_s"]))
+          "periods); %.1f s of CPU"
+          % (args.seed, gesture["burst_max"], 100 * gesture["silence"], gesture["cpu_s"]))
     print("%-34s %12s %12s %16s %10s" % ("RC arming rule", "random bytes", "random arms", "arms per 1M bytes",
                                          "gestures"))
-    rows = [("the gesture (X, X 0.1-1 s later)", gesture)] + ([("one X (replaced)", baseline)] if baseline else [])
+    rows = ([("the gesture (X, X 0.1-1 s later)",
+              gesture)] + ([("one X (replaced)", baseline)] if baseline else []))
     for name, r in rows:
         print("%-34s %12d %12d %16.1f %4d of %d" % (name, r["random_bytes"], r["random_arms"],
-                                                   r["arms_per_million_bytes"], r["gesture_arms"], r["gestures"]))
+                                                   r["arms_per_million_bytes"], r["gesture_arms"],
+                                                    r["gestures"]))
     print("the random bytes held %d X bytes and %d XX pairs with nothing between"
           % (gesture["x_bytes"], gesture["xx_pairs"]))
     return 0 if gesture["random_arms"] == 0 and gesture["gesture_arms"] == gesture["gestures"] else 1

@@ -34,7 +34,8 @@ from sbmb.sim.rides import builtin, simulate_ride
 from sbmb.sim.scenario import Scenario, simulate
 
 SPEEDS_M_S = (0.5, 1.0, 2.0)
-CONTROLLERS = (("(a) riding-wheel", "riding-wheel"), ("(b) riding-lqr", "riding-lqr"), ("standing lqr-fast", "lqr-fast"))
+CONTROLLERS = (("(a) riding-wheel", "riding-wheel"), ("(b) riding-lqr", "riding-lqr"),
+               ("standing lqr-fast", "lqr-fast"))
 GOAL_RATIO = 0.5
 RIDES = ("figure8", "slalom", "tour")
 ISSUE_RIDES = ("figure8", "slalom")
@@ -45,15 +46,17 @@ SENSOR_PULSES = 8
 
 def add_arguments(parser):
     parser.add_argument("--config", help="bike configuration TOML (default: the thesis prototype)")
-    parser.add_argument("--seed", type=int, default=0, metavar="N", help="random seed of the sensor noise (default 0)")
-    parser.add_argument("--repeat", type=int, default=3, metavar="N", help="timed runs of sbmb ride (default 3; the best counts)")
+    parser.add_argument("--seed", type=int, default=0, metavar="N",
+                        help="random seed of the sensor noise (default 0)")
+    parser.add_argument("--repeat", type=int, default=3, metavar="N",
+                        help="timed runs of sbmb ride (default 3; the best counts)")
     add_jobs(parser)
 
 
 def _ride(params, gains, scenario, speed, controller="riding-lqr", estimator="bike", seed=0, **kw):
     p = params.replace(ride__top_speed_m_s=speed)
-    return simulate_ride(p, builtin(scenario, p, speed), controller=controller, estimator=estimator, gains=gains,
-                         seed=seed, **kw)
+    return simulate_ride(p, builtin(scenario, p, speed), controller=controller, estimator=estimator,
+                         gains=gains, seed=seed, **kw)
 
 
 def _controller_row(params, gains, scenario, speed, seed, pulses):
@@ -63,7 +66,8 @@ def _controller_row(params, gains, scenario, speed, seed, pulses):
         m = _ride(params, gains, scenario, speed, name, seed=seed, speed_sensor_pulses=pulses).metrics
         volts[name] = m["rms_wheel_voltage_v"] if m["stayed_up"] else None
         up = "up" if m["stayed_up"] else "FELL %.1fs" % m["ride_s"]
-        cells.append("%-10s %5.1f %% %7.3f V" % (up, 100 * m["peak_wheel_speed_fraction"], m["rms_wheel_voltage_v"]))
+        cells.append("%-10s %5.1f %% %7.3f V"
+                     % (up, 100 * m["peak_wheel_speed_fraction"], m["rms_wheel_voltage_v"]))
     return cells, volts
 
 
@@ -71,10 +75,12 @@ def _controllers(params, gains, seed, pulses, jobs):
     speed_from = "an %d-pulse rear-wheel sensor" % pulses if pulses else "the drive model alone"
     print("1%s. Controllers (bike estimator, speed from %s): stays up, peak |wheel speed| / limit, RMS wheel"
           " voltage [V]" % ("b" if pulses else "a", speed_from))
-    print("%-15s %6s  " % ("ride", "m/s") + "  ".join("%-26s" % label for label, _ in CONTROLLERS) + "  (b)/(a) V")
+    print("%-15s %6s  "
+          % ("ride", "m/s") + "  ".join("%-26s" % label for label, _ in CONTROLLERS) + "  (b)/(a) V")
     ratios = []
     cases = [(scenario, speed) for scenario in RIDES for speed in SPEEDS_M_S]
-    rows = run_calls([(_controller_row, (params, gains, scenario, speed, seed, pulses), {}) for scenario, speed in cases],
+    rows = run_calls([(_controller_row, (params, gains, scenario, speed, seed, pulses),
+                       {}) for scenario, speed in cases],
                      jobs)
     for (scenario, speed), (cells, volts) in zip(cases, rows):
         a_v, b_v = volts["riding-wheel"], volts["riding-lqr"]
@@ -83,8 +89,10 @@ def _controllers(params, gains, seed, pulses, jobs):
             ratios.append((scenario, speed, ratio))
         label = "%s (%s)" % (scenario, "tuned" if scenario in TUNED_ON else "scored")
         print("%-15s %6.1f  " % (label, speed) + "  ".join("%-26s" % c for c in cells)
-              + ("  - (a) fell" if ratio is None else "  - (b) fell" if ratio == float("inf") else "  %.2f" % ratio))
-    for rides, what in ((ISSUE_RIDES, "the issue's rides"), ([r for r in RIDES if r not in TUNED_ON], "the rides not tuned on")):
+              + ("  - (a) fell" if ratio is None else "  - (b) fell" if ratio == float("inf") else "  %.2f"
+                 % ratio))
+    for rides, what in ((ISSUE_RIDES, "the issue's rides"),
+                        ([r for r in RIDES if r not in TUNED_ON], "the rides not tuned on")):
         _goal([r for r in ratios if r[0] in rides], "%s (%s)" % (what, ", ".join(rides)))
     print()
 
@@ -97,8 +105,8 @@ def _goal(ratios, rides):
     worst = max(known, key=lambda r: r[2]) if known else None
     print("goal on %s: (b) <= %.1fx the RMS wheel voltage of (a) at >= 1 m/s: %s%s"
           % (rides, GOAL_RATIO, "met" if met else "NOT met",
-             " (worst %.2f, %s at %.1f m/s; %d of %d with both up)" % (worst[2], worst[0], worst[1], len(known), len(ratios))
-             if worst else ""))
+             " (worst %.2f, %s at %.1f m/s; %d of %d with both up)"
+             % (worst[2], worst[0], worst[1], len(known), len(ratios)) if worst else ""))
 
 
 def _speed_cell(belief, gains, scenario, seed, truth, pulses):
@@ -118,9 +126,12 @@ def _speed_estimate(params, gains, seed, jobs):
         ("  on a carpet (4x rolling)", params, params.replace(drive__rolling_resistance=4 * rolling)),
         ("  stalled (25x rolling)", params, params.replace(drive__rolling_resistance=25 * rolling)),
     )
-    print("2. Speed estimate over a ride (riding-lqr, 1 m/s asked): RMS / max |error| [m/s], top true speed [m/s]")
-    print("%-27s %-11s %-36s %-36s" % ("true bike", "ride", "drive model alone", "model + %d-pulse sensor" % SENSOR_PULSES))
-    lines = [(label, belief, truth, scenario) for label, belief, truth in truths for scenario in ("start-stop", "figure8")]
+    print("2. Speed estimate over a ride (riding-lqr, 1 m/s asked): RMS / max |error| [m/s], top true speed "
+          "[m/s]")
+    print("%-27s %-11s %-36s %-36s"
+          % ("true bike", "ride", "drive model alone", "model + %d-pulse sensor" % SENSOR_PULSES))
+    lines = [(label, belief, truth,
+              scenario) for label, belief, truth in truths for scenario in ("start-stop", "figure8")]
     cells = iter(run_calls([(_speed_cell, (belief, gains, scenario, seed, truth, pulses), {})
                             for _, belief, truth, scenario in lines for pulses in (0, SENSOR_PULSES)], jobs))
     for label, _, _, scenario in lines:
@@ -135,8 +146,10 @@ def _lean_error(params, gains, scenario, speed, name, seed, pulses):
 def _estimators(params, gains, seed, jobs):
     cases = (("bike", 0), ("ahrs9", 0), ("kalman2", 0), ("bike", SENSOR_PULSES))
     print()
-    print("3. Lean estimate in the loop with the estimated speed (riding-lqr): RMS lean error [deg] (FELL: the bike fell)")
-    print("%-9s %6s " % ("ride", "m/s") + " ".join("%12s" % e for e, _ in cases[:3]) + "  bike+sensor   bike/ahrs9")
+    print("3. Lean estimate in the loop with the estimated speed (riding-lqr): RMS lean error [deg] (FELL: "
+          "the bike fell)")
+    print("%-9s %6s "
+          % ("ride", "m/s") + " ".join("%12s" % e for e, _ in cases[:3]) + "  bike+sensor   bike/ahrs9")
     lines = [(scenario, speed) for scenario in ("figure8", "slalom") for speed in (1.0, 2.0)]
     done = iter(run_calls([(_lean_error, (params, gains, scenario, speed, name, seed, pulses), {})
                            for scenario, speed in lines for name, pulses in cases], jobs))
@@ -163,20 +176,22 @@ def _sim_speed(params, gains, seed, repeat, label):
     simulated = p.loop.calibration_s + scenario.duration_s
     standing = Scenario(estimator="bike", duration_s=scenario.duration_s, seed=seed, push_torque_n_m=0.0)
     print()
-    print("4. Simulation speed on %s (figure8 at 1 m/s, riding-lqr, bike; %.1f s simulated, best of %d): x real time"
-          % (label, simulated, max(1, repeat)))
+    print("4. Simulation speed on %s (figure8 at 1 m/s, riding-lqr, bike; %.1f s simulated, best of %d): x "
+          "real time" % (label, simulated, max(1, repeat)))
     print("%-44s %10s %10s %10s %12s" % ("case", "CPU time", "wall", "/ target", "/ sbmb sim"))
     with tempfile.TemporaryDirectory() as tmp:
         log = os.path.join(tmp, "ride.csv")
         cases = (
-            ("sbmb ride (with its CSV log)", lambda: simulate_ride(p, scenario, gains=gains, seed=seed, csv_path=log)),
+            ("sbmb ride (with its CSV log)",
+             lambda: simulate_ride(p, scenario, gains=gains, seed=seed, csv_path=log)),
             ("  same, no log", lambda: simulate_ride(p, scenario, gains=gains, seed=seed)),
             ("sbmb sim, standing, bike, CSV log", lambda: simulate(p, standing, csv_path=log, gains=gains)),
         )
         results = [(label, _best_x_real_time(simulated, run, repeat)) for label, run in cases]
     reference = results[-1][1][0]
     for label, (x_cpu, x_wall) in results:
-        print("%-44s %10.0f %10.0f %10.2f %12.2f" % (label, x_cpu, x_wall, x_cpu / TARGET_X_REAL_TIME, x_cpu / reference))
+        print("%-44s %10.0f %10.0f %10.2f %12.2f"
+              % (label, x_cpu, x_wall, x_cpu / TARGET_X_REAL_TIME, x_cpu / reference))
     x_ride = results[0][1][0]
     print("target: sbmb ride >= %.0fx real time: %s (%.0fx by CPU time)"
           % (TARGET_X_REAL_TIME, "met" if x_ride >= TARGET_X_REAL_TIME else "NOT met", x_ride))

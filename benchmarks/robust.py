@@ -102,8 +102,9 @@ def corner(params):
 def behaviour(belief, controller, gains, truth, hold_s, seed=0):
     """From 1 deg at rest, noisy sensors: ("settles", max |lean| of the last 5 s), ("cycles", the same:
     it keeps leaving +-0.5 deg) or ("falls", None)."""
-    r = simulate(arm_anywhere(belief), Scenario(controller=controller, lean_deg=1.0, duration_s=hold_s, seed=seed,
-                                                push_torque_n_m=0.0), gains=gains, plant_params=truth)
+    r = simulate(arm_anywhere(belief),
+                 Scenario(controller=controller, lean_deg=1.0, duration_s=hold_s, seed=seed,
+                          push_torque_n_m=0.0), gains=gains, plant_params=truth)
     if r.metrics["stop_reason"].startswith("fell"):
         return "falls", None
     t, lean = r.recorder.column("t_s"), r.recorder.column("true_lean_deg")
@@ -164,11 +165,13 @@ def tune(params, hold_s, tolerance_deg, rounds=2, log=print, driver_model=True, 
         if q not in scores:
             belief = with_weights(params, q, driver_model)
             gains = design_gains(belief)
-            results, worst = worst_case(belief, gains, "lqr-fast", params, hold_s, tolerance_deg, corner_changes,
-                                        jobs=jobs)
-            scores[q] = (worst[1], dict(results)["nominal"], worst[0], push_margin_n_m(belief, "lqr-fast", gains, params))
-            log("  %s: worst %.3f deg (%s), nominal %.3f deg, push margin %.3f N m" % ((_q(q),) + scores[q][:1] + scores[q][2:3]
-                                                                                     + scores[q][1:2] + scores[q][3:]))
+            results, worst = worst_case(belief, gains, "lqr-fast", params, hold_s, tolerance_deg,
+                                        corner_changes, jobs=jobs)
+            scores[q] = (worst[1], dict(results)["nominal"], worst[0],
+                         push_margin_n_m(belief, "lqr-fast", gains, params))
+            log("  %s: worst %.3f deg (%s), nominal %.3f deg, push margin %.3f N m"
+                % ((_q(q),) + scores[q][:1] + scores[q][2:3]
+                   + scores[q][1:2] + scores[q][3:]))
         return scores[q]
 
     start = score(best_q)
@@ -195,20 +198,25 @@ def _q(q):
 
 
 def add_arguments(parser):
-    parser.add_argument("--config", help="bike configuration TOML, what the controllers believe (default: the shipped bike)")
-    parser.add_argument("--hold", type=float, default=20.0, metavar="S", help="hold time after recovery [s] (default 20)")
-    parser.add_argument("--tolerance", type=float, default=0.05, metavar="DEG", help="bisection tolerance [deg] (default 0.05)")
-    parser.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), choices=CONTROLLERS, metavar="NAME",
-                        help="controllers to measure (default: %s)" % " ".join(CONTROLLERS))
+    parser.add_argument("--config", help="bike configuration TOML, what the controllers believe (default: "
+                        "the shipped bike)")
+    parser.add_argument("--hold", type=float, default=20.0, metavar="S",
+                        help="hold time after recovery [s] (default 20)")
+    parser.add_argument("--tolerance", type=float, default=0.05, metavar="DEG",
+                        help="bisection tolerance [deg] (default 0.05)")
+    parser.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), choices=CONTROLLERS,
+                        metavar="NAME", help="controllers to measure (default: %s)" % " ".join(CONTROLLERS))
     parser.add_argument("--test", type=int, default=6, metavar="N",
                         help="random mismatch combinations the gains were not chosen on (default 6; 0: none)")
-    parser.add_argument("--seed", type=int, default=1, metavar="N", help="seed of the random combinations (default 1)")
+    parser.add_argument("--seed", type=int, default=1, metavar="N",
+                        help="seed of the random combinations (default 1)")
     parser.add_argument("--no-latency", action="store_true", help="skip the latency table")
     parser.add_argument("--tune", action="store_true",
                         help="search fast_lqr_q for the best worst case on the grid first, and print it")
     parser.add_argument("--no-driver-model", action="store_true",
-                        help="the controllers believe an ideal driver and a frictionless motor (as before they "
-                             "modelled them); the simulated bikes stay the same")
+                        help="the controllers believe an ideal driver and a frictionless motor (as before "
+                        "they "
+                        "modelled them); the simulated bikes stay the same")
     add_jobs(parser)
 
 
@@ -223,12 +231,14 @@ def run(args):
         params = with_weights(params, q)
         print("chosen fast_lqr_q = %s (put it in [controller] of the bike file)\n" % _q(q))
     chosen_q = tuple(params.controller.fast_lqr_q)
-    sets = [("nominal", with_weights(params, NOMINAL_FAST_LQR_Q, modelled)), ("chosen", with_weights(params, chosen_q, modelled))]
+    sets = [("nominal", with_weights(params, NOMINAL_FAST_LQR_Q, modelled)),
+            ("chosen", with_weights(params, chosen_q, modelled))]
     if chosen_q == NOMINAL_FAST_LQR_Q:
         sets = sets[1:]
-    print("sbmb bench robust: recovery envelope [deg] from rest, noisy sensors, hold %.0f s, tolerance %.2f deg; "
-          "the controllers believe %s%s" % (args.hold, args.tolerance, params.source,
-                                             "" if modelled else " without its driver model (ideal driver, no friction)"))
+    print("sbmb bench robust: recovery envelope [deg] from rest, noisy sensors, hold %.0f s, tolerance %.2f "
+          "deg; the controllers believe %s%s" % (args.hold, args.tolerance, params.source,
+                                                 "" if modelled else " without its driver model (ideal "
+                                                 "driver, no friction)"))
     print("fast_lqr_q: nominal %s (tuned on the idealized bike), chosen %s (the configuration's)"
           % (_q(NOMINAL_FAST_LQR_Q), _q(chosen_q)))
     test = random_mismatches(params, args.test, args.seed)
@@ -277,18 +287,20 @@ def _print_controller(controller, columns, limits):
         print(line)
     for name, _, stays_up, small in columns:
         print("  %s gains on the corner bike: stays up from up to %.3f deg; from 1 deg it %s"
-              % (name, stays_up, small[0] if small[1] is None else "%s (max |lean| %.2f deg in the last 5 s)" % small))
+              % (name, stays_up, small[0] if small[1] is None else "%s (max |lean| %.2f deg in the last 5 s)"
+                 % small))
 
 
 def _print_summary(summary, n_test):
-    print("\nworst case per controller [deg]: envelope on the worst single mismatch, on the %d random combinations "
-          "(never tuned on), and on the corner (envelope / stays up)" % n_test)
+    print("\nworst case per controller [deg]: envelope on the worst single mismatch, on the %d random "
+          "combinations (never tuned on), and on the corner (envelope / stays up)" % n_test)
     print("%-12s %-8s %22s %12s %16s %15s" % ("controller", "gains", "worst single", "worst test", "corner",
                                               "nominal bike"))
     for controller, columns in summary:
         base = dict(columns[0][1])["nominal"]
         for name, results, stays_up, _ in columns:
-            single = min((e, label) for label, e in results if label not in ("corner",) and not label.startswith("random"))
+            single = min((e, label) for label, e in results if label not in ("corner",)
+                         and not label.startswith("random"))
             test = [e for label, e in results if label.startswith("random")]
             nominal = dict(results)["nominal"]
             print("%-12s %-8s %8.3f %-13s %12s %7.3f / %6.3f %8.3f (%+.3f)"
@@ -312,9 +324,11 @@ def _latency_table(params, controllers, hold_s, tolerance_deg, driver_model=True
         gains = design_gains(belief)
         for controller in controllers:
             rows.append((controller, actuator, dynamic_limit_deg(base)))
-            calls += envelope_calls(belief, controller, gains, [(t, ideal_timing(base, t / 1e3)) for t in LATENCIES_MS],
+            calls += envelope_calls(belief, controller, gains,
+                                    [(t, ideal_timing(base, t / 1e3)) for t in LATENCIES_MS],
                                     hold_s, tolerance_deg)
     done = iter(run_calls(calls, jobs))
     for controller, actuator, limit in rows:
         row = [next(done) for _ in LATENCIES_MS]
-        print("%-12s %-8s %s   (limit %.3f)" % (controller, actuator, " ".join("%11.3f" % e for e in row), limit))
+        print("%-12s %-8s %s   (limit %.3f)"
+              % (controller, actuator, " ".join("%11.3f" % e for e in row), limit))

@@ -54,7 +54,8 @@ def add_arguments(parser):
                         help="simulated seconds per run after the calibration (default 60)")
     parser.add_argument("--short", type=float, default=5.0, metavar="S",
                         help="the short run whose CPU time is subtracted as start-up (default 5)")
-    parser.add_argument("--repeat", type=int, default=3, metavar="N", help="runs per case (default 3; the best counts)")
+    parser.add_argument("--repeat", type=int, default=3, metavar="N",
+                        help="runs per case (default 3; the best counts)")
     parser.add_argument("--against", metavar="DIR",
                         help="also measure the sbmb of this source tree (DIR/src), in turn with this one")
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")
@@ -78,7 +79,8 @@ def _cases(params, gains, tmp):
     ride = builtin(RIDE[0], ride_params, RIDE[1])
 
     def sim(truth):
-        return lambda d: simulate(params, Scenario(duration_s=d), csv_path=csv, gains=gains, plant_params=truth)
+        return lambda d: simulate(params, Scenario(duration_s=d), csv_path=csv, gains=gains,
+                                  plant_params=truth)
 
     def ride_run(d):
         ride.duration_s = d
@@ -97,11 +99,13 @@ def part_shares(run):
     for (path, _, _), (_, _, tottime, _, _) in stats.items():
         path = path.replace(os.sep, "/")
         for label, files in PARTS:
-            if any(("/sbmb/" + f) in path or (f == "random.py" and path.endswith("/random.py")) for f in files):
+            if any(("/sbmb/" + f) in path
+                   or (f == "random.py" and path.endswith("/random.py")) for f in files):
                 own[label] += tottime
                 break
         else:
-            own["other"] += tottime  # the interpreter's builtins (math, min/max, repr) and the standard library
+            # the interpreter's builtins (math, min/max, repr) and the standard library
+            own["other"] += tottime
     total = sum(own.values()) or 1.0
     return [(label, own[label] / total) for label, _ in PARTS] + [("other", own["other"] / total)]
 
@@ -120,7 +124,8 @@ def measure(params, duration_s, short_s, repeat, with_shares=True):
             cpu_short = _cpu_s(lambda: run(short_s), repeat)
             x = (long_s - short_s) / (cpu_long - cpu_short) if cpu_long > cpu_short else None
             out["cases"][name] = {"simulated_s": calibration + long_s, "cpu_s": cpu_long,
-                                  "startup_cpu_s": cpu_short - short_s * (cpu_long - cpu_short) / (long_s - short_s),
+                                  "startup_cpu_s": cpu_short
+                                  - short_s * (cpu_long - cpu_short) / (long_s - short_s),
                                   "x_real_time": x, "target": TARGETS[name],
                                   "met": x is not None and x >= TARGETS[name]}
         out["ride"] = {"scenario": RIDE[0], "speed_m_s": RIDE[1], "duration_s": min(duration_s, ride_s)}
@@ -138,10 +143,12 @@ def _measure_in(src, config, duration_s, short_s, with_shares):
     path = [src or os.path.join(CHECKOUT, "src"), CHECKOUT]
     code = ("import json, logging; logging.disable(logging.CRITICAL); from benchmarks import sim_speed; "
             "from sbmb.params import load_params; "
-            "print(json.dumps(sim_speed.measure(load_params(%r), %r, %r, 1, %r)))" % (config, duration_s, short_s,
-                                                                            with_shares))
+            "print(json.dumps(sim_speed.measure(load_params(%r), %r, %r, 1, %r)))"
+            % (config, duration_s, short_s,
+               with_shares))
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(path))
-    out = subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True, text=True).stdout
+    out = subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True,
+                         text=True).stdout
     return json.loads(out)
 
 
@@ -174,7 +181,8 @@ def run(args):
         for name, c in m["after"]["cases"].items():
             print("  %-14s %6.0f -> %6.0f  (%.2fx)" % (name, m["before"]["cases"][name]["x_real_time"],
                                                        c["x_real_time"],
-                                                       c["x_real_time"] / m["before"]["cases"][name]["x_real_time"]))
+                                                       c["x_real_time"]
+                                                       / m["before"]["cases"][name]["x_real_time"]))
         return 0
     params = load_params(args.config)
     m = measure(params, args.duration, args.short, args.repeat)
@@ -187,15 +195,17 @@ def run(args):
 
 def _print(m, label):
     args_repeat, duration, short = m["repeat"], m["duration_s"], m["short_s"]
-    print("sbmb bench sim_speed, %s: loop %.0f Hz, plant RK4 %.0f Hz, %s driver, %s supply; CPU time, best of %d, "
-          "start-up subtracted (%.0f s minus %.0f s simulated)" % (label, m["loop_hz"], m["physics_hz"], m["driver"],
-                                                                   m["supply"], args_repeat, duration, short))
+    print("sbmb bench sim_speed, %s: loop %.0f Hz, plant RK4 %.0f Hz, %s driver, %s supply; CPU time, best "
+          "of %d, start-up subtracted (%.0f s minus %.0f s simulated)"
+          % (label, m["loop_hz"], m["physics_hz"], m["driver"],
+             m["supply"], args_repeat, duration, short))
     print("%-34s %12s %12s %12s %8s" % ("case", "CPU [s]", "start-up [s]", "x real time", "target"))
     labels = {"sim": "sbmb sim, configured bike, CSV", "sim_idealized": "sbmb sim, idealized twin, CSV",
               "ride": "sbmb ride %s %.0f m/s, CSV" % RIDE}
     for name, c in m["cases"].items():
-        print("%-34s %12.3f %12.3f %12.0f %7.0fx %s" % (labels[name], c["cpu_s"], c["startup_cpu_s"], c["x_real_time"],
-                                                       c["target"], "met" if c["met"] else "NOT met"))
+        print("%-34s %12.3f %12.3f %12.0f %7.0fx %s"
+              % (labels[name], c["cpu_s"], c["startup_cpu_s"], c["x_real_time"],
+                 c["target"], "met" if c["met"] else "NOT met"))
     for name in ("sim", "ride"):
         print("\neach part's share of the CPU time (%s, cProfile's own time):" % labels[name])
         for row in m["shares_" + name]:

@@ -42,12 +42,13 @@ def _record():
         paths = os.path.join(folder, "run.csv"), os.path.join(folder, "run.mcap")
         sinks = [open_log(paths[0], meta), McapLog(paths[1], meta, chunk_bytes=4096)]
         try:
-            ride(board, params, make_bike_estimator("kalman2", params), make_controller("lqr-fast", params, gains),
-                 sinks, duration_s=0.3)
+            ride(board, params, make_bike_estimator("kalman2", params),
+                 make_controller("lqr-fast", params, gains), sinks, duration_s=0.3)
         finally:
             close_all(sinks)
         out = {}
-        for key, path in (("csv", paths[0]), ("meta", os.path.join(folder, "run.meta.json")), ("mcap", paths[1])):
+        for key, path in (("csv", paths[0]), ("meta", os.path.join(folder, "run.meta.json")),
+                          ("mcap", paths[1])):
             with open(path, "rb") as f:
                 out[key] = f.read()
     return out
@@ -117,7 +118,8 @@ def mcap_with(records, meta=None):
         if topic not in channels:
             sid = writer.register_schema(name=schema_name, encoding="jsonschema", data=schema)
             channels[topic] = writer.register_channel(topic=topic, message_encoding="json", schema_id=sid)
-        writer.add_message(channels[topic], log_time=k * 10_000_000, data=message, publish_time=k * 10_000_000)
+        writer.add_message(channels[topic], log_time=k * 10_000_000, data=message,
+                           publish_time=k * 10_000_000)
     writer.finish()
     return out.getvalue()
 

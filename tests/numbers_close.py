@@ -23,8 +23,8 @@ def mismatches(actual, expected, rel=1e-9, abs_tol=0.0, path="value"):
         return [m for i, (a, e) in enumerate(zip(actual, expected))
                 for m in mismatches(a, e, rel, abs_tol, "%s[%d]" % (path, i))]
     if _is_number(expected) and _is_number(actual):
-        if math.isclose(actual, expected, rel_tol=rel, abs_tol=abs_tol) or (math.isnan(actual) and math.isnan(expected)):
-            return []
+        if (math.isclose(actual, expected, rel_tol=rel, abs_tol=abs_tol)
+            or (math.isnan(actual) and math.isnan(expected))): return []
         return ["%s: %r != %r (rel %.1e)" % (path, actual, expected, rel)]
     if isinstance(actual, bool) != isinstance(expected, bool):
         return ["%s: %r != %r" % (path, actual, expected)]

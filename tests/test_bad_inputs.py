@@ -18,5 +18,6 @@ def test_a_bad_input_gets_one_line_and_exit_2(tmp_path, name, argv, files, names
 
 def test_the_corpus_covers_every_kind_of_input():
     kinds = {c[0].split()[0] for c in CASES}
-    assert kinds >= {"bike", "board", "gains", "calibration", "fuse", "sim", "run", "design", "log", "plot", "replay"}
+    assert (kinds >= {"bike", "board", "gains", "calibration", "fuse", "sim", "run", "design", "log", "plot",
+                      "replay"})
     assert len(CASES) >= 300

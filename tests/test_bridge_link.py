@@ -39,11 +39,13 @@ class FakeNano:
 
     def status(self):
         if self.fw_major == 1:  # the first protocol's 24-byte STATUS
-            os.write(self.master, P.encode_frame(P.STATUS, self.seq, bytes((1, 0, self.flags, 1, 0x71, 176, 177, 165))
-                                                 + bytes(16)))
+            os.write(self.master,
+                     P.encode_frame(P.STATUS, self.seq, bytes((1, 0, self.flags, 1, 0x71, 176, 177, 165))
+                                    + bytes(16)))
             self.seq = (self.seq + 1) & 0xFF
             return
-        self.send(P.STATUS, self.fw_major, 0, self.flags, 1, 0x71, 176, 177, 165, *([0] * 8), *self.ranges, 0, 0)
+        self.send(P.STATUS, self.fw_major, 0, self.flags, 1, 0x71, 176, 177, 165, *([0] * 8), *self.ranges, 0,
+                  0)
 
     def _read_available(self, wait_s):
         """Bytes the Pi wrote; a pty hands them over asynchronously, so wait up to wait_s for the first."""
@@ -56,7 +58,8 @@ class FakeNano:
         return b"".join(chunks)
 
     def receive_until(self, done, timeout_s=5.0):
-        """Reads until done(self.received) holds (real time: the kernel's pty delivery, not the protocol's)."""
+        """Reads until done(self.received) holds (real time: the kernel's pty delivery, not the
+        protocol's)."""
         deadline = time.monotonic() + timeout_s
         while not done(self.received) and time.monotonic() < deadline:
             self.advance(0, 0)
@@ -162,8 +165,10 @@ def test_handshake_errors_name_the_problem(nano):
         open_bridge_board(config, port=nano.name, clock=VirtualClock())
 
 
-@pytest.mark.parametrize("ranges, words", [((8, 500), "\\+-8 g and \\+-500 deg/s, .* accel_range_g = 4, gyro_range_dps = 500"),
-                                           ((4, 2000), "\\+-4 g and \\+-2000 deg/s, .* accel_range_g = 4, gyro_range_dps = 500")])
+@pytest.mark.parametrize("ranges, words",
+                         [((8, 500), "\\+-8 g and \\+-500 deg/s, .* accel_range_g = 4, gyro_range_dps = 500"),
+                          ((4, 2000),
+                           "\\+-4 g and \\+-2000 deg/s, .* accel_range_g = 4, gyro_range_dps = 500")])
 def test_a_nano_at_another_full_scale_is_refused_naming_both(nano, ranges, words):
     """The Pi converts counts with the board file's full scale: a firmware built for another one would
     scale every reading wrong (twice, four times), so the handshake compares them."""
@@ -185,9 +190,11 @@ def test_the_board_file_full_scale_converts_the_counts(nano):
 
 
 @pytest.mark.parametrize("section, key, value, words", [
-    ("steer_servo", "max_deg", 190.0, r"\[steer_servo\] max_deg = 190.0 is out of range: expected 0 \.\.\. 180"),
+    ("steer_servo", "max_deg", 190.0,
+     r"\[steer_servo\] max_deg = 190.0 is out of range: expected 0 \.\.\. 180"),
     ("steer_servo", "min_deg", -5, r"\[steer_servo\] min_deg = -5.0 is out of range: expected 0 \.\.\. 180"),
-    ("steer_servo", "centre_deg", 150.0, r"\[steer_servo\] needs min_deg < centre_deg < max_deg, got 40, 150, 140"),
+    ("steer_servo", "centre_deg", 150.0,
+     r"\[steer_servo\] needs min_deg < centre_deg < max_deg, got 40, 150, 140"),
     ("steer_servo", "max_deg", float("nan"), r"\[steer_servo\] max_deg: expected a finite number, got nan"),
     ("drive_motor", "max_pwm", 300, r"\[drive_motor\] max_pwm = 300"),
     ("link", "heartbeat_s", 0.5, r"\[link\] heartbeat_s = 0.5 is out of range: expected 0.001 \.\.\. 0.19"),
@@ -228,8 +235,9 @@ def test_port_errors_say_where_the_name_came_from_and_list_the_ports(monkeypatch
     assert message.endswith("serial ports here: /dev/ttyACM0, /dev/ttyUSB1") and "\n" not in message
     config = load_board_config("bridge")
     config["link"]["port"] = "/dev/nothing-here"
-    with pytest.raises(ConfigError, match=r"/dev/nothing-here \(\[link\] port in .*bridge.toml; pass --port or "
-                                          r"edit it\)"):
+    with pytest.raises(ConfigError,
+                       match=r"/dev/nothing-here \(\[link\] port in .*bridge.toml; pass --port or "
+                       r"edit it\)"):
         open_bridge_board(config, clock=VirtualClock())
     monkeypatch.setattr(list_ports, "comports", lambda: [])
     with pytest.raises(ConfigError, match="no serial ports found"):

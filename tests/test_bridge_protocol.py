@@ -82,7 +82,8 @@ def _flip_bits(rng, frame, n_bits):
 
 
 def _burst(rng, frame):
-    """One burst error of up to 16 bits: a random 1-16 bit pattern (first and last bit set) at a random place."""
+    """One burst error of up to 16 bits: a random 1-16 bit pattern (first and last bit set) at a random
+    place."""
     length = rng.randint(1, 16)
     pattern = 1 if length == 1 else (1 << (length - 1)) | 1 | (rng.getrandbits(length) & ((1 << length) - 1))
     start = rng.randrange(len(frame) * 8 - length + 1)

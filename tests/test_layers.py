@@ -66,4 +66,5 @@ def test_no_package_cycle_at_any_level():
 
 
 def test_the_cycle_finder_sees_a_cycle():
-    assert [sorted(g) for g in _strongly_connected({"a": {"b"}, "b": {"a"}, "c": {"a"}}) if len(g) > 1] == [["a", "b"]]
+    assert ([sorted(g) for g in _strongly_connected({"a": {"b"}, "b": {"a"},
+                                                     "c": {"a"}}) if len(g) > 1] == [["a", "b"]])

@@ -20,7 +20,8 @@ def test_values_change_in_place_and_every_comment_stays():
     assert len(text.splitlines()) == len(out.splitlines()) and len(changed) == 5
     assert ("reverse = false         # true if the motor leads are swapped",
             "reverse = true          # true if the motor leads are swapped") in changed
-    assert ("address = 0x68          # 0x69 with AD0 high", "address = 0x69          # 0x69 with AD0 high") in changed
+    assert (("address = 0x68          # 0x69 with AD0 high",
+             "address = 0x69          # 0x69 with AD0 high") in changed)
     for old, new in changed:  # each comment in its column
         assert old.partition("#")[2] == new.partition("#")[2] and old.find("#") == new.find("#")
     doc = tomllib.loads(out)
@@ -29,7 +30,8 @@ def test_values_change_in_place_and_every_comment_stays():
 
 def test_missing_keys_and_sections_are_added_and_arrays_over_lines_replaced():
     text = 'name = "x"\n[imu]\nalignment = [\n  "-y", # chip y\n  "-x",\n  "-z",\n] # thesis\n\n# end\n'
-    out = set_values(text, {"imu": {"alignment": ["+x", "+y", "+z"], "mag": False}, "steer_servo": {"reverse": True}})
+    out = set_values(text, {"imu": {"alignment": ["+x", "+y", "+z"], "mag": False},
+                            "steer_servo": {"reverse": True}})
     assert out == ('name = "x"\n[imu]\nalignment = ["+x", "+y", "+z"] # thesis\nmag = false\n\n# end\n'
                    '\n[steer_servo]\nreverse = true\n')
 

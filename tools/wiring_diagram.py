@@ -116,7 +116,8 @@ def pi_diagram(config):
     wheel, drive, servo, bt = config["wheel_motor"], config["drive_motor"], config["steer_servo"], \
         config.get("bluetooth", {})
     used = [(sda, "SDA"), (scl, "SCL"), (wheel["enable_pin"], "wheel EN (PWM)"),
-            (wheel["in1_pin"], "wheel IN1"), (wheel["in2_pin"], "wheel IN2"), (drive["enable_pin"], "drive EN (PWM)"),
+            (wheel["in1_pin"], "wheel IN1"), (wheel["in2_pin"], "wheel IN2"),
+            (drive["enable_pin"], "drive EN (PWM)"),
             (drive["in1_pin"], "drive IN1"), (drive["in2_pin"], "drive IN2"), (servo["pin"], "servo (PWM)")]
     if bt.get("enabled", False):
         used += [(UART_PINS[0], "TXD"), (UART_PINS[1], "RXD")]
@@ -162,7 +163,8 @@ def pi_diagram(config):
                   (pi, "gpio%d" % UART_PINS[0], hc, "rxd", "uart"),
                   (pi, "gpio%d" % UART_PINS[1], hc, "txd", "uart")]
     notes = ["Drawn from src/sbmb/data/boards/pi.toml by tools/wiring_diagram.py: [i2c] bus %d, "
-             "[imu] address 0x%02X (AD0 %s)," % (i2c["bus"], imu["address"], "to 3V3" if ad0_high else "to GND"),
+             "[imu] address 0x%02X (AD0 %s),"
+             % (i2c["bus"], imu["address"], "to 3V3" if ad0_high else "to GND"),
              "the motors' enable_pin/in1_pin/in2_pin, [steer_servo] pin, [bluetooth] on the UART "
              "(/dev/serial0). Every ground is common:",
              "the Pi, the L293D, the servo's supply and the battery. VCC2 takes the motor battery "

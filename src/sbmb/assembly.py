@@ -2,10 +2,10 @@
 
 Every run of the loop is built here (`sbmb run` on every board, `sbmb sim` and `sbmb ride`, the fault
 campaigns, identification, replay, the loop benchmark, a Pico's main.py): the supervisor from the
-configuration (its saturation check at the full scale the board's IMU driver runs at), the BalanceLoop, the FixedRateLoop with the period computed once, the output watchdog
-on every board with an `emergency_stop` (the simulated board's too), the stop flag's check once per
-period. What is made offline (gains, log sinks, a calibration) comes in made; nothing here imports
-design or logging code.
+configuration (its saturation check at the full scale the board's IMU driver runs at), the BalanceLoop, the
+FixedRateLoop with the period computed once, the output watchdog on every board with an `emergency_stop` (the
+simulated board's too), the stop flag's check once per period. What is made offline (gains, log sinks, a
+calibration) comes in made; nothing here imports design or logging code.
 
 Stop policies: UNTIL_STOPPED (`sbmb run`: a fault turns the motor off and the loop waits for a reset
 and an arm request) and FIRST_FAULT (an experiment: the run ends at the first latched fault); both end
@@ -44,7 +44,8 @@ def supervisor_from_params(params, gains=None, arming=RIDER, full_scale=None, **
     accel_g, gyro_dps = full_scale or (params.imu.accel_full_scale_g, params.imu.gyro_full_scale_dps)
     return Supervisor(loop_period_s=1.0 / params.loop.rate_hz, gyro_range_dps=gyro_dps, accel_range_g=accel_g,
                       wheel_no_load_rad_s=c.voltage_max_v / c.k_e_v_s,
-                      capture=CaptureRegion(capture) if capture is not None else None, arming=arming, **settings)
+                      capture=CaptureRegion(capture) if capture is not None else None, arming=arming,
+                      **settings)
 
 
 def imu_full_scale(board, params):
@@ -57,9 +58,10 @@ def imu_full_scale(board, params):
         return configured
     running = (watch.accel_range_g, watch.gyro_range_dps)
     if running != configured and _LOG is not None:
-        _LOG.warning("the IMU runs at +-%d g, +-%d deg/s (the board file's [imu] accel_range_g, gyro_range_dps); "
-                     "the bike configuration says +-%d g, +-%d deg/s (imu.accel_full_scale_g, "
-                     "imu.gyro_full_scale_dps): the supervisor uses the IMU's" % (running + configured))
+        _LOG.warning("the IMU runs at +-%d g, +-%d deg/s (the board file's [imu] accel_range_g, "
+                     "gyro_range_dps); the bike configuration says +-%d g, +-%d deg/s "
+                     "(imu.accel_full_scale_g, imu.gyro_full_scale_dps): the supervisor uses the IMU's"
+                     % (running + configured))
     return running
 
 
@@ -93,7 +95,8 @@ def assemble(params, board, controller, estimator, gains=None, sinks=(), calibra
             raise ValueError("pwm_limit %r outside 1..%d" % (pwm_limit, pwm_max))
         v_max, pwm_max = v_max * pwm_limit / pwm_max, pwm_limit
     balance = BalanceLoop(board, estimator, controller, supervisor, v_max, pwm_max,
-                          calibration_s=params.loop.calibration_s, calibration=calibration, sinks=sinks, truth=getattr(board, "truth", None), ride=ride)
+                          calibration_s=params.loop.calibration_s, calibration=calibration, sinks=sinks,
+                          truth=getattr(board, "truth", None), ride=ride)
     period_us = int(round(1e6 / params.loop.rate_hz))
     loop = FixedRateLoop(clock if clock is not None else board.clock, period_us, lateness_log)
     balance.timing = loop.stats
@@ -162,8 +165,8 @@ class Runner:
         closed, signal handlers restored, every motor off."""
         try:
             sup = self.supervisor
-            if reason is not None and sup.state != STOPPED and not (self.ends_at_fault and sup.state == FAULT):
-                self.balance.stop(reason)
+            if (reason is not None and sup.state != STOPPED
+                and not (self.ends_at_fault and sup.state == FAULT)): self.balance.stop(reason)
         finally:
             if self.watchdog is not None:
                 self.watchdog.close()

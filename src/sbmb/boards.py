@@ -28,7 +28,8 @@ def board_path(name_or_path):
         return name_or_path
     path = os.path.join(BOARDS_DIR, name_or_path + ".toml")
     if not os.path.exists(path):
-        raise ConfigError("unknown board %r (known: %s, or a path to a board TOML)" % (name_or_path, ", ".join(board_names())))
+        raise ConfigError("unknown board %r (known: %s, or a path to a board TOML)"
+                          % (name_or_path, ", ".join(board_names())))
     return path
 
 
@@ -37,7 +38,8 @@ def load_board_config(name_or_path):
     config = read_toml(path, "board file")
     factory = config.get("factory")
     if factory not in FACTORIES:
-        raise ConfigError('%s: factory = %r is not one of sbmb\'s boards (%s)' % (path, factory, ", ".join(FACTORIES)))
+        raise ConfigError('%s: factory = %r is not one of sbmb\'s boards (%s)'
+                          % (path, factory, ", ".join(FACTORIES)))
     config["_path"] = path
     return config
 
@@ -48,7 +50,8 @@ def open_board(name_or_path, **options):
     try:
         factory = getattr(importlib.import_module(module_name), func_name)
     except (ImportError, AttributeError) as exc:
-        raise ConfigError("%s: factory %r cannot be loaded: %s" % (config["_path"], config["factory"], exc)) from None
+        raise ConfigError("%s: factory %r cannot be loaded: %s"
+                          % (config["_path"], config["factory"], exc)) from None
     return factory(config, **options)
 
 

@@ -83,7 +83,8 @@ def read_trial(path, need_truth=True):
     n = len(arrays["imu_gyr"])
     for field, array in arrays.items():
         if array.shape != (n, 3):
-            raise UserError("%s: field %s has shape %s, expected (%d, 3) like imu_gyr" % (path, field, array.shape, n))
+            raise UserError("%s: field %s has shape %s, expected (%d, 3) like imu_gyr"
+                            % (path, field, array.shape, n))
     data = {"name": os.path.splitext(os.path.basename(path))[0], "rate_hz": rate, "t": np.arange(n) / rate,
             "gyr": arrays["imu_gyr"], "acc": arrays["imu_acc"], "mag": arrays["imu_mag"], "speed": None}
     if need_truth:

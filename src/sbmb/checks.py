@@ -19,7 +19,8 @@ def _range_text(lo, hi):
 def _in_range(value, where, lo, hi):
     """|value| <= MAGNITUDE_MAX and, when given, lo <= value and value <= hi."""
     if abs(value) > MAGNITUDE_MAX:
-        raise ConfigError("%s = %r is out of range: expected a magnitude at most %g" % (where, value, MAGNITUDE_MAX))
+        raise ConfigError("%s = %r is out of range: expected a magnitude at most %g"
+                          % (where, value, MAGNITUDE_MAX))
     if (lo is not None and value < lo) or (hi is not None and value > hi):
         raise ConfigError("%s = %r is out of range: expected %s" % (where, value, _range_text(lo, hi)))
 

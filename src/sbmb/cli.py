@@ -13,22 +13,36 @@ from sbmb.commands.loader import LoadError, add_parsers
 from sbmb.errors import SensorFault, UserError
 
 COMMANDS = {
-    "run": ("sbmb.commands.run", "balance on a board (pi, sim, bridge): loop, supervisor, Bluetooth drive, telemetry"),
-    "bringup": ("sbmb.commands.bringup", "guided first power-up: chips, IMU mounting, motors, servo, RC link, calibration, first arm, identify"),
-    "probe": ("sbmb.commands.probe", "check the Pi board's devices (IMU, magnetometer, serial port; motors only with --motors)"),
-    "sim": ("sbmb.commands.sim", "simulate the bike: start leaning, get pushed, balance; summary, CSV log and PNG plot"),
-    "ride": ("sbmb.commands.ride", "simulate a ride through the RC app's commands: drive, steer and turn while balancing"),
-    "model": ("sbmb.commands.model", "print the plant model: parameters, a..f, A, B, eigenvalues, ctrb/obsv ranks, LQR gains"),
-    "envelope": ("sbmb.commands.envelope", "largest lean from rest the controller recovers (ideal and noisy sensors) vs the physical limit"),
-    "design": ("sbmb.commands.design", "design every controller's gains offline for a bike configuration and write the gains file"),
-    "identify": ("sbmb.commands.identify", "identify the bike's model from experiments it runs, and design gains for it"),
-    "faults": ("sbmb.commands.faults", "fault-injection campaign: each fault, the reaction, time to motor off, latching"),
-    "plot": ("sbmb.commands.plot", "plot a run's log (simulated or real): lean, target, PWM, voltage, wheel speed, faults"),
-    "replay": ("sbmb.commands.replay", "re-run the estimator and controller on a recorded log (what would these settings have done?)"),
+    "run": ("sbmb.commands.run",
+            "balance on a board (pi, sim, bridge): loop, supervisor, Bluetooth drive, telemetry"),
+    "bringup": ("sbmb.commands.bringup", "guided first power-up: chips, IMU mounting, motors, servo, RC "
+                "link, calibration, first arm, identify"),
+    "probe": ("sbmb.commands.probe",
+              "check the Pi board's devices (IMU, magnetometer, serial port; motors only with --motors)"),
+    "sim": ("sbmb.commands.sim",
+            "simulate the bike: start leaning, get pushed, balance; summary, CSV log and PNG plot"),
+    "ride": ("sbmb.commands.ride",
+             "simulate a ride through the RC app's commands: drive, steer and turn while balancing"),
+    "model": ("sbmb.commands.model",
+              "print the plant model: parameters, a..f, A, B, eigenvalues, ctrb/obsv ranks, LQR gains"),
+    "envelope": ("sbmb.commands.envelope", "largest lean from rest the controller recovers (ideal and noisy "
+                 "sensors) vs the physical limit"),
+    "design": ("sbmb.commands.design",
+               "design every controller's gains offline for a bike configuration and write the gains file"),
+    "identify": ("sbmb.commands.identify",
+                 "identify the bike's model from experiments it runs, and design gains for it"),
+    "faults": ("sbmb.commands.faults",
+               "fault-injection campaign: each fault, the reaction, time to motor off, latching"),
+    "plot": ("sbmb.commands.plot",
+             "plot a run's log (simulated or real): lean, target, PWM, voltage, wheel speed, faults"),
+    "replay": ("sbmb.commands.replay", "re-run the estimator and controller on a recorded log (what would "
+               "these settings have done?)"),
     "bench": ("sbmb.commands.bench", "run a benchmark and print our figures beside the peers' (as ratios)"),
-    "calibrate": ("sbmb.commands.calibrate", "calibrate the gyro bias, the accelerometer (B, M) or the magnetometer (A, b) and save the result"),
+    "calibrate": ("sbmb.commands.calibrate", "calibrate the gyro bias, the accelerometer (B, M) or the "
+                  "magnetometer (A, b) and save the result"),
     "pico": ("sbmb.commands.pico", "the controller on a Raspberry Pi Pico: bundle, deploy, console"),
-    "fuse": ("sbmb.commands.fuse", "run an orientation estimator over a recorded IMU log (CSV) or a BROAD .mat trial"),
+    "fuse": ("sbmb.commands.fuse",
+             "run an orientation estimator over a recorded IMU log (CSV) or a BROAD .mat trial"),
 }
 
 
@@ -67,7 +81,8 @@ def main(argv=None):
         return 2
     args = parser.parse_args(argv)
     signal.signal(signal.SIGTERM, _interrupt)  # finally blocks run, temporary files go (sbmb run has its own)
-    logging.basicConfig(level=log_level(args.verbose, args.quiet), format="sbmb %(levelname)s %(name)s: %(message)s")
+    logging.basicConfig(level=log_level(args.verbose, args.quiet),
+                        format="sbmb %(levelname)s %(name)s: %(message)s")
     try:
         return args._run(args)
     except UserError as exc:
@@ -78,7 +93,8 @@ def main(argv=None):
         return 3
     except OSError as exc:  # a file or folder the user named that cannot be read or written
         where = exc.filename if exc.filename is not None else ""
-        print("sbmb %s: error: %s%s" % (args.command, where + ": " if where else "", exc.strerror or exc), file=sys.stderr)
+        print("sbmb %s: error: %s%s" % (args.command, where + ": " if where else "", exc.strerror or exc),
+              file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("sbmb %s: interrupted" % args.command, file=sys.stderr)

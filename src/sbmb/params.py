@@ -270,7 +270,8 @@ class Params:
 
     def as_dict(self):
         """The values given or defaulted (derived ones, None, left out), as a TOML file would hold them."""
-        return {name: {k: v for k, v in values.items() if v is not None} for name, values in self._sections.items()}
+        return {name: {k: v for k, v in values.items() if v is not None}
+                for name, values in self._sections.items()}
 
     def replace(self, **changes):
         """A copy with changes given as section__key=value (checked like a file)."""
@@ -304,7 +305,8 @@ def _validate(data, path, complete=False):
     sections = {}
     for section in data:
         if section not in SCHEMA:
-            raise ConfigError("%s: unknown section [%s] (expected one of: %s)" % (path, section, ", ".join(SCHEMA)))
+            raise ConfigError("%s: unknown section [%s] (expected one of: %s)"
+                              % (path, section, ", ".join(SCHEMA)))
         if not isinstance(data[section], dict):
             raise ConfigError("%s: [%s] must be a table" % (path, section))
     for section, keys in SCHEMA.items():
@@ -335,18 +337,22 @@ def _validate(data, path, complete=False):
     _check_relations(sections, path)
     _check_rigid_bodies(sections["geometry"], path)
     servo = sections["steer_servo"]
-    if servo["min_angle_deg"] is not None and not servo["min_angle_deg"] < servo["centre_angle_deg"] < servo["max_angle_deg"]:
-        raise ConfigError("%s: steer_servo.centre_angle_deg = %r must lie between min_angle_deg (%r) and max_angle_deg (%r)"
+    if (servo["min_angle_deg"] is not None
+        and not servo["min_angle_deg"] < servo["centre_angle_deg"] < servo["max_angle_deg"]):
+        raise ConfigError("%s: steer_servo.centre_angle_deg = %r must lie between min_angle_deg (%r) and "
+                          "max_angle_deg (%r)"
                           % (path, servo["centre_angle_deg"], servo["min_angle_deg"], servo["max_angle_deg"]))
     loop, motor = sections["loop"], sections["motor"]
-    if loop["physics_rate_hz"] is not None and loop["rate_hz"] is not None and loop["physics_rate_hz"] < loop["rate_hz"]:
+    if (loop["physics_rate_hz"] is not None and loop["rate_hz"] is not None
+        and loop["physics_rate_hz"] < loop["rate_hz"]):
         raise ConfigError("%s: loop.physics_rate_hz = %r must be at least loop.rate_hz = %r"
                           % (path, loop["physics_rate_hz"], loop["rate_hz"]))
-    r = motor["resistance_ohm"] if motor["resistance_ohm"] is not None else motor["nominal_voltage_v"] / motor["stall_current_a"]
+    r = (motor["resistance_ohm"] if motor["resistance_ohm"] is not None
+         else motor["nominal_voltage_v"] / motor["stall_current_a"])
     if not motor["nominal_voltage_v"] - r * motor["free_run_current_a"] > 0.0:
-        raise ConfigError("%s: motor.free_run_current_a = %r leaves no back-EMF at the nominal voltage (R x I_free >= "
-                          "U with R = %.3g ohm): expected a free-run current below the stall current"
-                          % (path, motor["free_run_current_a"], r))
+        raise ConfigError("%s: motor.free_run_current_a = %r leaves no back-EMF at the nominal voltage (R x "
+                          "I_free >= U with R = %.3g ohm): expected a free-run current below the stall "
+                          "current" % (path, motor["free_run_current_a"], r))
     refusal = settings_refusal(sections["supervisor"], "supervisor.")
     if refusal:
         raise ConfigError("%s: %s" % (path, refusal))
@@ -382,15 +388,16 @@ def _check_rigid_bodies(geometry, path):
     for body in ("rear_frame", "front_frame"):
         ixx, izz, ixz = (geometry[body + "_" + k + "_kg_m2"] for k in ("ixx", "izz", "ixz"))
         if ixx * izz < ixz ** 2:
-            raise ConfigError("%s: geometry.%s_ixz_kg_m2 = %r is not physical: expected |ixz| <= sqrt(ixx izz) = %.6g"
-                              % (path, body, ixz, math.sqrt(ixx * izz)))
+            raise ConfigError("%s: geometry.%s_ixz_kg_m2 = %r is not physical: expected |ixz| <= sqrt(ixx "
+                              "izz) = %.6g" % (path, body, ixz, math.sqrt(ixx * izz)))
 
 
 # Values that must hold between keys: (section, key, other key, test(value, other), expected).
 RELATIONS = (
     ("actuator", "recovery_temp_c", "shutdown_temp_c", lambda v, o: v < o, "below actuator.shutdown_temp_c"),
     ("actuator", "ambient_temp_c", "recovery_temp_c", lambda v, o: v < o, "below actuator.recovery_temp_c"),
-    ("actuator", "continuous_current_a", "peak_current_a", lambda v, o: v <= o, "at most actuator.peak_current_a"),
+    ("actuator", "continuous_current_a", "peak_current_a", lambda v, o: v <= o,
+     "at most actuator.peak_current_a"),
 )
 
 
@@ -399,7 +406,8 @@ def _check_relations(sections, path):
         values = sections.get(section, {})
         v, o = values.get(key), values.get(other)
         if v is not None and o is not None and not test(v, o):
-            raise ConfigError("%s: %s.%s = %r is not physical: expected %s (%r)" % (path, section, key, v, expected, o))
+            raise ConfigError("%s: %s.%s = %r is not physical: expected %s (%r)"
+                              % (path, section, key, v, expected, o))
 
 
 def _describe(kind):

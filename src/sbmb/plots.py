@@ -176,9 +176,11 @@ def plot_replay(log, replayed_rows, path, summary):
     t_rec = log.column("t_s")
     t_rep = [r["t_s"] for r in replayed_rows]
     fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(9, 6))
-    for ax, name, label in ((ax1, "lean_deg", "lean estimate [deg]"), (ax2, "voltage_v", "wheel voltage [V]")):
+    for ax, name, label in ((ax1, "lean_deg", "lean estimate [deg]"),
+                            (ax2, "voltage_v", "wheel voltage [V]")):
         ax.plot(t_rec, log.column(name), label="recorded", color="tab:blue", lw=1.2)
-        ax.plot(t_rep, [r.get(name) for r in replayed_rows], label="replayed", color="tab:orange", lw=0.8, ls="--")
+        ax.plot(t_rep, [r.get(name) for r in replayed_rows], label="replayed", color="tab:orange", lw=0.8,
+                ls="--")
         c = summary["compare"].get(name)
         if c and c["rows"]:
             label += "\nRMS diff %.3g" % c["rms_diff"]
@@ -186,8 +188,8 @@ def plot_replay(log, replayed_rows, path, summary):
         ax.grid(True)
         ax.legend(loc="upper right", fontsize=8)
     changes = " ".join(summary["changes"]) or "recorded settings"
-    ax1.set_title("sbmb replay: %s, %s, %s (%s)" % (log.path, summary["controller"], summary["filter"], changes),
-                  fontsize=9)
+    ax1.set_title("sbmb replay: %s, %s, %s (%s)"
+                  % (log.path, summary["controller"], summary["filter"], changes), fontsize=9)
     ax2.set_xlabel("time since release [s]")
     _save(fig, path)
     return path
@@ -235,8 +237,10 @@ def plot_ride(result, path, title):
     series = (
         ("lean [deg]", (("true_lean_deg", "true"), ("lean_deg", "estimated"), ("target_deg", "target"))),
         ("steer [deg]", (("true_steer_deg", "true"), ("steer_deg", "commanded"), ("steer_cmd_deg", "rider"))),
-        ("speed [m/s]", (("true_speed_m_s", "true"), ("speed_m_s", "estimated"), ("speed_cmd_m_s", "commanded"))),
-        ("wheel speed [rad/s]", (("true_wheel_speed_rad_s", "true"), ("wheel_speed_est_rad_s", "controller's"))),
+        ("speed [m/s]",
+         (("true_speed_m_s", "true"), ("speed_m_s", "estimated"), ("speed_cmd_m_s", "commanded"))),
+        ("wheel speed [rad/s]",
+         (("true_wheel_speed_rad_s", "true"), ("wheel_speed_est_rad_s", "controller's"))),
     )
     axes = []
     for i, (label, columns) in enumerate(series):
@@ -265,15 +269,18 @@ def plot_eigenvalues(d, path):
     fig, ax = plt.subplots(figsize=(8, 5.5))
     for j in range(e.shape[1]):
         ax.plot(v, e[:, j, 0], ".", color="k", ms=3, label="real part" if j == 0 else None)
-        ax.plot(v, np.abs(e[:, j, 1]), ".", color="tab:blue", ms=2, label="|imaginary part|" if j == 0 else None)
+        ax.plot(v, np.abs(e[:, j, 1]), ".", color="tab:blue", ms=2,
+                label="|imaginary part|" if j == 0 else None)
     closed = d.get("closed_loop_eigenvalues")
     if closed is not None:
         c = np.array(closed)
         for j in range(c.shape[1]):
-            ax.plot(v, c[:, j, 0], "x", color="tab:red", ms=3, label="riding-lqr closed loop, real" if j == 0 else None)
+            ax.plot(v, c[:, j, 0], "x", color="tab:red", ms=3,
+                    label="riding-lqr closed loop, real" if j == 0 else None)
     for name, color in (("weave_speed_m_s", "tab:green"), ("capsize_speed_m_s", "tab:orange")):
         if d[name] is not None:
-            ax.axvline(d[name], color=color, ls="--", lw=0.8, label="%s %.4f m/s" % (name.split("_")[0], d[name]))
+            ax.axvline(d[name], color=color, ls="--", lw=0.8, label="%s %.4f m/s"
+                       % (name.split("_")[0], d[name]))
     ax.axhline(0.0, color="grey", lw=0.6)
     lo = min(-10.0, float(np.min(e[:, :, 0])))
     ax.set_ylim(max(lo, -10.0), 10.0)

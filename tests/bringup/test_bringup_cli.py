@@ -12,7 +12,8 @@ from sbmb.cli import main
 
 
 def test_json_report_and_the_fixed_file(tmp_path, capsys):
-    board = sim_board(tmp_path, sim__wiring={"drive_motor_reversed": True, "imu_alignment": ["-x", "-y", "+z"]})
+    board = sim_board(tmp_path,
+                      sim__wiring={"drive_motor_reversed": True, "imu_alignment": ["-x", "-y", "+z"]})
     out = str(tmp_path / "fixed.toml")
     assert main(["bringup", "--board", board, "--yes", "--json", "--to", "rc_link", "--out", out]) == 1
     captured = capsys.readouterr()
@@ -30,7 +31,8 @@ def test_json_report_and_the_fixed_file(tmp_path, capsys):
     changed = [(a, b) for a, b in zip(original, fixed) if a != b]
     assert len(original) == len(fixed) and len(changed) == 2  # the two values, every comment kept
     assert tomllib.loads(open(out).read())["drive_motor"]["reverse"] is True
-    assert main(["bringup", "--board", out, "--yes", "--json", "--from", "mounting", "--to", "drive_motor"]) == 0
+    assert (main(["bringup", "--board", out, "--yes", "--json", "--from", "mounting", "--to",
+                  "drive_motor"]) == 0)
     again = json.loads(capsys.readouterr().out)
     assert again["passed"] and again["skipped"] == ["bus"] and [s["name"] for s in again["steps"]] == [
         "mounting", "gyro_sign", "wheel_motor", "drive_motor"]
@@ -47,9 +49,11 @@ def test_a_pi_without_an_i2c_bus_fails_at_the_first_step_in_one_line(capsys):
     (["--board", "sim", "--from", "identify", "--to", "bus"], {}, "--to bus comes before --from identify"),
     (["--board", "sim", "--out", "{dir}/no/such/fixed.toml"], {}, "fixed.toml: cannot write there"),
     (["--board", "{dir}/b.toml"], {"b.toml": 'name = "sim"\nfactory = "sbmb.sim.board:open_sim_board"\n'
-                                             '[sim.wiring]\nservo_reversed = "yes"\n'}, "[sim.wiring] servo_reversed"),
+                                             '[sim.wiring]\nservo_reversed = "yes"\n'},
+     "[sim.wiring] servo_reversed"),
     (["--board", "{dir}/b.toml"], {"b.toml": open(board_path("sim")).read().replace("[steer_servo]\n",
-                                                                                   "[steer_servo]\ntrim = 3\n")},
+                                                                                    "[steer_servo]\ntrim = "
+                                                                                    "3\n")},
      "[steer_servo] unknown key 'trim'"),
 ])
 def test_bad_input_is_one_line(tmp_path, capsys, args, files, message):

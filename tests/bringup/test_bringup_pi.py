@@ -65,7 +65,8 @@ def pi_bike(tmp_path, wiring, name="pi.toml", **tables):
     """(board file path, SimBoard, hand, hardware options, closer) for a Pi board on mock pins and an emulated
     chip, the simulated bike wired as `wiring` says."""
     text = open(board_path("pi")).read()
-    fixes = {"wheel_motor": {"hardware_pwm": False}, "steer_servo": {"hardware_pwm": False}, "gpio": {"pin_factory": "mock"}}
+    fixes = {"wheel_motor": {"hardware_pwm": False}, "steer_servo": {"hardware_pwm": False},
+             "gpio": {"pin_factory": "mock"}}
     fixes.update(tables)
     path = str(tmp_path / name)
     open(path, "w").write(set_values(text, fixes))
@@ -127,7 +128,8 @@ def test_the_pi_board_finds_every_fault_and_the_fixed_file_passes_and_arms_limit
     assert set(fixes["servo_travel"]["steer_servo"]) == {"min_deg"}
     assert abs(fixes["servo_travel"]["steer_servo"]["min_deg"] - 43.5) <= 1.0
     assert "drive_motor" not in fixes and [s["name"] for s in steps if not s["passed"]] == list(fixes)
-    assert [s["name"] for s in steps][-1] == "rc_link" and steps[-1]["finding"].startswith("1 byte from the phone")
+    assert ([s["name"] for s in steps][-1] == "rc_link"
+            and steps[-1]["finding"].startswith("1 byte from the phone"))
     again, _ = bring_up_pi(tmp_path, wiring, board=out, segments=((None, "rc_link"),))
     assert all(s["passed"] and not s["fix"] for s in again), [s for s in again if not s["passed"]]
     armed, peak = bring_up_pi(tmp_path, wiring, board=out, segments=(("first_arm", "first_arm"),))

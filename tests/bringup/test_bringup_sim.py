@@ -37,11 +37,12 @@ def test_every_fault_at_once_is_found_fixed_and_the_fixed_file_passes(tmp_path, 
     assert steps["drive_motor"]["fix"] == {"drive_motor": {"reverse": True}}
     assert steps["servo_direction"]["fix"] == {"steer_servo": {"reverse": True}}
     assert abs(steps["servo_centre"]["fix"]["steer_servo"]["centre_deg"] - 97.6) <= 0.5
-    assert steps["servo_travel"]["fix"]["steer_servo"] == {"max_deg": pytest.approx(140.0 - 50.0 + 97.6, abs=5.0)} or \
-        "min_deg" in steps["servo_travel"]["fix"]["steer_servo"]
+    servo_fix = steps["servo_travel"]["fix"]["steer_servo"]
+    assert servo_fix == {"max_deg": pytest.approx(140.0 - 50.0 + 97.6, abs=5.0)} or "min_deg" in servo_fix
     fixed = tomllib.loads(open(out).read())
     assert fixed["imu"] == {"alignment": ["+z", "-x", "-y"], "address": 0x69}
-    assert fixed["sim"]["wiring"]["wheel_motor_reversed"] is True  # the bike is still wired so: the file now says it
+    # the bike is still wired so: the file now says it
+    assert fixed["sim"]["wiring"]["wheel_motor_reversed"] is True
     assert any(line.startswith("[FIX ] mounting:") for line in lines)
     again, _, _ = bring_up(out, end="rc_link")
     assert again["passed"] and again["fixes"] == {}, [s for s in again["steps"] if not s["passed"]]
@@ -64,7 +65,8 @@ def test_one_fault_is_caught_by_its_step_alone(wired, tmp_path, wiring, step, fi
 def test_a_fault_it_cannot_fix_stops_the_run_and_a_later_run_resumes(tmp_path):
     board = sim_board(tmp_path, sim__wiring={"servo_centre_deg": 130.0})  # 40 deg off: beyond a trim
     report, _, lines = bring_up(board, end="servo_travel")
-    assert report["stopped_at"] == "servo_centre" and report["not_run"] == ["servo_travel"] + list(STEP_NAMES[8:])
+    assert (report["stopped_at"] == "servo_centre"
+            and report["not_run"] == ["servo_travel"] + list(STEP_NAMES[8:]))
     assert "put it back on the splines nearest straight" in by_name(report)["servo_centre"]["finding"]
     moved = sim_board(tmp_path, "moved.toml", sim__wiring={"servo_centre_deg": 92.0})  # the horn re-seated
     again, _, _ = bring_up(moved, start="servo_centre", end="servo_travel")

@@ -25,8 +25,9 @@ def delivered(body, mounting, configured):
 MOUNTINGS = all_rotations()
 
 
-@pytest.mark.parametrize("configured", [parse_alignment(("+x", "+y", "+z")), parse_alignment(("-y", "-x", "-z")),
-                                        parse_alignment(("+z", "+x", "+y"))], ids=("identity", "thesis", "cyclic"))
+@pytest.mark.parametrize("configured",
+                         [parse_alignment(("+x", "+y", "+z")), parse_alignment(("-y", "-x", "-z")),
+                          parse_alignment(("+z", "+x", "+y"))], ids=("identity", "thesis", "cyclic"))
 def test_every_mounting_is_found_whatever_the_board_file_says(configured):
     assert len(set(MOUNTINGS)) == 24
     poses = (pose(2.0, -1.0), pose(40.0, 4.0), pose(-3.0, -35.0))  # a person's poses: a little off
@@ -39,7 +40,8 @@ def test_every_mounting_is_found_whatever_the_board_file_says(configured):
 
 def test_a_small_tilt_a_mirror_or_a_crooked_chip_is_refused():
     up, right, forward = pose(0, 0), pose(40, 0), pose(0, -40)
-    assert find_correction(up, pose(10, 0), forward)[1].startswith("tilted right, the reading moved only 10 deg")
+    assert find_correction(up, pose(10, 0),
+                           forward)[1].startswith("tilted right, the reading moved only 10 deg")
     assert "mirror image" in find_correction(up, pose(-40, 0), forward)[1]  # tilted left instead
     assert "same axis twice" in find_correction(up, right, right)[1]
     crooked = (G * 0.6, 0.0, -G * 0.8)  # 37 deg off any axis upright
@@ -49,4 +51,5 @@ def test_a_small_tilt_a_mirror_or_a_crooked_chip_is_refused():
 def test_the_description_says_where_each_chip_axis_points():
     assert describe(parse_alignment(("-y", "-x", "-z"))) == ("chip x points left, chip y back, chip z up "
                                                              "(the chip face up)")
-    assert describe(parse_alignment(("+z", "+x", "+y"))).startswith("chip x points right, chip y down, chip z forward")
+    assert describe(parse_alignment(("+z", "+x",
+                                     "+y"))).startswith("chip x points right, chip y down, chip z forward")

@@ -27,13 +27,16 @@ def symmetric_polar_factor(correction):
 
 
 def rotation_zyx(roll, pitch, yaw):
-    cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
-    return (np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]]) @ np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    cr, sr, cp, sp, cy, sy = (np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw),
+                              np.sin(yaw))
+    return (np.array([[cy, -sy, 0], [sy, cy, 0],
+                      [0, 0, 1]]) @ np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
             @ np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]]))
 
 
 def ride(duration_s=40.0, rate_hz=100.0):
-    """A ride: a full turn in 40 s, leaning +-15 deg (0.25 Hz), pitching +-3 deg. (t, roll, pitch, yaw) [rad]."""
+    """A ride: a full turn in 40 s, leaning +-15 deg (0.25 Hz), pitching +-3 deg. (t, roll, pitch, yaw)
+    [rad]."""
     t = np.arange(0.0, duration_s, 1.0 / rate_hz)
     roll = np.radians(15.0) * np.sin(2 * np.pi * t / 4.0)
     pitch = np.radians(3.0) * np.sin(2 * np.pi * t / 7.0)
@@ -68,5 +71,6 @@ def scipy_fit(raw, kind):
     centre = raw.mean(axis=0)
     scale = 1.0 / np.sqrt(((raw - centre) ** 2).sum(axis=1).mean())
     q0 = {"hard_iron": [scale], "diagonal": [scale] * 3, "full": [scale] * 3 + [0.0] * 3}[kind]
-    solution = least_squares(residuals, np.concatenate([centre, q0]), method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    solution = least_squares(residuals, np.concatenate([centre, q0]), method="lm", xtol=1e-15, ftol=1e-15,
+                             gtol=1e-15)
     return solution.x[:3], matrix(solution.x[3:])

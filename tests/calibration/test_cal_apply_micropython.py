@@ -4,7 +4,8 @@ import os
 
 from micropython_runner import run_micropython
 
-THESIS_FILE = os.path.join(os.path.dirname(__file__), "..", "..", "src", "sbmb", "data", "thesis_calibration.json")
+THESIS_FILE = os.path.join(os.path.dirname(__file__), "..", "..", "src", "sbmb", "data",
+                           "thesis_calibration.json")
 
 SCRIPT = """
 from sbmb.calibration.apply import load_calibration, calibration_from_dict
@@ -40,4 +41,5 @@ def test_apply_under_micropython_matches_cpython():
     assert lines[4] == "None"
     assert lines[5] == "error: bad.json: calibration file version 7 is unknown; this sbmb reads version 1"
     assert lines[6] == "error: bad.json: expected a JSON object at the top level"
-    assert lines[7].startswith("error: ") and "is for sensor 'thesis:MPU-9250', not for 'pi:MPU-9250'" in lines[7]
+    assert (lines[7].startswith("error: ")
+            and "is for sensor 'thesis:MPU-9250', not for 'pi:MPU-9250'" in lines[7])

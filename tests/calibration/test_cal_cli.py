@@ -26,7 +26,8 @@ def sbmb_json_and_progress(capsys, *argv):
 
 
 def record_log(path, sensor, moved=False):
-    """Writes what the simulated IMU reports along a motion script as a CSV log (mag cells empty when None)."""
+    """Writes what the simulated IMU reports along a motion script as a CSV log (mag cells empty when
+    None)."""
     params = load_params().replace(**DEMO_DISTORTION)
     imu, clock, rate_hz, duration_s = scripted_imu(params, sensor, seed=3)
     with ImuCsvWriter(path, flush_every=100) as out:
@@ -42,12 +43,13 @@ def record_log(path, sensor, moved=False):
 def test_live_sim_calibration_of_all_three_sensors_into_one_file(tmp_path, capsys):
     out = str(tmp_path / "cal.json")
     png = tmp_path / "gyro.png"
-    gyro, progress = sbmb_json_and_progress(capsys, "calibrate", "gyro", "--board", "sim", "--demo-distortion",
-                                            "--out", out, "--plot", str(png))
+    gyro, progress = sbmb_json_and_progress(capsys, "calibrate", "gyro", "--board", "sim",
+                                            "--demo-distortion", "--out", out, "--plot", str(png))
     assert "] 100%  hold still" in progress and png.read_bytes()[:4] == b"\x89PNG"
     accel, progress = sbmb_json_and_progress(capsys, "calibrate", "accel", "--demo-distortion", "--out", out)
     assert "turn to a new orientation and hold still" in progress and "] 100%" in progress
-    mag, progress = sbmb_json_and_progress(capsys, "calibrate", "mag", "--demo-distortion", "--out", out, "--kind", "full")
+    mag, progress = sbmb_json_and_progress(capsys, "calibrate", "mag", "--demo-distortion", "--out", out,
+                                           "--kind", "full")
     assert "rotate about X (+Z along the field)" in progress and "] 100%" in progress
     assert np.degrees(gyro["bias"]) == pytest.approx([1.0, -0.5, 0.3], abs=0.02)
     assert accel["B"] == pytest.approx(DEMO_DISTORTION["sensor_model__accel_bias_m_s2"], abs=0.01)
@@ -57,14 +59,16 @@ def test_live_sim_calibration_of_all_three_sensors_into_one_file(tmp_path, capsy
     assert mag["field_strength_ut"] == pytest.approx(49.39, abs=0.05)
     assert mag["quality"]["norm_spread_after_pct"] < 1.0 < mag["quality"]["norm_spread_before_pct"]
     cal = load_calibration(out, sensor="sim:MPU-9250")
-    assert cal.gyro_bias == tuple(gyro["bias"]) and cal.acc_bias == tuple(accel["B"]) and cal.mag_bias == tuple(mag["b"])
+    assert (cal.gyro_bias == tuple(gyro["bias"]) and cal.acc_bias == tuple(accel["B"])
+            and cal.mag_bias == tuple(mag["b"]))
 
 
 def test_from_log_with_plot(tmp_path, capsys):
     log = str(tmp_path / "mag.csv")
     record_log(log, "mag")
     png = tmp_path / "mag.png"
-    report = sbmb_json(capsys, "calibrate", "mag", "--from", log, "--out", str(tmp_path / "c.json"), "--plot", str(png))
+    report = sbmb_json(capsys, "calibrate", "mag", "--from", log, "--out", str(tmp_path / "c.json"), "--plot",
+                       str(png))
     assert report["b"] == pytest.approx(DEMO_DISTORTION["sensor_model__mag_hard_iron_ut"], abs=0.1)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -90,7 +94,8 @@ def test_moved_during_gyro_log_is_refused(tmp_path, capsys):
     ("t,gyr_x,gyr_y,gyr_z,acc_x,acc_y\n", "missing column(s) acc_z, mag_x, mag_y, mag_z"),
     ("", "empty file"),
     (",".join(COLUMNS) + "\n", "the log has a header but no samples"),
-    (",".join(COLUMNS) + "\n0,0,0,0,0,0,-9.8,1,2,3\n0.01,0,0,0,0,zero,-9.8,1,2,3\n", "row 3, column acc_y: expected a number, got 'zero'"),
+    (",".join(COLUMNS) + "\n0,0,0,0,0,0,-9.8,1,2,3\n0.01,0,0,0,0,zero,-9.8,1,2,3\n",
+     "row 3, column acc_y: expected a number, got 'zero'"),
     (",".join(COLUMNS) + "\n0,0,0,0,0,0,-9.8,1,2\n", "row 2 has 9 cells, the header 10"),
 ])
 def test_bad_logs_name_the_line_and_column(tmp_path, capsys, text, message):

@@ -1,4 +1,5 @@
-"""Collectors: poses are found and de-duplicated, feedback says what is missing, running out of time says so."""
+"""Collectors: poses are found and de-duplicated, feedback says what is missing, running out of time says
+so."""
 
 import pytest
 

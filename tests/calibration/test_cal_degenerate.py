@@ -22,13 +22,15 @@ def circle_about(axis, n=400, tilt=0.3):
 
 def test_too_few_points():
     raw = 48 * unit_directions(10) + HARD
-    with pytest.raises(UserError, match=r"only 10 magnetometer points; this fit needs at least 18: keep rotating"):
+    with pytest.raises(UserError,
+                       match=r"only 10 magnetometer points; this fit needs at least 18: keep rotating"):
         fit_magnetometer(raw, "full")
 
 
 def test_too_few_accelerometer_poses_says_hold_still_in_more_orientations():
     raw = 9.81 * unit_directions(6)
-    with pytest.raises(UserError, match=r"only 6 accelerometer points.*hold the sensor still in more orientations"):
+    with pytest.raises(UserError,
+                       match=r"only 6 accelerometer points.*hold the sensor still in more orientations"):
         fit_accelerometer(raw)
 
 
@@ -45,7 +47,8 @@ def test_all_points_in_one_oblique_plane():
     d = circle_about("Z", tilt=0.0)
     tilt = np.array([[1, 0, 0], [0, np.cos(1.0), -np.sin(1.0)], [0, np.sin(1.0), np.cos(1.0)]])
     raw = distort(48 * d @ tilt.T, np.eye(3), HARD, 0.2)
-    with pytest.raises(UserError, match=r"lie in one plane .*near the Y axis.*only turned about Y; also rotate about X and Z"):
+    with pytest.raises(UserError, match=r"lie in one plane .*near the Y axis.*only turned about Y; also "
+                       r"rotate about X and Z"):
         fit_magnetometer(raw)
 
 
@@ -53,14 +56,16 @@ def test_saturated_samples():
     raw = distort(48 * unit_directions(500), np.eye(3), HARD, 0.2)
     raw[17, 1] = 4912.0
     raw[18, 1] = -4912.0
-    with pytest.raises(UserError, match=r"2 magnetometer samples are saturated \(\|Y\| reached the full scale of 4912 uT\)"):
+    with pytest.raises(UserError, match=r"2 magnetometer samples are saturated \(\|Y\| reached the full "
+                       r"scale of 4912 uT\)"):
         fit_magnetometer(raw)
 
 
 def test_saturated_accelerometer_at_the_configured_range():
     raw = 9.81 * unit_directions(30)
     raw[3] = [19.6133, 0.0, 0.0]
-    with pytest.raises(UserError, match=r"1 accelerometer samples are saturated \(\|X\| reached the full scale of 19.61 m/s\^2\)"):
+    with pytest.raises(UserError, match=r"1 accelerometer samples are saturated \(\|X\| reached the full "
+                       r"scale of 19.61 m/s\^2\)"):
         fit_accelerometer(raw, full_scale_m_s2=2 * 9.80665)
     with pytest.raises(UserError, match=r"accelerometer samples are saturated"):
         fit_accelerometer(9.81 * unit_directions(30), full_scale_m_s2=9.80665)  # 1 g is reached at rest
@@ -69,7 +74,8 @@ def test_saturated_accelerometer_at_the_configured_range():
 def test_not_an_ellipsoid():
     rng = np.random.default_rng(0)
     raw = rng.uniform(-50, 50, size=(300, 3))  # a filled cube, no shell
-    with pytest.raises(UserError, match=r"the magnetometer data do not lie on the fitted full ellipsoid: it leaves .* RMS"):
+    with pytest.raises(UserError, match=r"the magnetometer data do not lie on the fitted full ellipsoid: it "
+                       r"leaves .* RMS"):
         fit_magnetometer(raw, "full")
 
 

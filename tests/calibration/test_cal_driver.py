@@ -50,7 +50,8 @@ def test_accelerometer_calibration_through_the_driver():
     driver, clock, duration_s = driver_through_script("accel")
     cal = collect(driver, clock, AccelCollector(), 100.0, duration_s + 1.0).fit()
     b_true = CHIP_TO_BODY @ DEMO_DISTORTION["sensor_model__accel_bias_m_s2"]
-    m_true = CHIP_TO_BODY @ np.diag(1.0 / np.array(DEMO_DISTORTION["sensor_model__accel_scale"])) @ CHIP_TO_BODY.T
+    m_true = (CHIP_TO_BODY @ np.diag(1.0 / np.array(DEMO_DISTORTION["sensor_model__accel_scale"]))
+              @ CHIP_TO_BODY.T)
     assert np.abs(cal.bias - b_true).max() < 0.01
     assert np.abs(cal.matrix - m_true).max() < 0.002
     assert cal.quality["norm_spread_after_pct"] <= 0.5

@@ -27,8 +27,10 @@ def saved_file(tmp_path):
     path = str(tmp_path / "cal.json")
     rng = np.random.default_rng(0)
     t = np.arange(300) / 100.0
-    gyro = estimate_gyro_bias(t, 0.01 + rng.normal(scale=1e-3, size=(300, 3)), np.tile([0, 0, -9.81], (300, 1)))
-    accel = fit_accelerometer(distort(9.81 * unit_directions(30), np.diag([1.02, 0.98, 1.01]), [0.2, -0.1, 0.3], 0.003))
+    gyro = estimate_gyro_bias(t, 0.01 + rng.normal(scale=1e-3, size=(300, 3)),
+                              np.tile([0, 0, -9.81], (300, 1)))
+    accel = fit_accelerometer(distort(9.81 * unit_directions(30), np.diag([1.02, 0.98, 1.01]),
+                                      [0.2, -0.1, 0.3], 0.003))
     mag = fit_magnetometer(distort(48 * unit_directions(500), np.diag([1.1, 0.9, 1.0]), [10, -20, 5], 0.2))
     date = calfile.utc_now()
     calfile.save_section(path, "sim:MPU-9250", "gyro", calfile.gyro_section(gyro, date))
@@ -78,11 +80,13 @@ def test_failed_write_leaves_the_old_file(tmp_path, monkeypatch):
 def test_another_sensors_file_is_refused_and_kept(tmp_path):
     path = saved_file(tmp_path)[0]
     before = open(path).read()
-    with pytest.raises(ConfigError, match=r"cal.json: this calibration is for sensor 'sim:MPU-9250', not for 'pi:MPU-9250'"):
+    with pytest.raises(ConfigError, match=r"cal.json: this calibration is for sensor 'sim:MPU-9250', not for "
+                       r"'pi:MPU-9250'"):
         load_calibration(path, sensor="pi:MPU-9250")
-    with pytest.raises(ConfigError, match=r"holds the calibration of sensor 'sim:MPU-9250', not 'pi:MPU-9250'; choose another --out"):
+    with pytest.raises(ConfigError, match=r"holds the calibration of sensor 'sim:MPU-9250', not "
+                       r"'pi:MPU-9250'; choose another --out"):
         calfile.save_section(path, "pi:MPU-9250", "gyro", {"date_utc": "x", "kind": "static_average",
-                                                            "bias_rad_s": [0.0, 0.0, 0.0], "quality": None})
+                                                           "bias_rad_s": [0.0, 0.0, 0.0], "quality": None})
     assert open(path).read() == before
 
 
@@ -104,7 +108,8 @@ def edited(tmp_path, change):
     (lambda d: d["mag"].update(b_ut=[1, 2]), r"mag.b_ut: expected a list of 3 numbers"),
     (lambda d: d["mag"]["A"][1].__setitem__(2, "x"), r"mag.A\[1\]\[2\]: expected a number, got 'x'"),
     (lambda d: d["accel"].update(M=[[1, 0, 0], [0, 1, 0], [0, 0, 0]]), r"accel.M: matrix has determinant 0"),
-    (lambda d: d["gyro"].update(bias_rad_s=[0, True, 0]), r"gyro.bias_rad_s\[1\]: expected a number, got True"),
+    (lambda d: d["gyro"].update(bias_rad_s=[0, True, 0]),
+     r"gyro.bias_rad_s\[1\]: expected a number, got True"),
     (lambda d: d.update(gyro=[1, 2, 3]), r"field 'gyro' must be an object"),
 ])
 def test_every_field_error_names_the_field(tmp_path, change, message):
@@ -116,7 +121,8 @@ def test_every_field_error_names_the_field(tmp_path, change, message):
 
 
 @pytest.mark.parametrize("change, message", [
-    (lambda d: d["mag"].update(kind="magic"), r"mag.kind is 'magic', expected one of hard_iron, diagonal, full"),
+    (lambda d: d["mag"].update(kind="magic"),
+     r"mag.kind is 'magic', expected one of hard_iron, diagonal, full"),
     (lambda d: d["accel"].pop("date_utc"), r"accel.date_utc must be the date of the calibration"),
     (lambda d: d["gyro"].update(quality=3), r"gyro.quality must be an object or null"),
 ])
@@ -156,11 +162,15 @@ def test_thesis_numbers_load_and_reproduce_its_formulas_exactly():
     assert cal.mag_bias == THESIS_MAG_B and cal.mag_matrix == THESIS_A
     assert data["mag"]["field_strength_ut"] is None
     rng = np.random.default_rng(7)
-    for raw_acc, raw_mag in zip(rng.normal(scale=9.81, size=(200, 3)).tolist(), rng.normal(scale=50, size=(200, 3)).tolist()):
+    for raw_acc, raw_mag in zip(rng.normal(scale=9.81, size=(200, 3)).tolist(),
+                                rng.normal(scale=50, size=(200, 3)).tolist()):
         out = cal.apply(ImuSample(0.0, (0.0, 0.0, 0.0), tuple(raw_acc), tuple(raw_mag)))
         d = [raw_acc[i] - THESIS_B[i] for i in range(3)]
-        expected = tuple(THESIS_M[i][0] * d[0] + THESIS_M[i][1] * d[1] + THESIS_M[i][2] * d[2] for i in range(3))
+        expected = tuple(THESIS_M[i][0] * d[0] + THESIS_M[i][1] * d[1] + THESIS_M[i][2] * d[2]
+                         for i in range(3))
         assert out.acc == expected                                           # M (raw - B), bit for bit
-        assert np.allclose(out.acc, np.array(THESIS_M) @ (np.array(raw_acc) - THESIS_B), rtol=1e-15, atol=1e-14)
+        assert np.allclose(out.acc, np.array(THESIS_M) @ (np.array(raw_acc) - THESIS_B), rtol=1e-15,
+                           atol=1e-14)
         # MATLAB's (raw - b) * A with row vectors; A is symmetric, so it is A (raw - b).
-        assert np.allclose(out.mag, (np.array(raw_mag) - THESIS_MAG_B) @ np.array(THESIS_A), rtol=1e-15, atol=1e-13)
+        assert np.allclose(out.mag, (np.array(raw_mag) - THESIS_MAG_B) @ np.array(THESIS_A), rtol=1e-15,
+                           atol=1e-13)

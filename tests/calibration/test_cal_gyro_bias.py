@@ -31,8 +31,10 @@ def test_bias_is_the_average_within_its_uncertainty():
 
 def test_turned_sensor_is_refused_with_the_angle():
     t, gyr, acc = still_record()
-    gyr[200:250, 2] += np.radians(60.0)  # a 0.5 s turn at 60 deg/s about Z: 30 deg, invisible to the accelerometer
-    with pytest.raises(UserError, match=r"moved while the gyro bias was measured: it turned (2[0-9]|30)\.\d\d deg"):
+    # a 0.5 s turn at 60 deg/s about Z: 30 deg, invisible to the accelerometer
+    gyr[200:250, 2] += np.radians(60.0)
+    with pytest.raises(UserError,
+                       match=r"moved while the gyro bias was measured: it turned (2[0-9]|30)\.\d\d deg"):
         estimate_gyro_bias(t, gyr, acc)
 
 
@@ -46,7 +48,8 @@ def test_tilted_sensor_is_refused_with_the_tilt():
 
 def test_too_short():
     t, gyr, acc = still_record(seconds=0.5)
-    with pytest.raises(UserError, match=r"only 50 gyro samples over 0\.49 s; hold the sensor still for at least 1 s"):
+    with pytest.raises(UserError,
+                       match=r"only 50 gyro samples over 0\.49 s; hold the sensor still for at least 1 s"):
         estimate_gyro_bias(t, gyr, acc)
 
 

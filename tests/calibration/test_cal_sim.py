@@ -46,7 +46,8 @@ def test_magnetometer_recovered_and_norm_spread_below_one_percent(mag_cal):
     assert mag_cal.kind == "full"
     assert np.abs(mag_cal.hard_iron - np.array(DEMO_DISTORTION["sensor_model__mag_hard_iron_ut"])).max() < 0.1
     assert np.abs(mag_cal.soft_iron - a_true).max() < 0.003
-    assert mag_cal.field_strength_ut == pytest.approx(np.linalg.norm(FIELD_NED) * np.cbrt(np.linalg.det(SOFT)), rel=1e-3)
+    assert (mag_cal.field_strength_ut == pytest.approx(np.linalg.norm(FIELD_NED)
+                                                       * np.cbrt(np.linalg.det(SOFT)), rel=1e-3))
     assert mag_cal.quality["norm_spread_before_pct"] > 20.0
     assert mag_cal.quality["norm_spread_after_pct"] <= 1.0
 
@@ -58,7 +59,8 @@ def ride_readings(params, seed=1):
     mag = []
     for ti, r, p, y in zip(t, roll, pitch, yaw):
         world_to_body = rotation_zyx(r, p, y).T
-        sample = model.sample(ti, (0.0, 0.0, 0.0), tuple(world_to_body @ [0.0, 0.0, -9.81]), tuple(world_to_body @ FIELD_NED))
+        sample = model.sample(ti, (0.0, 0.0, 0.0), tuple(world_to_body @ [0.0, 0.0, -9.81]),
+                              tuple(world_to_body @ FIELD_NED))
         mag.append(sample.mag)
     return np.array(mag), roll, pitch, yaw
 

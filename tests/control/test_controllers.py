@@ -17,7 +17,8 @@ VOLTS_PER_PWM = 6.0 / 255
 
 def wheel_volts(controller, lean_rad, rate_rad_s, target_rad=0.0, wheel_speed_rad_s=None):
     """The controller's wheel voltage for one 10 ms step; asserts it does not steer."""
-    volts, steer = controller.step(Measured(lean_rad, rate_rad_s, wheel_speed_rad_s), Setpoint(lean_rad=target_rad), 0.01)
+    volts, steer = controller.step(Measured(lean_rad, rate_rad_s, wheel_speed_rad_s),
+                                   Setpoint(lean_rad=target_rad), 0.01)
     assert steer is None
     return volts
 
@@ -60,7 +61,8 @@ def test_state_feedback_is_minus_k_x_limited_to_the_supply():
 
 def frictionless():
     """The shipped bike's constants without friction (what the 3-state plant has)."""
-    return PlantConstants(load_params().replace(motor__viscous_friction_n_m_s=0.0, motor__static_friction_n_m=0.0))
+    return PlantConstants(load_params().replace(motor__viscous_friction_n_m_s=0.0,
+                                                motor__static_friction_n_m=0.0))
 
 
 def test_wheel_speed_estimate_tracks_the_plant_from_voltage_and_gyro():

@@ -28,7 +28,8 @@ def test_shipped_gains_are_the_default_bikes_current_design():
 def test_gains_for_another_model_are_refused_naming_the_value(tmp_path):
     params = load_params()
     other = params.replace(motor__stall_torque_kg_cm=1.2)
-    with pytest.raises(ConfigError, match=r"gains designed for another bike \(motor.stall_torque_kg_cm = 0.8 there, 1.2 in"):
+    with pytest.raises(ConfigError, match=r"gains designed for another bike \(motor.stall_torque_kg_cm = 0.8 "
+                       r"there, 1.2 in"):
         gains_for_run(other)
     path = tmp_path / "other.json"
     assert main(["design", "--out", str(path)]) == 0
@@ -41,7 +42,8 @@ def test_a_changed_loop_rate_is_another_model():
     params = load_params()
     with pytest.raises(ConfigError, match="loop.rate_hz = 100.0 there, 200.0"):
         check_gains(load_gains(SHIPPED_GAINS), params.replace(loop__rate_hz=200.0), SHIPPED_GAINS)
-    check_gains(load_gains(SHIPPED_GAINS), params.replace(loop__calibration_s=2.0), SHIPPED_GAINS)  # no model change
+    # no model change
+    check_gains(load_gains(SHIPPED_GAINS), params.replace(loop__calibration_s=2.0), SHIPPED_GAINS)
 
 
 def test_design_writes_a_file_run_accepts(tmp_path, capsys):

@@ -45,11 +45,13 @@ def test_the_thesis_form_reproduces_eq_5_25_to_three_significant_figures(thesis)
 def test_the_thesis_form_gives_the_design_notes_lqr_gains(thesis):
     A, B = linear_model(thesis, 3)
     np.testing.assert_allclose(lqr_continuous(A, B, [10, 1, 1], 1), [-117.95, -23.770, -1.0390], rtol=2e-4)
-    np.testing.assert_allclose(lqr_discrete(A, B, [10, 1, 1], 1, 0.01), [-114.22, -22.993, -0.9822], rtol=2e-4)
+    np.testing.assert_allclose(lqr_discrete(A, B, [10, 1, 1], 1, 0.01), [-114.22, -22.993, -0.9822],
+                               rtol=2e-4)
 
 
 @pytest.mark.parametrize("n_states", [3, 4])
-def test_angular_momentum_about_the_contact_line_changes_by_the_gravity_torque_only(constants, thesis, n_states):
+def test_angular_momentum_about_the_contact_line_changes_by_the_gravity_torque_only(constants, thesis,
+                                                                                    n_states):
     """H = (It - I2) lean' + I2 (lean' + w): the motor torque is internal, so H' = M g l sin(lean). The
     thesis's eq. 5.7 (It in the lean equation) breaks this whenever the motor pushes."""
     x = (0.1, 0.3, 12.0, 0.4)[:n_states]
@@ -117,7 +119,8 @@ def test_pole_placement_places_the_poles(constants):
     A, B = linear_model(constants, 3)
     poles = [-6.0, -8.0, -10.0]
     K = place_poles(A, B, poles)
-    np.testing.assert_allclose(sorted(np.linalg.eigvals(A - B @ K.reshape(1, 3)).real), sorted(poles), rtol=1e-6)
+    np.testing.assert_allclose(sorted(np.linalg.eigvals(A - B @ K.reshape(1, 3)).real), sorted(poles),
+                               rtol=1e-6)
 
 
 def test_a_heavier_wheel_with_the_datasheet_torque_gets_its_own_model():
@@ -144,7 +147,8 @@ def test_the_stall_torque_motor_runs_free_as_slowly_as_its_constant_says():
     assert math.isclose(c1.k_t_n_m_a, 0.8 * 9.80665e-2 / 0.9, rel_tol=1e-12)
     rpm = 60.0 / (2.0 * math.pi)
     assert math.isclose(c0.free_run_speed_rad_s * rpm, 1363.0, rel_tol=1e-12)
-    assert math.isclose(c1.free_run_speed_rad_s * rpm, (6.0 - 6.0 / 0.9 * 0.08) / c1.k_e_v_s * rpm, rel_tol=1e-12)
+    assert math.isclose(c1.free_run_speed_rad_s * rpm, (6.0 - 6.0 / 0.9 * 0.08) / c1.k_e_v_s * rpm,
+                        rel_tol=1e-12)
     assert 598.0 < c1.free_run_speed_rad_s * rpm < 600.0
     assert c1.free_run_speed_datasheet_rad_s == c0.free_run_speed_rad_s
     assert math.isclose(c1.no_load_speed_rad_s, c1.free_run_speed_rad_s, rel_tol=1e-12)  # 6 V supply

@@ -19,9 +19,11 @@ def default_text():
 
 def test_default_is_the_thesis_prototype():
     p = load_params()
-    assert (p.bike.l1_m, p.bike.l2_m, p.bike.m1_kg, p.bike.m2_kg, p.bike.m3_kg) == (0.03, 0.04, 0.5, 0.1, 0.08)
+    assert ((p.bike.l1_m, p.bike.l2_m, p.bike.m1_kg, p.bike.m2_kg,
+             p.bike.m3_kg) == (0.03, 0.04, 0.5, 0.1, 0.08))
     assert (p.bike.i1_kg_m2, p.bike.i2_kg_m2, p.bike.i3_kg_m2) == (1e-4, 46.263e-4, 0.004)
-    assert (p.motor.free_run_speed_rpm, p.motor.stall_current_a, p.motor.stall_torque_kg_cm) == (1363.0, 0.9, 0.8)
+    assert ((p.motor.free_run_speed_rpm, p.motor.stall_current_a,
+             p.motor.stall_torque_kg_cm) == (1363.0, 0.9, 0.8))
     assert p.motor.torque_constant_from == "back_emf"
 
 
@@ -51,8 +53,10 @@ def test_missing_unit_bearing_value_is_named(tmp_path):
 @pytest.mark.parametrize("old,new,key", [
     ("m2_kg = 0.1", "m2_kg = -0.1", "bike.m2_kg = -0.1 is not physical: expected in (0, 1000"),
     ("stall_current_a = 0.9", "stall_current_a = 0.0", "motor.stall_current_a = 0.0 is not physical"),
-    ("# resistance_ohm = 6.667", "resistance_ohm = 0.0", "motor.resistance_ohm = 0.0 is not physical: expected in (1e-06, 1e"),
-    ('torque_constant_from = "back_emf"', 'torque_constant_from = "guess"', "one of 'back_emf', 'stall_torque'"),
+    ("# resistance_ohm = 6.667", "resistance_ohm = 0.0",
+     "motor.resistance_ohm = 0.0 is not physical: expected in (1e-06, 1e"),
+    ('torque_constant_from = "back_emf"', 'torque_constant_from = "guess"',
+     "one of 'back_emf', 'stall_torque'"),
 ])
 def test_non_physical_values_are_named(tmp_path, old, new, key):
     text = default_text()

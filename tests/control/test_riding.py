@@ -55,7 +55,8 @@ class LinearRide:
             v = speed(t) if callable(speed) else speed
             r = self.rows @ np.concatenate([z, u])
             sp = Setpoint(steer_rad=steer(t), speed_m_s=v)
-            voltage, servo = self.ctl.step(Measured(lean_rad=r[0], lean_rate_rad_s=r[1], speed_m_s=v), sp, self.ts)
+            voltage, servo = self.ctl.step(Measured(lean_rad=r[0], lean_rate_rad_s=r[1], speed_m_s=v), sp,
+                                           self.ts)
             u = np.array([voltage, sp.steer_rad if servo is None else servo])
             self.ctl.observe_applied(voltage, r[1], self.ts)
             log.append((t, r[0], r[2], voltage, u[1]))
@@ -93,7 +94,8 @@ def test_turn_lean_is_the_issues_formula_with_small_corrections(params):
     assert turn.per_v2 == pytest.approx(plain, rel=0.1)
     assert abs(turn.static) < 0.2  # trail: a small lean at standstill for a steer
     steer = math.radians(5)
-    assert math.tan(turn.lean_rad(2.0, steer)) == pytest.approx((turn.static + 4 * turn.per_v2) * math.tan(steer))
+    assert (math.tan(turn.lean_rad(2.0, steer))
+            == pytest.approx((turn.static + 4 * turn.per_v2) * math.tan(steer)))
 
 
 def test_closed_loop_eigenvalues_of_riding_lqr_from_0_to_3_m_s_are_stable(params, gains):

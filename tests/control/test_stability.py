@@ -79,8 +79,10 @@ def refused(gains):
 
 @pytest.mark.parametrize("change, entry, z_above", [
     (lambda g: g["lqr_fast_discrete"].__setitem__(0, -g["lqr_fast_discrete"][0]), "lqr_fast_discrete", 1.1),
-    (lambda g: g.__setitem__("lqr_fast_discrete", [-k for k in g["lqr_fast_discrete"]]), "lqr_fast_discrete", 1.5),
-    (lambda g: g.__setitem__("lqr_discrete", [-20.0, -1.0, -0.1]), "lqr_discrete", 1.0),  # too weak to hold it
+    (lambda g: g.__setitem__("lqr_fast_discrete", [-k for k in g["lqr_fast_discrete"]]), "lqr_fast_discrete",
+     1.5),
+    # too weak to hold it
+    (lambda g: g.__setitem__("lqr_discrete", [-20.0, -1.0, -0.1]), "lqr_discrete", 1.0),
     (lambda g: g["lqr_discrete"].__setitem__(1, 0.0), "lqr_discrete", 1.0),             # no damping
     (lambda g: g["riding"]["wheel_lqr_discrete"].__setitem__(0, 840.0), "riding.wheel_lqr_discrete", 1.1),
     (lambda g: g["riding"]["lqr_discrete"][6].__setitem__(0, [-k for k in g["riding"]["lqr_discrete"][6][0]]),
@@ -115,7 +117,8 @@ def test_the_riding_table_is_validated(riding, what):
 
 @pytest.mark.parametrize("damage, what", [
     (lambda K: K[0].pop(), r"lqr_discrete\[3\] \(at 0.75 m/s\): expected a 2x5 matrix"),
-    (lambda K: K[1].__setitem__(2, float("nan")), r"lqr_discrete\[3\] \(at 0.75 m/s\)\[1\]\[2\]: expected a finite"),
+    (lambda K: K[1].__setitem__(2, float("nan")),
+     r"lqr_discrete\[3\] \(at 0.75 m/s\)\[1\]\[2\]: expected a finite"),
     (lambda K: K[1].__setitem__(2, "0.1"), r"expected a number, got '0.1'"),
 ])
 def test_a_riding_row_of_the_wrong_length_or_not_numbers_is_refused(damage, what):
@@ -131,13 +134,16 @@ def test_a_capture_table_beyond_the_physical_limit_is_refused():
     assert capture_refusal(capture, c, "capture") == ""
     everywhere = dict(capture, lean_max_rad=[[1.5707] * len(r) for r in capture["lean_max_rad"]])
     message = capture_refusal(everywhere, c, "capture")
-    assert message.startswith("capture.lean_max_rad[0][0] = 1.571 rad (90.0 deg)") and "beyond what the motor" in message
+    assert (message.startswith("capture.lean_max_rad[0][0] = 1.571 rad (90.0 deg)")
+            and "beyond what the motor" in message)
     assert "g.json: capture.lean_max_rad" in refused(dict(copy.deepcopy(SHIPPED), capture=everywhere))
     # at rest with the wheel still the bound is the static limit: gravity's torque = the stall torque
     rest = lean_bound_rad(c, 0.0, 0.0, torque_n_m(c, capture["wheel_speed_rad_s"][0]))
-    assert math.sin(rest) * c.gravity_torque_n_m == pytest.approx(c.k_t_n_m_a * c.voltage_max_v / c.resistance_ohm)
+    assert (math.sin(rest)
+            * c.gravity_torque_n_m == pytest.approx(c.k_t_n_m_a * c.voltage_max_v / c.resistance_ohm))
     i, j = capture["lean_rate_rad_s"].index(0.0), capture["wheel_speed_rad_s"].index(0.0)
-    assert capture["lean_max_rad"][i][j] == pytest.approx(rest, abs=math.radians(0.5))  # the table is at its bound
+    # the table is at its bound
+    assert capture["lean_max_rad"][i][j] == pytest.approx(rest, abs=math.radians(0.5))
 
 
 SCRIPT = """
@@ -146,7 +152,8 @@ from sbmb.control.dlqr import zoh
 A = [[0.0, 1.0, 0.0], [49.84, 0.0, 0.0323], [-49.84, 0.0, -0.0799]]
 B = [[0.0], [-0.8436], [2.086]]
 Ad, Bd = zoh(A, B, 0.01)
-for K in ([-840.875, -41.434, -0.8293], [840.875, -41.434, -0.8293], [840.875, 41.434, 0.8293], [-20.0, -1.0, -0.1]):
+for K in ([-840.875, -41.434, -0.8293], [840.875, -41.434, -0.8293], [840.875, 41.434, 0.8293],
+          [-20.0, -1.0, -0.1]):
     z = sorted(stability.eigenvalues(stability.closed_loop(Ad, Bd, K), 0.01))
     print(" ".join("%.9f%+.9fj" % e for e in z))
     print(repr(stability.standing_refusal(Ad, Bd, K, 0.01, "controller.k_lean = %.6g" % K[0])))

@@ -68,7 +68,8 @@ def test_rounded_benchmark_file_moves_the_weave_speed_in_the_fourth_decimal(benc
 OURS_FROM_BP = {
     "wheelbase_m": "w", "trail_m": "c", "steer_axis_tilt_rad": "lam",
     "rear_wheel_radius_m": "rR", "rear_wheel_mass_kg": "mR", "rear_wheel_ixx_kg_m2": "IRxx",
-    "rear_wheel_iyy_kg_m2": "IRyy", "rear_frame_x_m": "xB", "rear_frame_z_m": "zB", "rear_frame_mass_kg": "mB",
+    "rear_wheel_iyy_kg_m2": "IRyy", "rear_frame_x_m": "xB", "rear_frame_z_m": "zB",
+    "rear_frame_mass_kg": "mB",
     "rear_frame_ixx_kg_m2": "IBxx", "rear_frame_iyy_kg_m2": "IByy", "rear_frame_izz_kg_m2": "IBzz",
     "rear_frame_ixz_kg_m2": "IBxz", "front_frame_x_m": "xH", "front_frame_z_m": "zH",
     "front_frame_mass_kg": "mH", "front_frame_ixx_kg_m2": "IHxx", "front_frame_iyy_kg_m2": "IHyy",

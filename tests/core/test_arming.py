@@ -23,8 +23,8 @@ GAINS = gains_for_run(PARAMS)
 
 
 def runner_on(board, **options):
-    return assemble(PARAMS, board, make_controller("lqr-fast", PARAMS, GAINS), make_bike_estimator("kalman2", PARAMS),
-                    GAINS, **options)
+    return assemble(PARAMS, board, make_controller("lqr-fast", PARAMS, GAINS),
+                    make_bike_estimator("kalman2", PARAMS), GAINS, **options)
 
 
 def held(lean_deg=0.0, **options):

@@ -7,7 +7,8 @@ import pytest
 
 from sbmb import cli
 
-EMULATED_SUBSET = ("imu off", "imu stuck", "imu garbage", "imu brown-out", "imu intermittent", "loop stall 0.3 s")
+EMULATED_SUBSET = ("imu off", "imu stuck", "imu garbage", "imu brown-out", "imu intermittent",
+                   "loop stall 0.3 s")
 
 
 def campaign(capsys, *argv):
@@ -24,7 +25,8 @@ def test_every_fault_on_the_sim_board_gets_its_reaction_within_its_deadline_and_
     for kind in ("off", "stuck", "garbage", "wrong", "slow", "delayed", "intermittent"):
         assert "imu " + kind in names  # every kind PX4's failure injection knows
     by_name = {r["fault"]: r for r in rows}
-    assert by_name["loop stall 0.3 s"]["motor_off_s"] == pytest.approx(0.2, abs=1e-3)  # the watchdog, mid-stall
+    # the watchdog, mid-stall
+    assert by_name["loop stall 0.3 s"]["motor_off_s"] == pytest.approx(0.2, abs=1e-3)
     assert by_name["imu saturated"]["reaction"] == "imu_saturated"  # not "fell"
     assert by_name["push beyond capture"]["detail"].startswith("fell:") and "capture region" in by_name[
         "push beyond capture"]["detail"]

@@ -18,8 +18,8 @@ PARAMS = load_params()
 
 def runner(board):
     gains = gains_for_run(PARAMS)
-    return assemble(PARAMS, board, make_controller("lqr-fast", PARAMS, gains), make_bike_estimator("kalman2", PARAMS),
-                    gains)
+    return assemble(PARAMS, board, make_controller("lqr-fast", PARAMS, gains),
+                    make_bike_estimator("kalman2", PARAMS), gains)
 
 
 def test_an_imu_at_1000_deg_s_is_not_called_saturated_at_490(caplog):

@@ -99,9 +99,10 @@ def trial(params, gains, rng):
         board.wheel_encoder = tamper
     probe = Probe(board.wheel_motor)
     board.wheel_motor = probe
-    controller = make_controller("lqr-encoder" if encoder else rng.choice(("lqr-fast", "lqr", "pid")), params, gains)
-    runner = assemble(params, board, controller, BadEstimate(make_bike_estimator("kalman2", params), tamper), gains,
-                      calibration=BadCalibration(tamper), arming=SIM_TEST_STAND)
+    controller = make_controller("lqr-encoder" if encoder else rng.choice(("lqr-fast", "lqr", "pid")), params,
+                                 gains)
+    runner = assemble(params, board, controller, BadEstimate(make_bike_estimator("kalman2", params), tamper),
+                      gains, calibration=BadCalibration(tamper), arming=SIM_TEST_STAND)
     runner.request(Request(ARM, "test stand", at_s=0.0))
     balance, sup = runner.balance, runner.supervisor
     steps = runner.periods(params.loop.calibration_s + rng.uniform(0.05, 0.5))

@@ -40,7 +40,8 @@ class Bench:
     def t(self):
         return self.t_us * 1e-6
 
-    def period(self, lean=0.0, rate=0.0, wheel=0.0, acc_lean=None, imu=None, battery=None, link=None, dt=PERIOD):
+    def period(self, lean=0.0, rate=0.0, wheel=0.0, acc_lean=None, imu=None, battery=None, link=None,
+               dt=PERIOD):
         dt_us = int(round(dt * 1e6))
         self.t_us += dt_us
         self.k += 1
@@ -50,7 +51,8 @@ class Bench:
         if ok:
             if self.t >= 1.0:
                 s.calibration_done()
-            return s.update(self.t_us, lean, rate, wheel, 0.0, lean if acc_lean is None else acc_lean, battery, link)
+            return s.update(self.t_us, lean, rate, wheel, 0.0, lean if acc_lean is None else acc_lean,
+                            battery, link)
         return False
 
     def run(self, seconds, **kw):
@@ -158,7 +160,8 @@ def test_a_saturated_imu_is_reported_as_saturation_not_as_a_fall():
     assert b2.s.state == ARMED  # a knock: the estimator skips the clipped samples
     b2.run(0.1)
     b2.run(0.05, imu=lambda t: ImuSample(t, (0.001 * t, 0.0, 0.0), (0.0, 3.95 * 9.80665, -9.8), None))
-    assert b2.s.fault_code == "imu_saturated" and "accelerometer axis y at 3.9 g: saturated 5 samples" in b2.s.fault
+    assert (b2.s.fault_code == "imu_saturated"
+            and "accelerometer axis y at 3.9 g: saturated 5 samples" in b2.s.fault)
     b3 = ready()
     b3.s.request_arm()
     b3.period(imu=lambda t: ImuSample(t, (0.1, 0.0, 0.0), (0.0, 0.0, -9.8), None, GYR_CLIPPED))
@@ -169,12 +172,16 @@ def test_a_saturated_imu_is_reported_as_saturation_not_as_a_fall():
     (lambda t: ImuSample(t, (float("nan"), 0.0, 0.0), (0.0, 0.0, -9.8), None), "imu_nonfinite"),
     (lambda t: ImuSample(t, (0.0, 0.0, 0.0), (0.0, float("inf"), -9.8), None), "imu_nonfinite"),
     (lambda t: ImuSample(t - 0.2, (0.001 * t, 0.0, 0.0), (0.0, 0.0, -9.8), None), "imu_delayed"),
-    (lambda t: ImuSample(round(t * 20) / 20.0, (0.0, 0.001 * round(t * 20), 0.0), (0.0, 0.0, -9.8), None), "imu_slow"),
-    # fresh time stamps, new values every 0.1 s only: a chip read faster than it samples (the Nano stamps each read)
+    (lambda t: ImuSample(round(t * 20) / 20.0, (0.0, 0.001 * round(t * 20), 0.0), (0.0, 0.0, -9.8), None),
+     "imu_slow"),
+    # fresh time stamps, new values every 0.1 s only: a chip read faster than it samples (the Nano stamps each
+    # read)
     (lambda t: ImuSample(t, (0.0, 0.001 * round(t * 10), 0.0), (0.0, 0.0, -9.8), None), "imu_slow"),
-    (lambda t: ImuSample(t, (0.0, 0.0, 0.0), (0.0, 0.0, -9.8), None), "imu_stuck"),  # one run of repeats: stuck
+    # one run of repeats: stuck
+    (lambda t: ImuSample(t, (0.0, 0.0, 0.0), (0.0, 0.0, -9.8), None), "imu_stuck"),
     (lambda t: ImuSample(t, (0.001 * t, 0.0, 0.0), (0.0, 0.0, -3.0), None), "imu_garbage"),
-    (lambda t: ImuSample(t, ((-1) ** int(t * 100) * D(200), 0.0, 0.0), (0.0, 0.0, -9.8), None), "imu_garbage"),
+    (lambda t: ImuSample(t, ((-1) ** int(t * 100) * D(200), 0.0, 0.0), (0.0, 0.0, -9.8), None),
+     "imu_garbage"),
 ])
 def test_imu_faults_are_named(make, code):
     b = ready()
@@ -208,8 +215,9 @@ def test_a_non_finite_controller_output_never_reaches_the_motor():
     for bad in (float("nan"), float("inf"), float("-inf")):
         assert b.s.check_output(bad) == (0.0, None) and b.s.check_output(1.0, bad) == (0.0, None)
     assert b.s.fault_code == "output_nonfinite" and not b.s.motor_enabled
-    assert [safe_pwm(v, 255) for v in (float("nan"), float("inf"), -float("inf"), 1e300, -7.6, "x", True)] == \
-        [0, 0, 0, 255, -8, 0, 0]
+    assert [
+        safe_pwm(v, 255) for v in (float("nan"), float("inf"), -float("inf"), 1e300, -7.6, "x", True)
+    ] == [0, 0, 0, 255, -8, 0, 0]
 
 
 def test_rc_link_loss_keeps_balancing_with_the_drive_off_and_the_bars_straight():
@@ -231,8 +239,10 @@ def test_every_state_change_goes_to_the_log_and_the_events(caplog):
     messages = [r.getMessage() for r in caplog.records]
     assert any("calibrated: disarmed" in m for m in messages)
     assert any("armed by RC app" in m for m in messages)
-    assert any("fault (fell): fell: lean 30.0 deg" in m and r.levelno == logging.WARNING
-               for m, r in zip(messages, caplog.records))
+    assert any(
+        "fault (fell): fell: lean 30.0 deg" in m and r.levelno == logging.WARNING
+        for m, r in zip(messages, caplog.records)
+    )
     assert [e[1] for e in b.s.events] == [DISARMED, ARMED, FAULT, STOPPED]
     assert b.s.reason.startswith("fell")  # the fault stays the reason after the run ends
 

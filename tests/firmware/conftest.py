@@ -19,8 +19,8 @@ def firmware(tmp_path_factory):
     paths["build"] = build
     host = os.path.join(build, "frame_vectors")
     subprocess.run(["gcc", "-O2", "-Wall", "-I", os.path.join(FIRMWARE_DIR, "sbmb_bridge"),
-                    os.path.join(HERE, "frame_vectors.c"), os.path.join(FIRMWARE_DIR, "sbmb_bridge", "frame.c"),
-                    "-o", host], check=True)
+                    os.path.join(HERE, "frame_vectors.c"),
+                    os.path.join(FIRMWARE_DIR, "sbmb_bridge", "frame.c"), "-o", host], check=True)
     paths["frame_vectors"] = host
     return paths
 

@@ -42,8 +42,10 @@ def test_the_bridge_board_finds_the_mounting_and_the_reversals_through_the_firmw
     finally:
         harness.close()
     fixes = dict((s["name"], s["fix"]) for s in report["steps"] if s["fix"])
-    assert report["steps"][0]["finding"].startswith("the Nano reports WHO_AM_I 0x71: MPU-9250 at 0x68; AK8963 ready")
-    assert [s["name"] for s in report["steps"]][-2:] == ["servo_travel", "rc_link"] and report["steps"][-1]["passed"]
+    assert report["steps"][0]["finding"].startswith("the Nano reports WHO_AM_I 0x71: MPU-9250 at 0x68; "
+                                                    "AK8963 ready")
+    assert ([s["name"] for s in report["steps"]][-2:] == ["servo_travel", "rc_link"]
+            and report["steps"][-1]["passed"])
     assert fixes == {"mounting": {"imu": {"alignment": ["+x", "-y", "-z"]}},
                      "wheel_motor": {"wheel_motor": {"reverse": True}},
                      "drive_motor": {"drive_motor": {"reverse": True}},

@@ -59,7 +59,8 @@ def test_size_report_within_the_nano(firmware):
 def test_build_fails_over_the_flash_limit(firmware):
     proc = subprocess.run(["make", "-s", "-C", FIRMWARE_DIR, "BUILD=" + firmware["build"], "FLASH_LIMIT=4000",
                            "-W", os.path.join(FIRMWARE_DIR, "sbmb_bridge", "sbmb_bridge.ino"),
-                           os.path.join(firmware["build"], "sbmb_bridge.elf")], capture_output=True, text=True)
+                           os.path.join(firmware["build"], "sbmb_bridge.elf")], capture_output=True,
+                          text=True)
     assert proc.returncode != 0 and "over the limit" in proc.stderr
     assert not os.path.exists(os.path.join(firmware["build"], "sbmb_bridge.elf"))
     subprocess.run(["make", "-s", "-C", FIRMWARE_DIR, "BUILD=" + firmware["build"], "firmware"], check=True,
@@ -67,7 +68,8 @@ def test_build_fails_over_the_flash_limit(firmware):
 
 
 def test_host_build_of_the_frame_parser_matches_the_vectors(firmware):
-    lines = [v["hex"] for v in VECTORS["valid"]] + [v["hex"] for v in VECTORS["invalid"]] + [VECTORS["stream"]["hex"]]
+    lines = ([v["hex"] for v in VECTORS["valid"]] + [v["hex"] for v in VECTORS["invalid"]]
+             + [VECTORS["stream"]["hex"]])
     out = subprocess.run([firmware["frame_vectors"]], input="\n".join(lines) + "\n", capture_output=True,
                          text=True, check=True).stdout
     results, current = [], []
@@ -80,13 +82,17 @@ def test_host_build_of_the_frame_parser_matches_the_vectors(firmware):
     assert len(results) == len(lines)
     for vector, frames in zip(VECTORS["valid"], results):
         data = bytes.fromhex(vector["hex"])
-        assert frames == [(str(vector["type"]), str(vector["seq"])) + ((data[4:-2].hex(),) if data[4:-2] else ())]
+        assert (frames == [(str(vector["type"]),
+                            str(vector["seq"])) + ((data[4:-2].hex(),) if data[4:-2] else ())])
     for vector, frames in zip(VECTORS["invalid"], results[len(VECTORS["valid"]):]):
-        expect_frame = vector["reject"] in ("bad_payload", "unknown_type")  # CRC-valid: the parser passes them on
+        # CRC-valid: the parser passes them on
+        expect_frame = vector["reject"] in ("bad_payload", "unknown_type")
         assert len(frames) == (1 if expect_frame else 0), vector["name"]
     stream_frames = results[-1]
-    assert [f[1:] for f in stream_frames] == [(str(bytes.fromhex(h)[3]),) + ((bytes.fromhex(h)[4:-2].hex(),) if bytes.fromhex(h)[4:-2] else ())
-                                             for h in VECTORS["stream"]["frames"]]
+    def fields(frame):
+        payload = frame[4:-2]
+        return (str(frame[3]),) + ((payload.hex(),) if payload else ())
+    assert [f[1:] for f in stream_frames] == [fields(bytes.fromhex(h)) for h in VECTORS["stream"]["frames"]]
 
 
 def test_board_opens_reads_status_and_arms(harness, board):
@@ -94,14 +100,16 @@ def test_board_opens_reads_status_and_arms(harness, board):
     assert (status["fw_major"], status["who_am_i"]) == (2, 0x71)
     assert (status["accel_range_g"], status["gyro_range_dps"]) == (4, 500)  # read back from the chip
     assert status["flags"] & (P.FLAG_ARMED | P.FLAG_IMU_OK | P.FLAG_MAG_OK) == 7
-    assert board.imu.asa == pytest.approx(((176 - 128) / 256 + 1, (177 - 128) / 256 + 1, (165 - 128) / 256 + 1))
+    assert (board.imu.asa == pytest.approx(((176 - 128) / 256 + 1, (177 - 128) / 256 + 1,
+                                            (165 - 128) / 256 + 1)))
     state = harness.state()
     assert state["led"] == 1
     assert state["wdtcsr"] & 0x2F == 0x08 | 0x04  # hardware watchdog on (WDE), 250 ms (WDP2)
     assert state["resets"] == 0
 
 
-@pytest.mark.parametrize("vector", [v for v in VECTORS["valid"] if v["type"] == P.SET_OUTPUTS], ids=lambda v: v["name"])
+@pytest.mark.parametrize("vector", [v for v in VECTORS["valid"] if v["type"] == P.SET_OUTPUTS],
+                         ids=lambda v: v["name"])
 def test_set_outputs_vectors_reach_the_pins(harness, vector):
     port = open_port(harness)
     port.step(BOOT_US)
@@ -111,8 +119,10 @@ def test_set_outputs_vectors_reach_the_pins(harness, vector):
     port.step(5000)
     s = harness.state()
     f = vector["fields"]
-    assert (s["wheel"], s["in1"], s["in2"]) == (abs(f["wheel_pwm"]), int(f["wheel_pwm"] > 0), int(f["wheel_pwm"] < 0))
-    assert (s["drive"], s["in3"], s["in4"]) == (abs(f["drive_pwm"]), int(f["drive_pwm"] > 0), int(f["drive_pwm"] < 0))
+    assert ((s["wheel"], s["in1"], s["in2"]) == (abs(f["wheel_pwm"]), int(f["wheel_pwm"] > 0),
+                                                 int(f["wheel_pwm"] < 0)))
+    assert ((s["drive"], s["in3"], s["in4"]) == (abs(f["drive_pwm"]), int(f["drive_pwm"] > 0),
+                                                 int(f["drive_pwm"] < 0)))
     assert s["servo"] == pytest.approx(544 + 1856 * f["servo_cdeg"] / 18000, abs=0.5)
     port.close()
 
@@ -151,7 +161,8 @@ def test_60_s_of_streaming_no_frame_lost_or_misread(harness):
     decoder = P.FrameDecoder()
     port.step(BOOT_US)
     frames = [f for f in frames_from(port, decoder) if f[0] == P.IMU]
-    t_first = P.decode_payload(P.IMU, frames[-1][2])[0]  # the firmware's read phase [us, its clock = sim time]
+    # the firmware's read phase [us, its clock = sim time]
+    t_first = P.decode_payload(P.IMU, frames[-1][2])[0]
     # from the next instant half way between two reads on, change the registers between reads
     t0 = t_first + 5000 + 10000 * -(-(harness.t_us - t_first - 5000) // 10000)
     port.run_until(t0)
@@ -166,8 +177,9 @@ def test_60_s_of_streaming_no_frame_lost_or_misread(harness):
                 continue
             f = P.decode_payload(t, payload)
             key = f[1]
-            assert f[1:11] == (key, -key, 8192 + key % 1000, key % 300, 3 * key % 30000, -(key % 20000), 7) + \
-                (f[8:11] if not f[11] & P.MAG_NEW else (key % 30000, -(key % 30000), 1))
+            mag = f[8:11] if not f[11] & P.MAG_NEW else (key % 30000, -(key % 30000), 1)
+            assert (f[1:11] == (key, -key, 8192 + key % 1000, key % 300, 3 * key % 30000, -(key % 20000),
+                                7) + mag)
             seqs.append(seq)
             keys.append(key)
     assert keys == list(range(keys[0], keys[0] + len(keys)))
@@ -263,7 +275,8 @@ def test_fuzz_5000_corrupt_frames_none_accepted_firmware_still_answers(harness):
     frames_from(port, decoder)
     after = status_of(harness, port, decoder, seq=2)
     assert after["rx_ok"] - before["rx_ok"] == sent_valid + 1
-    assert [e for e in harness.take_events() if e[0] == "pwm" and e[2] != 0] == []  # no corrupt command applied
+    # no corrupt command applied
+    assert [e for e in harness.take_events() if e[0] == "pwm" and e[2] != 0] == []
     s = harness.state()
     assert s["resets"] == 0 and s["wheel"] == 0
     assert after["flags"] & P.FLAG_ARMED  # still armed, still answering
@@ -334,7 +347,8 @@ def test_without_the_firmware_sources_the_harness_says_so_in_one_line(monkeypatc
     from sbmb.errors import UserError
     from sbmb.sim import simavr_harness
 
-    monkeypatch.setattr(simavr_harness, "FIRMWARE_DIR", str(tmp_path / "no-checkout" / "firmware" / "arduino"))
+    monkeypatch.setattr(simavr_harness, "FIRMWARE_DIR",
+                        str(tmp_path / "no-checkout" / "firmware" / "arduino"))
     with pytest.raises(UserError) as err:
         simavr_harness.build_firmware(str(tmp_path / "build"))
     message = str(err.value)

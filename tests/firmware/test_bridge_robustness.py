@@ -106,12 +106,14 @@ def test_a_brown_out_is_ridden_through_and_the_chip_reconfigured(harness):
         port.step(10000)
     frames = drain(port, decoder)
     errors = [f[2] for f in frames if f[0] == P.ERROR]
-    assert errors in ([(P.ERR_IMU_REPAIRED, 0x1B)], [(P.ERR_IMU_REPAIRED, 0x1C)])  # both scales reset: one repair
+    # both scales reset: one repair
+    assert errors in ([(P.ERR_IMU_REPAIRED, 0x1B)], [(P.ERR_IMU_REPAIRED, 0x1C)])
     imu = [f[2] for f in frames if f[0] == P.IMU]
     assert len(imu) >= 7 and any(f[11] & P.MAG_NEW for f in imu[-3:])
     status = status_of(port, decoder)
     assert status["flags"] & (P.FLAG_ARMED | P.FLAG_IMU_OK | P.FLAG_MAG_OK) == 7
-    assert status["imu_repairs"] == 1 and status["i2c_errors"] >= 1 and harness.state()["accel_config"] == 0x08
+    assert (status["imu_repairs"] == 1 and status["i2c_errors"] >= 1
+            and harness.state()["accel_config"] == 0x08)
     port.close()
 
 
@@ -142,7 +144,8 @@ def test_a_continuous_hc05_stream_cannot_starve_the_imu_or_the_pi(harness, strea
         port.write(P.set_outputs(2 + k, 10 + k, 0, 90))
         port.step(IMU_PERIOD_US)
         frames += drain(port, decoder)
-        applied += sum(1 for e in harness.take_events() if e[0] == "pwm" and e[1] == "wheel" and e[2] == 10 + k)
+        applied += sum(1 for e in harness.take_events() if e[0] == "pwm" and e[1] == "wheel"
+                       and e[2] == 10 + k)
     sent = harness.state()["rc_sent"] - sent0
     harness.rc_stream(None)
     rc = b"".join(f[2][0] for f in frames if f[0] == P.RC_BYTES)

@@ -18,7 +18,8 @@ G = 9.81
 
 def lean_error_rms_deg(result):
     """RMS of estimated minus true lean [deg] after the release."""
-    rows = zip(result.recorder.column("t_s"), result.recorder.column("lean_deg"), result.recorder.column("true_lean_deg"))
+    rows = zip(result.recorder.column("t_s"), result.recorder.column("lean_deg"),
+               result.recorder.column("true_lean_deg"))
     errors = [est - true for t, est, true in rows if t > 0.0]
     return math.sqrt(sum(e * e for e in errors) / len(errors))
 

@@ -111,7 +111,8 @@ def est_disturbed_flag_seen(data, start_s, end_s):
     flags, t = np.array(flags), data["t"]
     inside = (t > start_s + 0.1) & (t < end_s)
     settled_after = (t > end_s + 0.7) | ((t > 1.0) & (t < start_s))
-    return flags[inside].all() and not flags[settled_after].any() and flags[(t > end_s) & (t < end_s + 0.4)].all()
+    return (flags[inside].all() and not flags[settled_after].any()
+            and flags[(t > end_s) & (t < end_s + 0.4)].all())
 
 
 def test_bike_filter_with_encoder_speed_beats_the_generic_filter_on_the_independent_ride():
@@ -134,7 +135,8 @@ def test_rest_detection_is_on_at_rest_and_off_on_a_ride():
         est = make_estimator("ahrs9")
         flags = []
         for k in range(len(data["t"])):
-            est.update(tuple(data["gyr"][k]), tuple(data["acc"][k]), tuple(data["mag"][k]), 1.0 / data["rate_hz"])
+            est.update(tuple(data["gyr"][k]), tuple(data["acc"][k]), tuple(data["mag"][k]),
+                       1.0 / data["rate_hz"])
             flags.append(est.at_rest)
         return np.mean(flags)
 
@@ -188,5 +190,6 @@ def test_a_long_disturbance_is_fused_again_slowly_after_the_max_rejection_time()
             if k == 0:
                 est.quaternion = quat.multiply(turn, est.quaternion)  # a 20 deg heading error
     assert bounded.mag_disturbed and endless.mag_disturbed
-    errors = [_heading_error_deg({"quat": data["quat"][-1:]}, np.array([est.quaternion]))[0] for est in (bounded, endless)]
+    errors = [_heading_error_deg({"quat": data["quat"][-1:]},
+                                 np.array([est.quaternion]))[0] for est in (bounded, endless)]
     assert errors[0] < 5.0 and errors[1] > 19.0  # measured 3.2 deg after 25 s

@@ -37,7 +37,8 @@ def test_metrics_count_only_masked_rows_and_skip_unseen_truth():
     assert err["heading"] == pytest.approx(math.degrees(0.1) * math.sqrt(3 / 7), rel=1e-9)
 
 
-@pytest.mark.parametrize("label", ["vqf 9D", "imufusion 9D", "ahrs EKF 9D", "ahrs Madgwick 9D", "ahrs Mahony 6D"])
+@pytest.mark.parametrize("label",
+                         ["vqf 9D", "imufusion 9D", "ahrs EKF 9D", "ahrs Madgwick 9D", "ahrs Mahony 6D"])
 def test_peer_frame_mappings_on_noise_free_rotation(label):
     data = dataset("rotation3d", 100.0, noise=False, moving=False, duration_s=8.0)
     prepare = dict((p[0], p[2]) for p in fusion_peers.PEERS)[label]
@@ -57,7 +58,8 @@ def test_bench_without_broad_data_says_where_it_looked(tmp_path, capsys):
 def test_bench_without_the_peers_says_what_to_install(monkeypatch, capsys):
     import importlib.util
     real = importlib.util.find_spec
-    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "vqf" else real(name, *a))
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name,
+                        *a: None if name == "vqf" else real(name, *a))
     assert main(["bench", "fusion", "--quick"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "vqf" in err and "pip install" in err
@@ -98,7 +100,8 @@ def test_the_comparison_marks_wins_per_trial_and_means_over_the_held_out_trials(
     held_out = {"inertial9": [(0.5, 3.0, {"acc_tau": 3.0}), (1.0, 1.0, {"acc_tau": 2.5})]}
     peer = {"inclination": [0.6, 0.9], "heading": [2.0, 2.0]}
     out = print_comparison(["a", "b"], held_out, peer)["inertial9"]
-    assert [(r["wins_inclination"], r["wins_heading"]) for r in out["trials"]] == [(True, False), (False, True)]
+    assert ([(r["wins_inclination"],
+              r["wins_heading"]) for r in out["trials"]] == [(True, False), (False, True)])
     assert out["wins"] == {"inclination": 1, "heading": 1} and out["trials"][1]["chosen"] == {"acc_tau": 2.5}
     assert abs(out["peer_mean"]["inclination"] - 0.75) < 1e-12
     assert abs(out["mean"]["inclination"] - 0.75) < 1e-12 and abs(out["ratio"]["heading"] - 1.0) < 1e-12

@@ -14,7 +14,8 @@ from sbmb.commands import fuse
 def write_log(path, data, n=None, speed=True):
     n = len(data["t"]) if n is None else n
     with open(path, "w") as f:
-        f.write("t,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z" + (",speed" if speed else "") + "\n")
+        f.write("t,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z" + (",speed" if speed else "")
+                + "\n")
         for k in range(n):
             values = [data["t"][k], *data["gyr"][k], *data["acc"][k], *data["mag"][k]]
             if speed:
@@ -40,7 +41,8 @@ def test_fuse_csv_writes_the_output_columns_and_tracks_roll(tmp_path, ride, caps
     assert list(rows[0].keys()) == ["t", "qw", "qx", "qy", "qz", "roll", "pitch", "yaw"]
     assert len(rows) == len(ride["t"])
     roll = np.array([float(r["roll"]) for r in rows])
-    true_roll = np.degrees(np.arctan2(2 * (ride["quat"][:, 0] * ride["quat"][:, 1] + ride["quat"][:, 2] * ride["quat"][:, 3]),
+    true_roll = np.degrees(np.arctan2(2 * (ride["quat"][:, 0] * ride["quat"][:, 1]
+                                           + ride["quat"][:, 2] * ride["quat"][:, 3]),
                                       1 - 2 * (ride["quat"][:, 1] ** 2 + ride["quat"][:, 2] ** 2)))
     assert np.sqrt(np.mean((roll[200:] - true_roll[200:]) ** 2)) < 1.6  # measured 1.38; ahrs9 2.9
 
@@ -57,15 +59,16 @@ def test_speed_column_matters_for_the_bike_filter(tmp_path, ride):
 def test_list_names_every_estimator(capsys):
     assert main(["fuse", "--list"]) == 0
     text = capsys.readouterr().out
-    for name in ("accel", "gyro", "compass", "complementary", "qcomplementary", "kalman2", "ahrs6", "ahrs9", "bike",
-                 "inertial6", "inertial9"):
+    for name in ("accel", "gyro", "compass", "complementary", "qcomplementary", "kalman2", "ahrs6", "ahrs9",
+                 "bike", "inertial6", "inertial9"):
         assert "\n%s — " % name in "\n" + text
     assert "imu_height" in text
 
 
 @pytest.mark.parametrize("content,expected", [
     ("t,gyr_x,gyr_y,gyr_z,acc_x,acc_y\n0,0,0,0,0,0\n", "missing column(s) acc_z"),
-    ("t,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z\n0,0,0,0,0,0,-9.8\n0.01,0,zero,0,0,0,-9.8\n", "row 3, column gyr_y: expected a number, got 'zero'"),
+    ("t,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z\n0,0,0,0,0,0,-9.8\n0.01,0,zero,0,0,0,-9.8\n",
+     "row 3, column gyr_y: expected a number, got 'zero'"),
     ("t,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z\n0,0,0,0,0,0,-9.8\n0,0,0,0,0,0,-9.8\n", "row 3, column t"),
     ("", "empty file"),
 ])
@@ -91,8 +94,8 @@ def test_bad_set_and_filter_are_clear(tmp_path, ride, capsys):
 def test_mat_input_and_missing_field(tmp_path, ride):
     import scipy.io
     good, bad = tmp_path / "trial.mat", tmp_path / "bad.mat"
-    scipy.io.savemat(good, {"imu_gyr": ride["gyr"][:300], "imu_acc": ride["acc"][:300], "imu_mag": ride["mag"][:300],
-                            "sampling_rate": np.array([[100.0]])})
+    scipy.io.savemat(good, {"imu_gyr": ride["gyr"][:300], "imu_acc": ride["acc"][:300],
+                            "imu_mag": ride["mag"][:300], "sampling_rate": np.array([[100.0]])})
     scipy.io.savemat(bad, {"imu_gyr": ride["gyr"][:300]})
     samples = fuse.load_input(str(good))
     assert len(samples) == 300 and abs(samples[1][0] - 0.01) < 1e-12 and samples[0][3] is not None
@@ -123,7 +126,8 @@ def test_plot_shows_the_chosen_filter_and_unwrapped_roll(tmp_path):
         samples.append((t[k], (roll_rate, 0.0, 0.0), acc, None, None))
     series = fuse.roll_series(samples, "qcomplementary", {"tau_acc": 2.0})
     assert series[0][0] == "qcomplementary (--filter)"
-    assert [s[0] for s in series[1:]] == ["accelerometer", "gyroscope", "complementary", "Kalman 2D", "AHRS 3D"]
+    assert ([s[0] for s in series[1:]] == ["accelerometer", "gyroscope", "complementary", "Kalman 2D",
+                                           "AHRS 3D"])
     label, times, roll = series[0]
     assert np.max(np.abs(np.diff(roll))) < 10.0  # no +-360 deg jumps
     assert roll[-1] - roll[0] > 360.0  # it shows the full turn and more

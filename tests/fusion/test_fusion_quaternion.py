@@ -9,7 +9,8 @@ def close(a, b, tol=1e-12):
     return all(abs(x - y) <= tol for x, y in zip(a, b))
 
 
-@pytest.mark.parametrize("roll,pitch,yaw", [(0.3, -0.2, 1.0), (-2.5, 1.2, -3.0), (3.1, -1.5, 0.1), (0.0, 0.0, 0.0)])
+@pytest.mark.parametrize("roll,pitch,yaw",
+                         [(0.3, -0.2, 1.0), (-2.5, 1.2, -3.0), (3.1, -1.5, 0.1), (0.0, 0.0, 0.0)])
 def test_euler_round_trip(roll, pitch, yaw):
     assert close(quat.to_euler(quat.from_euler(roll, pitch, yaw)), (roll, pitch, yaw), 1e-9)
 

@@ -25,7 +25,8 @@ def state(est):
 
 
 def finite(est):
-    return all(math.isfinite(v) for v in est.quaternion + tuple(est.gyro_bias) + (est.roll, est.pitch, est.yaw))
+    return all(math.isfinite(v) for v in est.quaternion + tuple(est.gyro_bias)
+               + (est.roll, est.pitch, est.yaw))
 
 
 @pytest.mark.parametrize("name", sorted(ESTIMATORS))
@@ -80,7 +81,8 @@ def test_bad_samples_never_make_the_state_nan(name):
     assert finite(est)
 
 
-@pytest.mark.parametrize("name", ["gyro", "qcomplementary", "ahrs6", "ahrs9", "bike", "inertial6", "inertial9"])
+@pytest.mark.parametrize("name",
+                         ["gyro", "qcomplementary", "ahrs6", "ahrs9", "bike", "inertial6", "inertial9"])
 def test_nan_gyro_skips_and_unusable_acc_means_gyro_only(name):
     est = settled(name)
     before = state(est)
@@ -107,7 +109,8 @@ def test_kalman2_matches_filterpy_to_1e9():
     rng = np.random.default_rng(3)
     for k in range(2000):
         t = k * dt
-        gyr = (0.4 * math.cos(t) + 0.02 + rng.normal(0, 0.01), -0.2 * math.sin(0.7 * t) + rng.normal(0, 0.01), 0.0)
+        gyr = (0.4 * math.cos(t) + 0.02 + rng.normal(0, 0.01), -0.2 * math.sin(0.7 * t) + rng.normal(0, 0.01),
+               0.0)
         acc = (9.81 * math.sin(0.3 * math.sin(0.7 * t)) + rng.normal(0, 0.2),
                -9.81 * math.sin(0.4 * math.sin(t)) + rng.normal(0, 0.2), -9.6 + rng.normal(0, 0.2))
         ours.update(gyr, acc, None, dt)
@@ -119,7 +122,8 @@ def test_kalman2_matches_filterpy_to_1e9():
                 kf.predict(u=gyr[axis])
                 kf.update(angles[axis])
         assert abs(ours.roll - theirs[0].x[0, 0]) < 1e-9 and abs(ours.pitch - theirs[1].x[0, 0]) < 1e-9
-        assert abs(ours.gyro_bias[0] - theirs[0].x[1, 0]) < 1e-9 and abs(ours.gyro_bias[1] - theirs[1].x[1, 0]) < 1e-9
+        assert (abs(ours.gyro_bias[0] - theirs[0].x[1, 0]) < 1e-9
+                and abs(ours.gyro_bias[1] - theirs[1].x[1, 0]) < 1e-9)
 
 
 MICROPYTHON_SCRIPT = """

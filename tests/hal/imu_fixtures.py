@@ -24,8 +24,8 @@ def constant_source(gyr=GYR_CHIP, acc=ACC_CHIP, mag=MAG_AK, noise=True, seed=1):
     def source(t_s):
         if not noise:
             return gyr, acc, mag
-        return (tuple(g + kg * rng.gauss(0.0, 1.0) for g in gyr), tuple(a + ka * rng.gauss(0.0, 1.0) for a in acc),
-                mag)
+        return (tuple(g + kg * rng.gauss(0.0, 1.0) for g in gyr),
+                tuple(a + ka * rng.gauss(0.0, 1.0) for a in acc), mag)
     return source
 
 

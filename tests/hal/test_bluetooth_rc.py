@@ -193,8 +193,8 @@ def test_fuzz_never_moves_servo_or_drive_beyond_limits(mock_pins, seed):
     rng = random.Random(seed)
     clock = VirtualClock()
     servo = Servo(PWMOutputDevice(18, frequency=50), clock, rate_deg_s=200.0)
-    drive = L293DChannel(PWMOutputDevice(13, frequency=1000), DigitalOutputDevice(23), DigitalOutputDevice(24),
-                         clock, dead_time_us=100)
+    drive = L293DChannel(PWMOutputDevice(13, frequency=1000), DigitalOutputDevice(23),
+                         DigitalOutputDevice(24), clock, dead_time_us=100)
     rc = RcProtocol(link_timeout_s=0.2)
     board = Outputs(drive, servo, rc, max_drive_pwm=200)
     params = load_params()
@@ -222,7 +222,8 @@ def test_fuzz_never_moves_servo_or_drive_beyond_limits(mock_pins, seed):
         directions.add(rc.direction)
         assert abs(setpoint.speed_m_s) <= top * (1 + 1e-12)
         assert abs(setpoint.steer_rad) <= math.radians(50.0)
-        assert abs(setpoint.steer_rad - ride.target_steer_rad) <= abs(previous_steer - ride.target_steer_rad) + 1e-12
+        assert (abs(setpoint.steer_rad - ride.target_steer_rad) <= abs(previous_steer - ride.target_steer_rad)
+                + 1e-12)
         assert 40.0 <= servo.angle_deg <= 140.0
         assert 956.4 - 1e-6 <= servo_pin.state * 20000 <= 1987.6 + 1e-6
         assert abs(drive.pwm) <= 200 and enable_pin.state <= 200 / 255 + 1e-9

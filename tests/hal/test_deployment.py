@@ -37,7 +37,8 @@ def test_unit_stops_with_sigterm_and_restarts_only_on_failure():
 
 
 def test_installer_dry_run_lists_every_step():
-    out = subprocess.run(["bash", INSTALLER, "--dry-run", "--enable"], capture_output=True, text=True, check=True).stdout
+    out = subprocess.run(["bash", INSTALLER, "--dry-run", "--enable"], capture_output=True, text=True,
+                         check=True).stdout
     for words in ("do_i2c 0", "do_serial_hw 0", "do_serial_cons 1", "i2c_arm_baudrate=400000", "disable-bt",
                   "python3-lgpio", "[pi,design]", "usermod -a -G i2c,gpio,dialout sbmb", "/etc/sbmb/pi.toml",
                   "/etc/systemd/system/sbmb.service", "systemctl enable sbmb.service", "journalctl -u sbmb"):

@@ -198,8 +198,10 @@ def test_dlpf_model_has_the_datasheet_delay_and_bandwidth(cfg):
     peak = 0.0
     for _ in range(2000):
         clock.advance_us(1000)
-        peak = max(peak, int.from_bytes(read(chip, MPU, 0x43, 2), "big", signed=True) / (16.4 * 180 / math.pi))
-    assert peak == pytest.approx(math.sqrt(0.5), rel=0.08)  # sampled at 1 kHz: the peak may be missed a little
+        peak = max(peak,
+                   int.from_bytes(read(chip, MPU, 0x43, 2), "big", signed=True) / (16.4 * 180 / math.pi))
+    # sampled at 1 kHz: the peak may be missed a little
+    assert peak == pytest.approx(math.sqrt(0.5), rel=0.08)
 
 
 def test_dlpf_off_passes_the_source_through():

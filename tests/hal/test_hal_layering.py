@@ -20,7 +20,8 @@ def hal_sources():
 def test_no_subprocess_make_or_checkout_paths_in_hal():
     for name, text in hal_sources():
         assert "subprocess" not in text, name
-        assert '"make"' not in text and "firmware/arduino" not in text.replace("firmware/arduino/sbmb_bridge", ""), name
+        assert ('"make"' not in text
+                and "firmware/arduino" not in text.replace("firmware/arduino/sbmb_bridge", "")), name
 
 
 def test_full_scale_tables_and_the_asa_formula_live_in_imu_frames_only():

@@ -139,7 +139,8 @@ def test_every_sample_since_the_last_read_is_averaged():
         return (1.0 if round(t_s * 1000) % 2 else -1.0, 0.0, 0.0), ACC_CHIP, MAG_AK
 
     clock, chip = emulated(alternating)
-    imu = MPU9250(chip, clock, alignment=("+x", "+y", "+z"), stuck_samples=0, sample_rate_hz=1000, dlpf_hz=184)
+    imu = MPU9250(chip, clock, alignment=("+x", "+y", "+z"), stuck_samples=0, sample_rate_hz=1000,
+                  dlpf_hz=184)
     imu.start()
     before = imu.counters["fifo_samples"]
     samples = read_every(imu, clock, 5)

@@ -5,7 +5,8 @@ import pytest
 
 from imu_fixtures import ACC_CHIP, GYR_CHIP, constant_source, emulated, read_every
 from sbmb.core.messages import ACC_CLIPPED, GYR_CLIPPED, STALE
-from sbmb.errors import ABSENT, GARBAGE, IO, MAG, SATURATED, STALE as STALE_REASON, STUCK, WRONG_PART, SensorFault
+from sbmb.errors import (ABSENT, GARBAGE, IO, MAG, SATURATED, STALE as STALE_REASON, STUCK, WRONG_PART,
+                         SensorFault)
 from sbmb.hal.mpu9250 import MPU9250
 
 G = 9.80665
@@ -45,7 +46,8 @@ def test_part_without_magnetometer_runs_with_mag_off():
 @pytest.mark.parametrize("who, words", [(0x68, "MPU-6050"), (0x12, "unknown part")])
 def test_wrong_who_am_i_names_value_and_meaning(who, words):
     clock, chip = emulated(who_am_i=who)
-    with pytest.raises(SensorFault, match="WHO_AM_I \\(0x75\\) reads 0x%02X: %s.*expected 0x71" % (who, words)):
+    with pytest.raises(SensorFault, match="WHO_AM_I \\(0x75\\) reads 0x%02X: %s.*expected 0x71"
+                       % (who, words)):
         MPU9250(chip, clock).start()
 
 
@@ -110,7 +112,8 @@ def test_persistent_overflow_faults():
 
 
 def test_a_real_overflow_from_a_strong_field():
-    clock, chip, imu = running(constant_source(gyr=(0.0, 0.0, 0.0), acc=(0.0, 0.0, 9.8), mag=(4000.0, 1000.0, 0.0)))
+    clock, chip, imu = running(constant_source(gyr=(0.0, 0.0, 0.0), acc=(0.0, 0.0, 9.8),
+                                               mag=(4000.0, 1000.0, 0.0)))
     assert all(s.mag is None for s in read_every(imu, clock, 5))
     assert imu.counters["mag_overflows"] >= 4
 
@@ -136,7 +139,8 @@ def test_a_chip_gone_from_the_bus_is_held_for_stale_limit_reads_then_faults_nami
     chip.oserror_every = 1
     held = read_every(imu, clock, 5)  # a brown-out's restart takes ~10 ms: ride through a few reads
     assert all(s.flags & STALE for s in held)
-    with pytest.raises(SensorFault, match="no fresh data for 6 reads .* failed after 4 tries \\(errno 121") as err:
+    with pytest.raises(SensorFault,
+                       match="no fresh data for 6 reads .* failed after 4 tries \\(errno 121") as err:
         imu.read()
     assert imu.state == "fault" and err.value.reason == IO
 
@@ -162,8 +166,8 @@ class Motion:
 
     def __call__(self, t_s):
         gyr, acc, mag = self.noisy(t_s)
-        return (tuple(a + b for a, b in zip(gyr, self.gyr)), tuple(a - b + c for a, b, c in zip(acc, ACC_CHIP, self.acc)),
-                mag)
+        return (tuple(a + b for a, b in zip(gyr, self.gyr)),
+                tuple(a - b + c for a, b, c in zip(acc, ACC_CHIP, self.acc)), mag)
 
 
 def test_accelerometer_beyond_4g_is_flagged_clipped_then_saturated():
@@ -174,7 +178,8 @@ def test_accelerometer_beyond_4g_is_flagged_clipped_then_saturated():
     motion.acc = (5 * G, 0.0, G)
     flagged = read_every(imu, clock, 10)
     assert all(s.flags & ACC_CLIPPED and not s.flags & GYR_CLIPPED for s in flagged)
-    with pytest.raises(SensorFault, match="accelerometer saturated at its \\+-4 g full scale \\(11 reads in a row") as err:
+    with pytest.raises(SensorFault,
+                       match="accelerometer saturated at its \\+-4 g full scale \\(11 reads in a row") as err:
         read_every(imu, clock, 1)
     assert err.value.reason == SATURATED and imu.counters["accel_clipped"] == 11
 
@@ -252,8 +257,9 @@ def test_injected_slow_beyond_the_loop_rate_faults_as_stale():
     assert err.value.reason == STALE_REASON
 
 
-@pytest.mark.parametrize("kind, options", [("wrong", {"gyro_offset_rad_s": (0.2, 0.0, 0.0), "accel_scale": 0.5}),
-                                           ("delayed", {"delay_s": 0.05})])
+@pytest.mark.parametrize("kind, options",
+                         [("wrong", {"gyro_offset_rad_s": (0.2, 0.0, 0.0), "accel_scale": 0.5}),
+                          ("delayed", {"delay_s": 0.05})])
 def test_injected_plausible_faults_pass_the_driver(kind, options):
     """Wrong and delayed data look like real data: only the estimators and the supervisor can tell."""
     step_at_s = 0.1

@@ -82,7 +82,8 @@ def servo_on(factory, clock=None, **kw):
     return Servo(pwm, clock or VirtualClock(), **kw), factory.pin(18)
 
 
-@pytest.mark.parametrize("deg, pulse_us", [(40, 956.4), (90, 1472.0), (140, 1987.6), (0, 956.4), (180, 1987.6)])
+@pytest.mark.parametrize("deg, pulse_us",
+                         [(40, 956.4), (90, 1472.0), (140, 1987.6), (0, 956.4), (180, 1987.6)])
 def test_servo_pulse_widths_inside_the_thesis_limits(factory, deg, pulse_us):
     servo, pin = servo_on(factory)
     servo.set_angle_deg(deg)

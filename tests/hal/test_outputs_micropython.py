@@ -30,27 +30,30 @@ class Bag:
             setattr(self, k, kw[k])
 
 GEOMETRY = Bag(wheelbase_m=0.2, trail_m=0.01, steer_axis_tilt_rad=0.3, rear_wheel_radius_m=0.03,
-               rear_wheel_mass_kg=0.03, rear_wheel_ixx_kg_m2=0.8e-5, rear_wheel_iyy_kg_m2=1.6e-5, rear_frame_x_m=0.09,
-               rear_frame_z_m=-0.04119, rear_frame_mass_kg=0.59, rear_frame_ixx_kg_m2=4.276e-3,
-               rear_frame_iyy_kg_m2=6e-3, rear_frame_izz_kg_m2=6e-3, rear_frame_ixz_kg_m2=0.0, front_frame_x_m=0.18,
-               front_frame_z_m=-0.05, front_frame_mass_kg=0.03, front_frame_ixx_kg_m2=1e-5, front_frame_iyy_kg_m2=1e-5,
+               rear_wheel_mass_kg=0.03, rear_wheel_ixx_kg_m2=0.8e-5, rear_wheel_iyy_kg_m2=1.6e-5,
+               rear_frame_x_m=0.09, rear_frame_z_m=-0.04119, rear_frame_mass_kg=0.59,
+               rear_frame_ixx_kg_m2=4.276e-3, rear_frame_iyy_kg_m2=6e-3, rear_frame_izz_kg_m2=6e-3,
+               rear_frame_ixz_kg_m2=0.0, front_frame_x_m=0.18, front_frame_z_m=-0.05,
+               front_frame_mass_kg=0.03, front_frame_ixx_kg_m2=1e-5, front_frame_iyy_kg_m2=1e-5,
                front_frame_izz_kg_m2=0.5e-5, front_frame_ixz_kg_m2=-0.2e-5, front_wheel_radius_m=0.03,
                front_wheel_mass_kg=0.03, front_wheel_ixx_kg_m2=0.8e-5, front_wheel_iyy_kg_m2=1.6e-5)
 PARAMS = Bag(source="test", geometry=GEOMETRY, bike=Bag(g_m_s2=9.81),
-             drive=Bag(nominal_voltage_v=6.0, free_run_speed_rpm=30000.0, free_run_current_a=0.06, stall_current_a=0.75,
-                       gear_ratio=30.0, rotor_inertia_kg_m2=2.5e-8, rolling_resistance=0.02),
+             drive=Bag(nominal_voltage_v=6.0, free_run_speed_rpm=30000.0, free_run_current_a=0.06,
+                       stall_current_a=0.75, gear_ratio=30.0, rotor_inertia_kg_m2=2.5e-8,
+                       rolling_resistance=0.02),
              ride=Bag(top_speed_m_s=1.0, accel_m_s2=0.5, steer_rate_deg_s=20.0, speed_gain_v_s_m=2.0,
                       speed_integral_gain_v_m=4.0, speed_check_tolerance=0.3),
              actuator=Bag(driver="l293d", supply_voltage_v=6.0, pwm_max=255, pwm_generator="pi-hardware",
                           pwm_frequency_hz=1000.0, decay="fast", high_side_drop_v=1.4, low_side_drop_v=1.2,
                           clamp_diode_v=1.3, drop_slope_ohm=0.5),
              battery=Bag(model="li-ion", cells_series=2, state_of_charge=0.5),
-             steer_servo=Bag(centre_angle_deg=90.0, min_angle_deg=40.0, max_angle_deg=140.0, time_constant_s=0.05,
-                             max_rate_deg_s=600.0, linkage_ratio=1.0))
+             steer_servo=Bag(centre_angle_deg=90.0, min_angle_deg=40.0, max_angle_deg=140.0,
+                             time_constant_s=0.05, max_rate_deg_s=600.0, linkage_ratio=1.0))
 
 class Board:
     def __init__(self, drive_motor, steer_servo, protocol, speed_sensor):
-        self.drive_motor, self.steer_servo, self.protocol, self.speed_sensor = drive_motor, steer_servo, protocol, speed_sensor
+        self.drive_motor, self.steer_servo = drive_motor, steer_servo
+        self.protocol, self.speed_sensor = protocol, speed_sensor
         self.commands = self
 
     def poll(self):

@@ -51,8 +51,8 @@ def test_sigkill_leaves_the_hardware_pwm_on_and_outputs_off_turns_it_off(tmp_pat
     board = tmp_path / "pi.toml"
     board.write_text(BOARD % root)
     env = dict(os.environ, PYTHONPATH=os.path.join(REPO, "src"))
-    child = subprocess.Popen([sys.executable, "-c", CHILD, str(board), root], stdout=subprocess.PIPE, text=True,
-                             env=env)
+    child = subprocess.Popen([sys.executable, "-c", CHILD, str(board), root], stdout=subprocess.PIPE,
+                             text=True, env=env)
     try:
         assert child.stdout.readline().strip() == "running"
         child.send_signal(signal.SIGKILL)
@@ -89,7 +89,8 @@ def test_the_start_limit_sits_in_unit_and_exec_stop_post_turns_the_outputs_off()
     u = unit()
     assert u["Unit"]["StartLimitIntervalSec"] == "120" and u["Unit"]["StartLimitBurst"] == "3"
     assert "StartLimitIntervalSec" not in u["Service"] and "StartLimitBurst" not in u["Service"]
-    assert u["Service"]["ExecStopPost"] == "/opt/sbmb/venv/bin/sbmb run --board /etc/sbmb/pi.toml --outputs-off"
+    assert (u["Service"]["ExecStopPost"]
+            == "/opt/sbmb/venv/bin/sbmb run --board /etc/sbmb/pi.toml --outputs-off")
 
 
 @pytest.mark.skipif(shutil.which("systemd-analyze") is None, reason="systemd-analyze not installed")

@@ -80,8 +80,8 @@ def parts(tmp_path):
 def open_board(parts, config=None, chip=None):
     clock, default_chip, factory, _, port, pwm_root = parts
     bus = SMBusI2C(smbus=SMBusOverChip(chip or default_chip), i2c_msg=Message)
-    return open_pi_board(config or pi_config(), i2c_bus=bus, pin_factory=factory, serial_port=port, clock=clock,
-                         pwm_root=pwm_root)
+    return open_pi_board(config or pi_config(), i2c_bus=bus, pin_factory=factory, serial_port=port,
+                         clock=clock, pwm_root=pwm_root)
 
 
 def test_board_reads_the_imu_in_the_body_frame_through_the_smbus_adapter(parts):
@@ -106,7 +106,8 @@ def test_a_fifo_burst_longer_than_an_smbus_block_reads_the_fifo_only(parts):
     """FIFO_R_W does not advance: 32-byte blocks at advancing addresses would read WHO_AM_I and beyond."""
     clock, chip = parts[0], parts[1]
     config = pi_config()
-    config["imu"].update(read="fifo", dlpf_hz=184, sample_rate_hz=200)  # the FIFO path (pi.toml reads the newest)
+    # the FIFO path (pi.toml reads the newest)
+    config["imu"].update(read="fifo", dlpf_hz=184, sample_rate_hz=200)
     board = open_board(parts, config)
     clock.advance_us(20000)
     assert chip.fifo_count() >= 3 * 14  # more than one SMBus block is waiting
@@ -201,7 +202,8 @@ def test_bad_board_files_name_the_key(edit, words, tmp_path):
     factory = None if config["gpio"]["pin_factory"] == "nosuch" else MockFactory(pin_class=MockPWMPin)
     config["bluetooth"]["enabled"] = False
     with pytest.raises(ConfigError, match=words):
-        open_pi_board(config, i2c_bus=chip, pin_factory=factory, clock=clock, pwm_root=make_pwm_root(tmp_path))
+        open_pi_board(config, i2c_bus=chip, pin_factory=factory, clock=clock,
+                      pwm_root=make_pwm_root(tmp_path))
 
 
 def test_driver_settings_in_the_packaged_file_are_valid():
@@ -233,7 +235,8 @@ def test_a_missing_gpio_backend_is_a_clear_error():
         pass
     from sbmb.hal.pi_board import load_pin_factory
 
-    with pytest.raises(ConfigError, match="pin_factory = 'lgpio' needs lgpio: on Pi OS apt install python3-lgpio"):
+    with pytest.raises(ConfigError,
+                       match="pin_factory = 'lgpio' needs lgpio: on Pi OS apt install python3-lgpio"):
         load_pin_factory("lgpio")
 
 

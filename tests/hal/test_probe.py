@@ -13,8 +13,8 @@ from sbmb.boards import load_board_config
 
 def run_probe(chip, clock, port, motors=False, factory=None, pwm_root=None):
     lines = []
-    failures = probe(load_board_config("pi"), motors=motors, i2c_bus=chip, pin_factory=factory, serial_port=port,
-                     clock=clock, out=lines.append, pwm_root=pwm_root)
+    failures = probe(load_board_config("pi"), motors=motors, i2c_bus=chip, pin_factory=factory,
+                     serial_port=port, clock=clock, out=lines.append, pwm_root=pwm_root)
     return failures, "\n".join(lines)
 
 
@@ -55,7 +55,8 @@ def test_probe_with_motors_pulses_each_motor_then_coasts(pty_port, tmp_path):
     failures, text = run_probe(chip, clock, pty_port[1], motors=True, factory=factory, pwm_root=pwm_root)
     assert failures == 0, text
     pulse = round(MOTOR_PULSE_PWM / 255, 6)
-    assert [d for i, d in enumerate(wheel_duties) if i == 0 or d != wheel_duties[i - 1]][:3] == [pulse, 0, pulse]
+    assert ([d for i, d in enumerate(wheel_duties) if i == 0
+             or d != wheel_duties[i - 1]][:3] == [pulse, 0, pulse])
     assert read_channel(pwm_root, 0)[1:] == (0, 0)  # off and disabled at the end
     drive = [s.state for s in factory.pin(16).states]
     assert drive == [0, pytest.approx(MOTOR_PULSE_PWM / 255), 0, pytest.approx(MOTOR_PULSE_PWM / 255), 0]

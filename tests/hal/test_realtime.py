@@ -54,9 +54,11 @@ def test_the_loop_thread_above_the_others_below_and_all_is_put_back():
     def loop():
         me = threading.get_native_id()
         restore = realtime.loop_at_realtime(20, above=[watchdog])
-        during = (policy(me), policy(watchdog.native_id), policy(bystander.native_id), sys.getswitchinterval())
+        during = (policy(me), policy(watchdog.native_id), policy(bystander.native_id),
+                  sys.getswitchinterval())
         restore()
-        return during, (policy(me), policy(watchdog.native_id), policy(bystander.native_id), sys.getswitchinterval())
+        return during, (policy(me), policy(watchdog.native_id), policy(bystander.native_id),
+                        sys.getswitchinterval())
 
     try:
         during, after = in_thread(loop)
@@ -83,7 +85,8 @@ def test_a_refusal_is_one_line_and_leaves_nothing_changed(monkeypatch):
     interval = sys.getswitchinterval()
     with pytest.raises(UserError) as err:
         realtime.loop_at_realtime(50)
-    assert "not permitted" in str(err.value) and "LimitRTPRIO=51" in str(err.value) and "\n" not in str(err.value)
+    assert ("not permitted" in str(err.value) and "LimitRTPRIO=51" in str(err.value)
+            and "\n" not in str(err.value))
     assert sys.getswitchinterval() == interval
 
 
@@ -107,10 +110,11 @@ def test_sbmb_run_takes_the_priority_and_ends_at_normal_priority():
               "rt.loop_at_realtime = spy\n"
               "import sbmb.commands.run as run\n"
               "run.loop_at_realtime = spy\n"
-              "code = sbmb.cli.main(['run', '--board', 'sim', '--duration', '0.3', '--realtime-priority', '10'])\n"
-              "print(code, seen, os.sched_getscheduler(0))\n")
+              "code = sbmb.cli.main(['run', '--board', 'sim', '--duration', '0.3', '--realtime-priority', "
+              "'10'])\nprint(code, seen, os.sched_getscheduler(0))\n")
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
-    assert out.stdout.split("\n")[-2] == "0 [%d] %d" % (os.SCHED_FIFO, os.SCHED_OTHER), out.stdout + out.stderr
+    assert (out.stdout.split("\n")[-2] == "0 [%d] %d"
+            % (os.SCHED_FIFO, os.SCHED_OTHER)), out.stdout + out.stderr
 
 
 def test_sbmb_run_refuses_a_bad_priority_before_touching_the_board(capsys):

@@ -30,11 +30,13 @@ def test_run_on_the_sim_board_balances_and_logs_every_step(tmp_path, capsys):
 
 def test_a_controller_needing_an_encoder_is_refused_on_a_board_without_one(tmp_path):
     with pytest.raises(ConfigError, match="needs a wheel encoder"):
-        run_command.run(parse("--board", "sim", "--controller", "lqr-encoder", "--log", str(tmp_path / "r.csv")))
+        run_command.run(parse("--board", "sim", "--controller", "lqr-encoder", "--log",
+                              str(tmp_path / "r.csv")))
 
 
 def test_time_in_the_log_name_becomes_the_start_time(tmp_path):
-    assert run_command.run(parse("--board", "sim", "--duration", "0.5", "--log", str(tmp_path / "run-{time}.csv"))) == 0
+    assert (run_command.run(parse("--board", "sim", "--duration", "0.5", "--log",
+                                  str(tmp_path / "run-{time}.csv"))) == 0)
     names = sorted(os.listdir(tmp_path))
     assert len(names) == 2 and re.fullmatch(r"run-\d{8}-\d{6}\.csv", names[0])
     assert names[1] == names[0][:-4] + ".meta.json"  # the run's settings beside its log
@@ -43,7 +45,8 @@ def test_time_in_the_log_name_becomes_the_start_time(tmp_path):
 def test_a_calibration_file_for_another_sensor_is_refused(tmp_path):
     thesis = os.path.join(os.path.dirname(run_command.__file__), "..", "data", "thesis_calibration.json")
     log = str(tmp_path / "r.csv")
-    with pytest.raises(ConfigError, match=r"this calibration is for sensor 'thesis:MPU-9250', not for 'sim:MPU-9250'"):
+    with pytest.raises(ConfigError,
+                       match=r"this calibration is for sensor 'thesis:MPU-9250', not for 'sim:MPU-9250'"):
         run_command.run(parse("--board", "sim", "--duration", "0.5", "--calibration", thesis, "--log", log))
     # Naming the sensor accepts the file: the run happens and logs every step.
     run_command.run(parse("--board", "sim", "--duration", "0.5", "--calibration", thesis,

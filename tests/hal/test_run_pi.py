@@ -63,7 +63,8 @@ class Rig:
         log = CsvLog(self.log_path, flush_every=1)
         try:
             gains = design_gains(params)
-            return ride(self.board, params, make_estimator("kalman2"), make_controller("lqr-fast", params, gains),
+            return ride(self.board, params, make_estimator("kalman2"),
+                        make_controller("lqr-fast", params, gains),
                         [log], duration_s, stop_flag=self.stop_flag, gains=gains)
         finally:
             log.close()

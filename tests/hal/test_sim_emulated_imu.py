@@ -48,7 +48,8 @@ def test_faults_injected_into_the_emulated_chip_reach_the_driver():
 def run(monkeypatch, imu, ideal_sensors=False, **chip_and_driver):
     import sbmb.sim.scenario as scenario
 
-    monkeypatch.setattr(scenario, "use_emulated_imu", lambda board: use_emulated_imu(board, **chip_and_driver))
+    monkeypatch.setattr(scenario, "use_emulated_imu",
+                        lambda board: use_emulated_imu(board, **chip_and_driver))
     return scenario.simulate(ideal_timing(load_params()), scenario.Scenario(duration_s=6.0, imu=imu,
                                                               ideal_sensors=ideal_sensors)).metrics
 
@@ -58,7 +59,8 @@ def test_the_simulated_bike_balances_through_the_driver(monkeypatch):
     the model's samples do (the same settling; the paths' 1e-12 differences and the board's 1 ms steps
     behind the L293D grow in the closed loop to 0.024 % of the RMS voltage, where the controller's
     dead-zone compensation turns small changes of the voltage it wants into whole PWM steps; a delay or
-    a scale error in the chip's path costs percents); the modelled chip (DLPF 184 Hz + the FIFO's two 200 Hz samples averaged:
+    a scale error in the chip's path costs percents); the modelled chip (DLPF 184 Hz + the FIFO's two 200 Hz
+    samples averaged:
     6.3 ms of delay the model's samples do not have) recovers as fast, at about 10 % more RMS voltage
     and a 0.1 deg larger steady lean (sbmb bench imu_read measures it per configuration)."""
     ideal_model = run(monkeypatch, "model", ideal_sensors=True)

@@ -21,4 +21,5 @@ def short_experiments():
 def no_encoder_experiments():
     """What a bike without an encoder runs, short: balancing (12 s PRBS, a 30 s sweep), a drop with the
     wheel free and one with it tied to the frame."""
-    return [balance_experiment(fit_s=12.0, validation_s=6.0, sweep_s=30.0), drop_experiment(), drop_experiment(True)]
+    return [balance_experiment(fit_s=12.0, validation_s=6.0, sweep_s=30.0), drop_experiment(),
+            drop_experiment(True)]

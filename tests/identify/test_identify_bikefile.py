@@ -31,7 +31,8 @@ def test_the_written_file_gives_the_identified_groups_and_keeps_the_rest(tmp_pat
     for name in GROUP_NAMES:
         assert back[name] == pytest.approx(groups[name], rel=1e-5), name
     c, c0 = PlantConstants(written), PlantConstants(believed)
-    assert (c.wheel_inertia_kg_m2, c.resistance_ohm) == (c0.wheel_inertia_kg_m2, pytest.approx(c0.resistance_ohm, rel=1e-6))
+    assert ((c.wheel_inertia_kg_m2, c.resistance_ohm) == (c0.wheel_inertia_kg_m2,
+                                                          pytest.approx(c0.resistance_ohm, rel=1e-6)))
     # one motor constant, k_t = k_e, from the identified gain with I2 and R kept
     assert c.k_t_n_m_a == pytest.approx(c.k_e_v_s, rel=1e-12)
     assert c.k_t_n_m_a == pytest.approx(CHANGED["wheel_gain_rad_s2_per_v"] * c0.k_t_n_m_a, rel=1e-6)
@@ -57,7 +58,8 @@ def test_a_partial_file_comes_out_complete_and_identifying_again_replaces_the_he
     required = load_params().as_dict()
     partial.write_text("[bike]\n" + "".join("%s = %r\n" % kv for kv in required["bike"].items())
                        + "[motor]\n" + "".join("%s = %r\n" % (k, required["motor"][k]) for k in
-                                               ("nominal_voltage_v", "free_run_speed_rpm", "free_run_current_a",
+                                               ("nominal_voltage_v", "free_run_speed_rpm",
+                                                "free_run_current_a",
                                                 "stall_current_a", "stall_torque_kg_cm"))
                        + "[actuator]\nsupply_voltage_v = 6.0\n")
     believed = load_params(str(partial))
@@ -84,7 +86,8 @@ def test_a_damping_below_the_back_emfs_braking_lowers_the_resistance(tmp_path):
     out = str(tmp_path / "i.toml")
     _, notes = write_identified(out, believed, groups, [])
     written = load_params(out)
-    assert any("resistance_ohm lowered" in n for n in notes) and "# note: the damping is below" in open(out).read()
+    assert (any("resistance_ohm lowered" in n for n in notes)
+            and "# note: the damping is below" in open(out).read())
     assert written.motor.viscous_friction_n_m_s == 0.0
     assert PlantConstants(written).resistance_ohm < PlantConstants(believed).resistance_ohm
     back = groups_from_constants(PlantConstants(written))

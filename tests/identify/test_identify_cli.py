@@ -29,9 +29,10 @@ def true_toml(tmp_path_factory):
 
 def test_identify_writes_a_bike_file_its_gains_and_the_json(true_toml, tmp_path, capsys):
     out = str(tmp_path / "mine.toml")
-    code = main(["identify", "--board", "sim", "--plant-config", true_toml, "--encoder", "--out", out, "--json",
-                 "--plot", "--spin-s", "6", "--coast-s", "8", "--balance-s", "12", "--sweep-s", "10", "--drops", "1",
-                 "--seed", "5"])
+    code = main(["identify", "--board", "sim", "--plant-config", true_toml, "--encoder", "--out", out,
+                 "--json",
+                 "--plot", "--spin-s", "6", "--coast-s", "8", "--balance-s", "12", "--sweep-s", "10",
+                 "--drops", "1", "--seed", "5"])
     assert code == 0
     doc = json.loads(capsys.readouterr().out)
     assert set(doc) == KEYS
@@ -41,19 +42,23 @@ def test_identify_writes_a_bike_file_its_gains_and_the_json(true_toml, tmp_path,
     params = doc["parameters"]
     assert {"lean_a_per_s2", "wheel_to_lean_inertia", "wheel_gain_rad_s2_per_v", "wheel_damping_per_s",
             "static_friction_rad_s2", "input_delay_s"} <= set(params)
-    assert params["lean_a_per_s2"]["value"] == pytest.approx(doc["A"][1][0]) and params["lean_a_per_s2"]["identified"]
+    assert (params["lean_a_per_s2"]["value"] == pytest.approx(doc["A"][1][0])
+            and params["lean_a_per_s2"]["identified"])
     fit = doc["fit"]
     assert fit["input_voltage"] == "measured" and set(fit["cross_validation"]) == {"identified", "believed"}
-    assert fit["cross_validation"]["identified"]["gyro_rad_s"] < fit["cross_validation"]["believed"]["gyro_rad_s"]
+    assert (fit["cross_validation"]["identified"]["gyro_rad_s"]
+            < fit["cross_validation"]["believed"]["gyro_rad_s"])
     assert any("inductance" in text for text in fit["not_separable"])
     assert [e["kind"] for e in doc["experiments"]] == ["wheel", "balance", "drop", "locked-drop"]
     assert [p["name"] for p in doc["experiments"][1]["phases"]] == ["settle", "prbs", "sweep", "chirp"]
     entries = fit["entries"]
     assert set(entries) == {"A21", "A23", "A31", "A33", "B2", "B3"} and fit["interval_sigmas"] == 3.0
-    assert entries["A21"]["value"] == pytest.approx(doc["A"][1][0]) and entries["B3"]["value"] == pytest.approx(doc["B"][2])
+    assert (entries["A21"]["value"] == pytest.approx(doc["A"][1][0])
+            and entries["B3"]["value"] == pytest.approx(doc["B"][2]))
     low, high = entries["B2"]["interval"]
     assert low < entries["B2"]["value"] < high and entries["B2"]["identified"]
-    assert fit["not_identified"] == [] and params["lean_a_per_s2"]["interval"][0] < params["lean_a_per_s2"]["value"]
+    assert (fit["not_identified"] == []
+            and params["lean_a_per_s2"]["interval"][0] < params["lean_a_per_s2"]["value"])
     assert fit["config"] == out and fit["gains"] == str(tmp_path / "mine.gains.json")
     assert os.path.getsize(str(tmp_path / "mine.png")) > 10000
     identified = load_params(out)
@@ -61,11 +66,13 @@ def test_identify_writes_a_bike_file_its_gains_and_the_json(true_toml, tmp_path,
     check_gains(gains, identified, fit["gains"])  # designed for the identified bike ...
     with pytest.raises(ConfigError, match="gains designed for another bike"):
         check_gains(gains, load_params(), fit["gains"])  # ... and refused for the believed one
-    assert main(["sim", "--config", out, "--duration", "2", "--push", "0", "--no-plot", "--out", str(tmp_path / "sim")]) == 0
+    assert (main(["sim", "--config", out, "--duration", "2", "--push", "0", "--no-plot", "--out",
+                  str(tmp_path / "sim")]) == 0)
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--board", "pi", "--plant-config", "x.toml"], "--plant-config and --encoder describe the simulated bike"),
+    (["--board", "pi", "--plant-config", "x.toml"],
+     "--plant-config and --encoder describe the simulated bike"),
     (["--amplitude", "5"], "--amplitude 5 deg: expected more than 0 and at most 3 deg"),
     (["--board", "pi", "--input-voltage", "measured"], "cannot measure its motor's voltage"),
     (["--out", "/proc/sbmb/mine.toml"], "/proc/sbmb/mine.toml: cannot write there"),
@@ -94,7 +101,8 @@ def test_on_a_real_board_it_waits_for_the_user_and_models_the_input(tmp_path, ca
     wheel experiment needs an encoder it has not, each experiment waits for Enter (--yes: not), and the
     fit's input is the PWM through the configured driver model."""
     board = tmp_path / "stand.toml"
-    board.write_text('name = "stand"\nfactory = "sbmb.sim.board:open_sim_board"\n[sim]\nhold_s = 1.0\nlean_deg = 1.0\n')
+    board.write_text('name = "stand"\nfactory = "sbmb.sim.board:open_sim_board"\n[sim]\nhold_s = '
+                     '1.0\nlean_deg = 1.0\n')
     argv = ["identify", "--board", str(board), "--out", str(tmp_path / "mine.toml"), "--balance-s", "8",
             "--sweep-s", "0", "--drops", "0"]
     monkeypatch.setattr(sys, "stdin", io.StringIO(""))
@@ -110,7 +118,8 @@ def test_on_a_real_board_it_waits_for_the_user_and_models_the_input(tmp_path, ca
     assert balance["stop_reason"] == "experiment complete"
     notes = doc["fit"]["notes"]
     assert any("no wheel encoder" in n for n in notes)
-    assert any("not identified without the sweep" in n for n in notes) and any("without drops" in n for n in notes)
+    assert (any("not identified without the sweep" in n for n in notes)
+            and any("without drops" in n for n in notes))
     # balancing alone: r and D not identified, their intervals at least the prior's (100 % of the belief)
     assert doc["fit"]["not_identified"] == ["wheel_to_lean_inertia", "wheel_damping_per_s"]
     for name in doc["fit"]["not_identified"]:

@@ -25,7 +25,8 @@ def test_prbs_holds_each_bit_and_chirp_sweeps():
     c = Chirp(1.0, 0.1, 2.0, 10.0)
     # zero crossings get closer together as the frequency rises from 0.1 to 2 Hz
     t = [i * 1e-3 for i in range(10001)]
-    crossings = [a for a, b in zip(t, t[1:]) if c.value(a) <= 0.0 < c.value(b) or c.value(a) > 0.0 >= c.value(b)]
+    crossings = [a for a, b in zip(t, t[1:]) if c.value(a) <= 0.0 < c.value(b)
+                 or c.value(a) > 0.0 >= c.value(b)]
     gaps = [b - a for a, b in zip(crossings, crossings[1:])]
     assert gaps[0] > 5 * gaps[-1]
     assert abs(1.0 / (2.0 * gaps[-1]) - 2.0) < 0.2
@@ -36,7 +37,8 @@ def test_prbs_holds_each_bit_and_chirp_sweeps():
 
 def test_the_sweep_is_a_trapezoid_under_the_prbs_and_ends_where_it_began():
     r = Ramps([(0.0, 0.0), (1.0, 2.0), (3.0, 2.0), (4.0, -1.0)])
-    assert [r.value(t) for t in (-1.0, 0.5, 2.0, 3.5, 9.0)] == [0.0, 1.0, 2.0, 0.5, -1.0] and r.amplitude == 2.0
+    assert ([r.value(t) for t in (-1.0, 0.5, 2.0, 3.5, 9.0)] == [0.0, 1.0, 2.0, 0.5, -1.0]
+            and r.amplitude == 2.0)
     experiment = balance_experiment(amplitude_deg=0.5, sweep_s=40.0)
     assert [p.name for p in experiment.phases] == ["settle", "prbs", "sweep", "chirp"]
     sweep = experiment.phases[2].signal

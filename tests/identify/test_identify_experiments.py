@@ -6,8 +6,8 @@ import pytest
 
 from sbmb.control.gain_design import gains_for
 from sbmb.errors import SensorFault
-from sbmb.identify.experiments import (ExperimentError, balance_experiment, drop_experiment, identify_experiments,
-                                       run_experiment, wheel_experiment)
+from sbmb.identify.experiments import (ExperimentError, balance_experiment, drop_experiment,
+                                       identify_experiments, run_experiment, wheel_experiment)
 from sbmb.identify.session import run_experiments
 from sbmb.sim.board import SimBoard
 
@@ -57,8 +57,10 @@ def test_a_bike_held_far_from_upright_is_never_armed(believed, gains):
 
 
 def test_a_board_without_an_encoder_skips_the_wheel(believed, gains):
-    [(experiment, record, note)] = run_experiments("sim", [wheel_experiment()], believed, gains, encoder=False)
-    assert experiment.kind == "wheel" and record is None and note.startswith("skipped: the board has no wheel encoder")
+    [(experiment, record, note)] = run_experiments("sim", [wheel_experiment()], believed, gains,
+                                                   encoder=False)
+    assert (experiment.kind == "wheel" and record is None
+            and note.startswith("skipped: the board has no wheel encoder"))
 
 
 def test_the_wheel_command_stays_within_our_limit():
@@ -87,7 +89,8 @@ def test_a_drop_never_drives_the_motor_and_ends_once_the_bike_has_fallen(believe
 def test_a_drop_that_is_never_let_go_ends_without_data(believed, gains):
     board = SimBoard(believed, hold_until_s=1e9, seed=6)
     record = run_experiment(board, believed, gains, drop_experiment(wait_s=2.0))
-    assert record.stop_reason == "no fall within 2 s" and record.onset is None and not record.mask("fit").any()
+    assert (record.stop_reason == "no fall within 2 s" and record.onset is None
+            and not record.mask("fit").any())
 
 
 def test_sbmb_identifys_experiments_end_with_the_wheel_tied():

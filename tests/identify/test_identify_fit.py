@@ -37,8 +37,10 @@ def test_where_the_model_is_the_plant_the_fit_is_unbiased(ideal_runs, ideal_beli
     assert ident.identified == list(GROUP_NAMES)
     for name in GROUP_NAMES:
         error = ident.groups[name] - true[name]
-        assert abs(error) < 4.0 * ident.std[name] + 1e-9, (name, ident.groups[name], true[name], ident.std[name])
-        assert abs(error) < 0.05 * abs(true[name] - start[name]) + 2e-3 * true[name], name  # far closer than believed
+        assert (abs(error) < 4.0 * ident.std[name] + 1e-9), (name, ident.groups[name], true[name],
+                                                             ident.std[name])
+        # far closer than believed
+        assert abs(error) < 0.05 * abs(true[name] - start[name]) + 2e-3 * true[name], name
     mine, theirs = letters(ident.groups), letters(true)
     for k in "abcdef":
         assert mine[k] == pytest.approx(theirs[k], rel=0.01), k
@@ -72,8 +74,10 @@ def test_the_pis_input_the_driver_model_needs_the_right_winding_resistance(runs,
     current, so the believed winding resistance matters. Right (8 ohm, measured): the targets hold;
     believed from the datasheet (6.7 ohm): the wheel's input gain comes out biased."""
     true = letters(groups_from_constants(PlantConstants(truth)))
-    measured_r = letters(identify(_records(runs), believed.replace(motor__resistance_ohm=8.0), "model").groups)
-    assert measured_r["e"] == pytest.approx(true["e"], rel=0.03) and measured_r["f"] == pytest.approx(true["f"], rel=0.03)
+    measured_r = letters(identify(_records(runs), believed.replace(motor__resistance_ohm=8.0),
+                                  "model").groups)
+    assert (measured_r["e"] == pytest.approx(true["e"], rel=0.03)
+            and measured_r["f"] == pytest.approx(true["f"], rel=0.03))
     assert measured_r["d"] == pytest.approx(true["d"], rel=0.05)
     datasheet_r = letters(identify(_records(runs), believed, "model").groups)
     assert abs(datasheet_r["f"] / true["f"] - 1.0) > 2.0 * abs(measured_r["f"] / true["f"] - 1.0) + 0.01
@@ -97,14 +101,16 @@ def test_without_an_encoder_the_drops_and_the_sweep_identify_the_wheel_row(no_en
     the wheel row's d and f within 10 %, r = I2 / J from the drops; every entry's interval (+-3 std)
     holds the truth."""
     assert [(e.kind, r.stop_reason) for e, r, _ in no_encoder_runs] == [
-        ("balance", "experiment complete"), ("drop", "fell 10 deg: caught"), ("locked-drop", "fell 10 deg: caught")]
+        ("balance", "experiment complete"), ("drop", "fell 10 deg: caught"),
+        ("locked-drop", "fell 10 deg: caught")]
     ident = identify(_records(no_encoder_runs), believed)
     true_groups = groups_from_constants(PlantConstants(truth))
     mine, true = letters(ident.groups), letters(true_groups)
     assert ident.not_identified == [] and ident.unseen == []
     for k, target in (("a", 0.02), ("e", 0.03), ("d", 0.10), ("f", 0.10)):
         assert mine[k] == pytest.approx(true[k], rel=target), k
-    assert ident.groups["wheel_to_lean_inertia"] == pytest.approx(true_groups["wheel_to_lean_inertia"], rel=0.05)
+    assert (ident.groups["wheel_to_lean_inertia"]
+            == pytest.approx(true_groups["wheel_to_lean_inertia"], rel=0.05))
     for k in "abcdef":
         low, high = interval(mine[k], ident.std_letters[k])
         assert low <= true[k] <= high, (k, mine[k], true[k], ident.std_letters[k])
@@ -124,7 +130,8 @@ def test_the_drops_alone_fix_the_lean_and_leave_the_motor_unidentified(no_encode
         assert low <= true[name] <= high and ident.std[name] > 0.5 * ident.believed_groups[name], name
 
 
-def test_without_the_drops_r_is_not_identified_and_no_entry_is_confidently_wrong(no_encoder_runs, believed, truth):
+def test_without_the_drops_r_is_not_identified_and_no_entry_is_confidently_wrong(no_encoder_runs, believed,
+                                                                                 truth):
     balance = _records(no_encoder_runs)[:1]
     ident = identify(balance, believed)
     assert ident.unseen == ["wheel_to_lean_inertia"] and "wheel_to_lean_inertia" in ident.not_identified

@@ -15,7 +15,8 @@ from sbmb.sim.plant import Plant
 
 @pytest.mark.parametrize("changes", [{}, {"motor__torque_constant_from": "stall_torque", "bike__l1_m": 0.05}])
 def test_letters_are_the_design_models_without_friction(changes):
-    params = load_params().replace(motor__viscous_friction_n_m_s=0.0, motor__static_friction_n_m=0.0, **changes)
+    params = load_params().replace(motor__viscous_friction_n_m_s=0.0, motor__static_friction_n_m=0.0,
+                                   **changes)
     c = PlantConstants(params)
     mine = letters(groups_from_constants(c))
     for k, v in c.letters().items():
@@ -32,7 +33,8 @@ def test_viscous_friction_adds_to_the_wheels_damping():
     with_friction, without = letters(groups_from_constants(c)), c.letters()
     extra = params.motor.viscous_friction_n_m_s
     assert with_friction["b"] - without["b"] == pytest.approx(extra / c.lean_inertia_kg_m2, rel=1e-9)
-    assert with_friction["d"] - without["d"] == pytest.approx(-extra / c.wheel_inertia_kg_m2 - extra / c.lean_inertia_kg_m2, rel=1e-9)
+    assert (with_friction["d"] - without["d"] == pytest.approx(-extra / c.wheel_inertia_kg_m2
+                                                               - extra / c.lean_inertia_kg_m2, rel=1e-9))
 
 
 @pytest.mark.parametrize("held", [False, True])
@@ -50,8 +52,9 @@ def test_simulate_follows_the_simulated_4state_plant(held):
         plant.advance(period)
         truth.append(plant.x)
     u = np.array([volts])
-    lean, rate, w, angle = simulate(groups_from_constants(c), (np.array([0.02]), np.array([0.0]), np.array([3.0]),
-                                                                np.zeros(1)), u, u, 0.0, period, "held" if held else "free")
+    lean, rate, w, angle = simulate(groups_from_constants(c),
+                                    (np.array([0.02]), np.array([0.0]), np.array([3.0]),
+                                     np.zeros(1)), u, u, 0.0, period, "held" if held else "free")
     truth = np.array(truth)
     np.testing.assert_allclose(rate[0], truth[:, 1], atol=2e-4 * np.abs(truth[:, 1]).max() + 1e-9)
     np.testing.assert_allclose(w[0], truth[:, 2], atol=2e-4 * np.abs(truth[:, 2]).max())

@@ -18,19 +18,24 @@ def templates(token):
     t = token.encode()
     body = b'{"name": "balance.target_deg", "value": 0.5}'
     return [
-        b"GET /info?token=" + t + b" HTTP/1.1\r\nHost: 127.0.0.1:8765\r\nOrigin: http://127.0.0.1:8765\r\n\r\n",
+        b"GET /info?token=" + t
+        + b" HTTP/1.1\r\nHost: 127.0.0.1:8765\r\nOrigin: http://127.0.0.1:8765\r\n\r\n",
         b"POST /params HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer " + t +
         b"\r\nContent-Type: application/json\r\nContent-Length: %d\r\n\r\n" % len(body) + body,
-        b"GET /ws?token=" + t + b" HTTP/1.1\r\nHost: localhost\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+        b"GET /ws?token=" + t
+        + b" HTTP/1.1\r\nHost: localhost\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
         b"Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n",
-        b"GET /params HTTP/1.1\r\nHost: [::1]:8765\r\nAuthorization: Bearer " + t + b"\r\nConnection: close\r\n\r\n",
+        b"GET /params HTTP/1.1\r\nHost: [::1]:8765\r\nAuthorization: Bearer " + t
+        + b"\r\nConnection: close\r\n\r\n",
     ]
 
 
 HAND_PICKED_REQUESTS = [
     b"", b"\r\n", b"\r\n\r\n", b"GET\r\n\r\n", b"GET / HTTP/1.1", b"GET / HTTP/1.1\r\n", b"\x00" * 64,
-    b"\xff\xfe\xfd" * 100, b"GET / HTTP/1.1\r\nHost: \xff\xfe\r\n\r\n", b"GET /\xff HTTP/1.1\r\nHost: a\r\n\r\n",
-    b"GET /%00 HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n", b"GET /static/../../etc/passwd HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n",
+    b"\xff\xfe\xfd" * 100, b"GET / HTTP/1.1\r\nHost: \xff\xfe\r\n\r\n",
+    b"GET /\xff HTTP/1.1\r\nHost: a\r\n\r\n",
+    b"GET /%00 HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n",
+    b"GET /static/../../etc/passwd HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n",
     b"GET /static/%2e%2e/server.py HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n",
     b"GET /info?token=%ff%fe HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n",
     b"GET /info?token=" + b"a" * 3000 + b" HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n",
@@ -41,7 +46,8 @@ HAND_PICKED_REQUESTS = [
     b"GET /info HTTP/1.1\r\nHost: 127.0.0.1\r\nOrigin: http://[::1\r\n\r\n",
     b"GET /info HTTP/1.1\r\nHost: 127.0.0.1\r\nOrigin: http://127.0.0.1:99999999\r\n\r\n",
     b"GET /info HTTP/1.1\r\nHost: :80\r\n\r\n", b"GET /info HTTP/1.1\r\nHost: [zz]:80\r\n\r\n",
-    b"GET /info HTTP/1.1\r\nHost: 127.0.0.1:-1\r\n\r\n", b"GET /info HTTP/1.1\r\nHost: 127.0.0.1:\xd9\xa1\r\n\r\n",
+    b"GET /info HTTP/1.1\r\nHost: 127.0.0.1:-1\r\n\r\n",
+    b"GET /info HTTP/1.1\r\nHost: 127.0.0.1:\xd9\xa1\r\n\r\n",
     b"GET /info HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Length: \xd9\xa1\r\n\r\n",
     b"GET /info HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Length: 5\r\n\r\nabc",
     b"POST /params HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Length: 18446744073709551617\r\n\r\n",
@@ -49,8 +55,9 @@ HAND_PICKED_REQUESTS = [
     b"POST /params HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json; charset=\xff\r\n"
     b"Content-Length: 2\r\n\r\n{}",
     b"GET /ws HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
-    b"Sec-WebSocket-Key: \xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9==\r\n"
-    b"Sec-WebSocket-Version: 13\r\n\r\n",
+    b"Sec-WebSocket-Key: "
+    b"\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9=="
+    b"\r\nSec-WebSocket-Version: 13\r\n\r\n",
     b"GET /ws HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
     b"Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\xff\r\n\r\n",
     b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n", b"GET / HTTP/0.9\r\n\r\n", b"GET / HTTP/1.1\r\nHost: a\r\n" * 50,
@@ -73,7 +80,8 @@ def _mutate(rng, data):
             j = rng.randrange(len(data) + 1)
             data[i:i] = data[min(i, j):max(i, j)] * rng.randint(2, 50)
         elif kind == 4:
-            data[i:i] = rng.choice([b"\r\n", b"\n", b":", b" ", b"\x00", b"%", b"?token=", b"\r\n\r\n", b"\xc3"])
+            data[i:i] = rng.choice([b"\r\n", b"\n", b":", b" ", b"\x00", b"%", b"?token=", b"\r\n\r\n",
+                                    b"\xc3"])
         else:
             j = rng.randrange(len(data) + 1)
             del data[min(i, j):max(i, j)]

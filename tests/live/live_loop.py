@@ -47,7 +47,8 @@ class SimLoop:
         self.rows = []
         b = self.board
         rides = b.commands is not None or b.drive_motor is not None or b.steer_servo is not None
-        ride = RideControl(b, p, p.actuator.supply_voltage_v, p.actuator.pwm_max) if rides else None  # as sbmb run
+        # as sbmb run
+        ride = RideControl(b, p, p.actuator.supply_voltage_v, p.actuator.pwm_max) if rides else None
         runner = assemble(p, b, self.controller, make_bike_estimator("kalman2", p), gains(), [self],
                           ride=ride, arming=SIM_TEST_STAND, watchdog=False)
         self.scripted_arm = runner.request(Request(ARM, "test stand", at_s=0.0))  # armed as it lets go

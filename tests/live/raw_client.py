@@ -43,9 +43,10 @@ def status(answer):
 
 
 def handshake(token, path=b"/ws", extra=b"", version=b"13", key=KEY):
-    return (b"GET " + path + b"?token=" + token.encode() + b" HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\n"
-            b"Connection: Upgrade\r\nSec-WebSocket-Key: " + key + b"\r\nSec-WebSocket-Version: " + version + b"\r\n"
-            + extra + b"\r\n")
+    return (b"GET " + path + b"?token=" + token.encode()
+            + b" HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\n"
+            b"Connection: Upgrade\r\nSec-WebSocket-Key: " + key + b"\r\nSec-WebSocket-Version: " + version
+            + b"\r\n" + extra + b"\r\n")
 
 
 def client_frame(opcode, payload=b"", fin=True, rsv=0, masked=True, length=None, long_form=False):

@@ -60,19 +60,26 @@ def nothing_applied(live):
 # without the token sends. (label, method, path, headers, body, expected status)
 EVIL = "http://evil.example"
 AUDIT = [
-    ("cross-origin simple POST /arm (text/plain)", "POST", "/arm", {"Origin": EVIL, "Content-Type": "text/plain"}, b"", 403),
+    ("cross-origin simple POST /arm (text/plain)", "POST", "/arm",
+     {"Origin": EVIL, "Content-Type": "text/plain"}, b"", 403),
     ("cross-origin form POST /params", "POST", "/params",
-     {"Origin": EVIL, "Content-Type": "application/x-www-form-urlencoded"}, b"name=controller.k_lean&value=840", 403),
+     {"Origin": EVIL, "Content-Type": "application/x-www-form-urlencoded"},
+     b"name=controller.k_lean&value=840", 403),
     ("cross-origin POST /params with the token", "POST", "/params",
-     {"Origin": EVIL, "Content-Type": "application/json", "Authorization": "Bearer " + TOKEN}, SIGN_FLIPPED, 403),
+     {"Origin": EVIL, "Content-Type": "application/json", "Authorization": "Bearer " + TOKEN}, SIGN_FLIPPED,
+     403),
     ("cross-origin POST /params/save with the token", "POST", "/params/save",
      {"Origin": EVIL, "Authorization": "Bearer " + TOKEN}, b"", 403),
-    ("cross-origin POST /arm with the token", "POST", "/arm", {"Origin": EVIL, "Authorization": "Bearer " + TOKEN}, b"", 403),
-    ("Origin null with the token", "POST", "/arm", {"Origin": "null", "Authorization": "Bearer " + TOKEN}, b"", 403),
+    ("cross-origin POST /arm with the token", "POST", "/arm",
+     {"Origin": EVIL, "Authorization": "Bearer " + TOKEN}, b"", 403),
+    ("Origin null with the token", "POST", "/arm", {"Origin": "null", "Authorization": "Bearer " + TOKEN},
+     b"", 403),
     ("rebinding POST /arm (Host evil.example)", "POST", "/arm",
-     {"Host": "evil.example:PORT", "Origin": "http://evil.example:PORT", "Authorization": "Bearer " + TOKEN}, b"", 403),
+     {"Host": "evil.example:PORT", "Origin": "http://evil.example:PORT", "Authorization": "Bearer " + TOKEN},
+     b"", 403),
     ("rebinding POST /params (Host 127.0.0.1.nip.io)", "POST", "/params",
-     {"Host": "127.0.0.1.nip.io:PORT", "Content-Type": "application/json", "Authorization": "Bearer " + TOKEN},
+     {"Host": "127.0.0.1.nip.io:PORT", "Content-Type": "application/json",
+      "Authorization": "Bearer " + TOKEN},
      SIGN_FLIPPED, 403),
     ("no token POST /arm", "POST", "/arm", {}, b"", 401),
     ("no token POST /params", "POST", "/params", {"Content-Type": "application/json"}, SIGN_FLIPPED, 401),
@@ -86,7 +93,8 @@ AUDIT = [
 
 
 @pytest.mark.parametrize("label, method, path, headers, body, code", AUDIT, ids=[a[0] for a in AUDIT])
-def test_the_audits_requests_are_refused_with_nothing_applied(running, label, method, path, headers, body, code):
+def test_the_audits_requests_are_refused_with_nothing_applied(running, label, method, path, headers, body,
+                                                              code):
     head = {"Host": "127.0.0.1:PORT", "Content-Length": str(len(body))}
     head.update(headers)
     text = "%s %s HTTP/1.1\r\n%s\r\n\r\n" % (method, path, "\r\n".join("%s: %s" % kv for kv in head.items()))
@@ -113,12 +121,14 @@ def test_a_websocket_from_another_origin_or_without_the_token_gets_no_telemetry(
 def test_the_owners_page_still_tunes_and_arms(running):
     own = {"Content-Type": "application/json", "Authorization": "Bearer " + TOKEN,
            "Origin": running.url.rstrip("/")}
-    code, answer = get_json(running.url + "params", "POST", {"name": "balance.target_deg", "value": 0.5}, headers=own)
+    code, answer = get_json(running.url + "params", "POST", {"name": "balance.target_deg", "value": 0.5},
+                            headers=own)
     assert code == 200 and answer["value"] == 0.5
     assert get_json(running.url + "arm", "POST", headers=own) == (200, {"state": "armed", "message": "armed"})
     time.sleep(0.1)
     assert running.loop.supervisor.state == "armed" and running.loop.balance.setpoint.lean_rad != 0.0
-    code, answer = get_json(running.url + "params/save?token=" + TOKEN, "POST", headers={"Origin": own["Origin"]})
+    code, answer = get_json(running.url + "params/save?token=" + TOKEN, "POST",
+                            headers={"Origin": own["Origin"]})
     assert code == 200 and os.path.exists(answer["path"])
     with connect(running.ws_url, proxy=None, additional_headers={"Origin": own["Origin"]}) as ws:
         assert json.loads(ws.recv(timeout=5))["t_s"] is not None
@@ -154,7 +164,8 @@ def host_request(host, origin=None, path="/info"):
     ("127.0.0.1:8765", None, True), ("localhost:8765", None, True), ("[::1]:8765", None, True),
     ("192.168.1.20:8765", "http://192.168.1.20:8765", True), ("10.0.0.5", "http://10.0.0.5:80", True),
     ("LOCALHOST:8765", "http://localhost:8765", True),
-    ("evil.example:8765", None, False), ("localhost.evil.example:8765", None, False), ("127.0.0.1.nip.io", None, False),
+    ("evil.example:8765", None, False), ("localhost.evil.example:8765", None, False),
+    ("127.0.0.1.nip.io", None, False),
     ("foo.localhost:8765", None, False), ("127.0.0.1:8765", "http://127.0.0.1:8766", False),
     ("127.0.0.1:8765", "https://127.0.0.1:8765", False), ("127.0.0.1:8765", "http://localhost:8765", False),
     ("127.0.0.1:8765", "http://127.0.0.1:8765/path", False),
@@ -179,11 +190,13 @@ def test_sbmb_run_live_prints_the_url_with_the_token_and_a_warning_off_loopback(
 
     sbmb = os.path.join(os.path.dirname(sys.executable), "sbmb")
     out = subprocess.run([sbmb, "run", "--board", "sim", "--live", "0.0.0.0:0", "--duration", "0.5",
-                          "--live-token", "new", "--tunables", str(tmp_path / "t.toml"), "--log", str(tmp_path / "r.csv")],
+                          "--live-token", "new", "--tunables", str(tmp_path / "t.toml"), "--log",
+                          str(tmp_path / "r.csv")],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     token = open(token_path()).read().strip()
-    assert "live view: http://0.0.0.0:%s/?token=%s" % (out.stdout.split("0.0.0.0:")[1].split("/")[0], token) in out.stdout
+    assert ("live view: http://0.0.0.0:%s/?token=%s"
+            % (out.stdout.split("0.0.0.0:")[1].split("/")[0], token) in out.stdout)
     warning = [line for line in out.stdout.splitlines() if "WARNING" in line]
     assert len(warning) == 1 and "anyone on this machine's networks" in warning[0] and token not in warning[0]
     for path in (tmp_path / "r.csv", tmp_path / "r.meta.json"):

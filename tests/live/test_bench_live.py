@@ -10,16 +10,18 @@ import sys
 
 def test_bench_live_prints_every_figure(tmp_path):
     sbmb = os.path.join(os.path.dirname(sys.executable), "sbmb")
-    argv = [sbmb, "bench", "live", "--client", "websockets", "--clients", "0,1,3", "--pairs", "1", "--phase", "2",
-            "--round-trips", "3"]
+    argv = [sbmb, "bench", "live", "--client", "websockets", "--clients", "0,1,3", "--pairs", "1", "--phase",
+            "2", "--round-trips", "3"]
     out = subprocess.run(argv, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     text = out.stdout
-    for pattern in (r"\n0\s+\d+\s+\d+\s+\d+\s+\d+\s+\d+\.\d ms\s+1\.00 ", r"\n1\s+\d+(\s+\d+){3}\s+\d+\.\d ms",
+    for pattern in (r"\n0\s+\d+\s+\d+\s+\d+\s+\d+\s+\d+\.\d ms\s+1\.00 ",
+                    r"\n1\s+\d+(\s+\d+){3}\s+\d+\.\d ms",
                     r"\n3\s+\d+(\s+\d+){3}\s+\d+\.\d ms\s+\d+\.\d\d\s+\d+\.\d%\s+\d+\.\d%\s+\d+\.\d",
                     r"longest gap with 3 clients: \d+\.\d ms \(target < 50 ms: (met|NOT met)\)",
                     r"WebSocket link: \d+\.\d kB/s with one client, 25 rows/s sent",
-                    r"direct value \(balance\.target_deg\)\s+\d+\.\d\d", r"LQR weight \(lqr\.q_lean, redesign\)\s+\d+\.\d\d"):
+                    r"direct value \(balance\.target_deg\)\s+\d+\.\d\d",
+                    r"LQR weight \(lqr\.q_lean, redesign\)\s+\d+\.\d\d"):
         assert re.search(pattern, text), (pattern, text)
     out = subprocess.run(argv + ["--json"], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr

@@ -78,10 +78,12 @@ def test_pause_zoom_and_window(page):
     end = page.execute_script("return window.sbmbLive.view.end")
     t0 = loop_time(page)
     wait_for(page, "return window.sbmbLive.latest.t_s > %r" % (t0 + 0.3))
-    assert end is not None and page.execute_script("return window.sbmbLive.view.end") == end  # the view stood still
+    # the view stood still
+    assert end is not None and page.execute_script("return window.sbmbLive.view.end") == end
     page.find_element("css selector", "#window option[value='30']").click()
     assert page.execute_script("return window.sbmbLive.view.span") == 30
-    page.execute_script("document.getElementById('chart-lean').dispatchEvent(new WheelEvent('wheel', {deltaY: -100}))")
+    page.execute_script("document.getElementById('chart-lean').dispatchEvent(new WheelEvent('wheel', "
+                        "{deltaY: -100}))")
     assert page.execute_script("return window.sbmbLive.view.span") == pytest.approx(24.0)
     page.find_element("id", "pause").click()
     assert page.execute_script("return window.sbmbLive.view.end") is None
@@ -109,12 +111,14 @@ def test_a_parameter_typed_in_the_page_reaches_the_loop_then_the_saved_overlay(p
     type_value(page, "balance.target_deg", "1.5")
     # the loop's own telemetry rows carry the new target once it swapped it in
     wait_for(page, "return Math.abs(window.sbmbLive.latest.target_deg - 1.5) < 1e-9")
-    wait_for(page, "return document.querySelector(\"tr[data-name='balance.target_deg'] .badge\").textContent == 'applied'")
+    wait_for(page, "return document.querySelector(\"tr[data-name='balance.target_deg'] .badge\").textContent "
+             "== 'applied'")
     page.find_element("id", "save").click()
     wait_for(page, "return document.getElementById('params-message').textContent.startsWith('saved to')")
     assert message.text == "saved to %s" % run[1]
     assert tomllib.loads(run[1].read_text())["balance"] == {"target_deg": 1.5}
-    wait_for(page, "return document.querySelector(\"tr[data-name='balance.target_deg'] .badge\").textContent == 'saved'")
+    wait_for(page, "return document.querySelector(\"tr[data-name='balance.target_deg'] .badge\").textContent "
+             "== 'saved'")
 
 
 def test_the_disarm_button_goes_through_the_supervisor(page):

@@ -120,7 +120,8 @@ def test_holding_up_then_up_left_drives_forward_into_a_left_turn_and_letting_go_
     watcher = Watcher(run)
     try:
         open_page(browser, run)
-        start = watcher.wait(lambda r: r["state"] == "armed" and r["t_s"] > 1.0, "the test stand armed the bike")
+        start = watcher.wait(lambda r: r["state"] == "armed" and r["t_s"] > 1.0,
+                             "the test stand armed the bike")
         keys(browser, down=[Keys.ARROW_UP])
         fast = watcher.wait(lambda r: r["true_speed_m_s"] > 0.8, "driving forward at > 0.8 m/s", start)
         straight = watcher.rows[fast]
@@ -146,7 +147,8 @@ def test_holding_up_then_up_left_drives_forward_into_a_left_turn_and_letting_go_
     assert chars[:chars.index("G")] in (["F"], ["S", "F"])
     assert chars[chars.index("G") + 1] == "F"
     assert "SR" in chars and chars[-1] == "S"
-    figures = {"top_speed_m_s": max(r["true_speed_m_s"] for r in rows), "steer_in_turn_deg": turn["true_steer_deg"],
+    figures = {"top_speed_m_s": max(r["true_speed_m_s"] for r in rows),
+               "steer_in_turn_deg": turn["true_steer_deg"],
                "heading_change_deg": turn["heading_deg"] - heading0, "max_abs_lean_deg": max_lean,
                "stopped_speed_m_s": watcher.rows[stopped]["true_speed_m_s"], "rows": len(rows),
                "page_chars": runs(sent)}
@@ -232,7 +234,8 @@ def run_with_pty(actions):
     thread = threading.Thread(target=worker, daemon=True)
     thread.start()
     try:
-        ride(board, params, make_bike_estimator(RIDING_FILTER, params), make_controller(RIDING_CONTROLLER, params, gains),
+        ride(board, params, make_bike_estimator(RIDING_FILTER, params),
+             make_controller(RIDING_CONTROLLER, params, gains),
              duration_s=600, session=session, realtime=True, gains=gains, stop_flag=stop)
     finally:
         stop.set(signal.SIGTERM)
@@ -281,5 +284,6 @@ def test_the_page_and_a_pty_give_the_parser_the_same_events_for_the_same_keys(br
     assert ("drive", 1.0) in page_events and ("drive", 0) in page_events
     assert min(v for k, v in page_events if k == "steer_deg") < 90.0 - 1.0
     assert pty_events == page_events
-    print("PAGE VS PTY", json.dumps({"page_chars": runs(sent), "steer_steps": steps, "events": len(page_events),
-                                     "first": page_events[:4], "last": page_events[-3:]}))
+    print("PAGE VS PTY",
+          json.dumps({"page_chars": runs(sent), "steer_steps": steps, "events": len(page_events),
+                      "first": page_events[:4], "last": page_events[-3:]}))

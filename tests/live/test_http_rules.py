@@ -38,8 +38,8 @@ def nothing_applied(live):
 @pytest.mark.parametrize("extra, code", [
     (b"", 400),                                               # no Content-Length
     (b"Content-Length: -1\r\n", 400), (b"Content-Length: -5\r\n", 400), (b"Content-Length: abc\r\n", 400),
-    (b"Content-Length: +44\r\n", 400), (b"Content-Length: 4.4e1\r\n", 400), (b"Content-Length: 0x2c\r\n", 400),
-    (b"Content-Length: 44\r\nContent-Length: 44\r\n", 400),
+    (b"Content-Length: +44\r\n", 400), (b"Content-Length: 4.4e1\r\n", 400),
+    (b"Content-Length: 0x2c\r\n", 400), (b"Content-Length: 44\r\nContent-Length: 44\r\n", 400),
     (b"Content-Length: 100000000\r\n", 413), (b"Content-Length: 99999999999999999999999\r\n", 400),
     (b"Transfer-Encoding: chunked\r\n", 501), (b"Content-Length: 44\r\nTransfer-Encoding: chunked\r\n", 501),
 ])
@@ -59,7 +59,8 @@ def test_a_body_over_the_limit_is_refused_before_it_is_read(live):
 def test_a_short_body_times_out_with_408(live, monkeypatch):
     monkeypatch.setattr(http_request, "REQUEST_TIMEOUT_S", 0.5)
     start = time.monotonic()
-    answer = exchange(live.port, post(b"/params", SIGN_FLIPPED[:20], b"Content-Length: %d\r\n" % len(SIGN_FLIPPED)),
+    answer = exchange(live.port,
+                      post(b"/params", SIGN_FLIPPED[:20], b"Content-Length: %d\r\n" % len(SIGN_FLIPPED)),
                       half_close=False)
     assert status(answer) == 408 and time.monotonic() - start < 3.0
     nothing_applied(live)
@@ -96,9 +97,11 @@ def test_json_nested_beyond_a_small_depth_is_400(live, depth, code):
         nothing_applied(live)
 
 
-@pytest.mark.parametrize("ctype", [b"text/plain", b"application/x-www-form-urlencoded", b"multipart/form-data"])
+@pytest.mark.parametrize("ctype",
+                         [b"text/plain", b"application/x-www-form-urlencoded", b"multipart/form-data"])
 def test_a_body_that_is_not_json_by_its_type_is_415(live, ctype):
-    answer = exchange(live.port, post(b"/params", SIGN_FLIPPED, b"Content-Length: %d\r\n" % len(SIGN_FLIPPED), ctype))
+    answer = exchange(live.port,
+                      post(b"/params", SIGN_FLIPPED, b"Content-Length: %d\r\n" % len(SIGN_FLIPPED), ctype))
     assert status(answer) == 415
     nothing_applied(live)
 
@@ -161,7 +164,8 @@ def frames_answer(live, *frames):
     ((client_frame(0x8, b"\x03\xe8" + b"r" * 200),), 1002),
     ((client_frame(0x0, b"orphan"),), 1002),
     ((client_frame(0x1, b"a", fin=False), client_frame(0x1, b"b")), 1002),
-    ((client_frame(0x1, b"abc", long_form=True),), 1002), ((client_frame(0x1, b"a" * 130, length=130, long_form=True),), 1002),
+    ((client_frame(0x1, b"abc", long_form=True),), 1002),
+    ((client_frame(0x1, b"a" * 130, length=130, long_form=True),), 1002),
     ((client_frame(0x1, b"x" * 70000),), 1009),
     ((client_frame(0x1, b"x" * 40000, fin=False), client_frame(0x0, b"y" * 40000)), 1009),
     ((client_frame(0x8, b"\x03"),), 1002), ((client_frame(0x8, b"\x03\xed"),), 1002),  # 1 byte; code 1005
@@ -188,7 +192,8 @@ def test_connections_over_the_cap_get_503_and_threads_stay_bounded(live, monkeyp
         sock.sendall(b"G")  # a request begun: its thread waits for the rest
     time.sleep(0.3)
     assert live.server.connections == 8
-    assert status(exchange(live.port, b"GET /info?token=%s HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n" % TOKEN.encode())) == 503
+    assert (status(exchange(live.port, b"GET /info?token=%s HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n"
+                            % TOKEN.encode())) == 503)
     crowd = [socket.create_connection(("127.0.0.1", live.port), timeout=5) for _ in range(100)]
     time.sleep(0.3)
     assert threading.active_count() <= before + 8

@@ -68,8 +68,9 @@ def test_get_set_save_list_from_a_terminal_reach_the_loop_and_the_overlay(pty_po
     master, port = pty_port
     board = SimBoard(PARAMS, hold_until_s=PARAMS.loop.calibration_s)
     board.commands = RcLink(port, board.clock, RcProtocol())
-    os.write(master, b"list\r\nset balance.target_deg 1.25\r\nget balance.target_deg\r\nset controller.k_lean 9e9\r\n"
-                     b"set lqr.q_lean 2000\r\nsave\r\nsave it\r\n")
+    os.write(master,
+             b"list\r\nset balance.target_deg 1.25\r\nget balance.target_deg\r\nset controller.k_lean 9e9\r\n"
+             b"set lqr.q_lean 2000\r\nsave\r\nsave it\r\n")
     rows = []
 
     class Rows:
@@ -91,7 +92,8 @@ def test_get_set_save_list_from_a_terminal_reach_the_loop_and_the_overlay(pty_po
             self.periods += 1
             if select.select([master], [], [], 0)[0]:
                 answered.extend(os.read(master, 4096))
-            return "answered" if re.search(rb"saved [^\r]*\r\n", answered) else "no answer in 60 s" if self.periods > 6000 else None
+            return ("answered" if re.search(rb"saved [^\r]*\r\n", answered) else "no answer in 60 s"
+                    if self.periods > 6000 else None)
 
         @reason.setter
         def reason(self, value):
@@ -100,8 +102,8 @@ def test_get_set_save_list_from_a_terminal_reach_the_loop_and_the_overlay(pty_po
     session = RunSession("lqr-fast", PARAMS, str(overlay))
     controller = make_controller("lqr-fast", PARAMS, gains())
     try:
-        ride(board, PARAMS, make_bike_estimator("kalman2", PARAMS), controller, [Rows()], stop_flag=UntilSaved(),
-             session=session)
+        ride(board, PARAMS, make_bike_estimator("kalman2", PARAMS), controller, [Rows()],
+             stop_flag=UntilSaved(), session=session)
     finally:
         session.close()
     answers = bytes(answered).decode().split("\r\n")
@@ -118,5 +120,6 @@ def test_get_set_save_list_from_a_terminal_reach_the_loop_and_the_overlay(pty_po
     assert rows[-1]["target_deg"] == pytest.approx(1.25) and rows[0]["target_deg"] == 0.0
     data = tomllib.loads(overlay.read_text())
     assert data["balance"]["target_deg"] == 1.25 and data["lqr"]["q_lean"] == 2000.0
-    assert controller.k_lean == pytest.approx(data["controller"]["k_lean"]) and controller.k_lean != shipped_k()[0]
+    assert (controller.k_lean == pytest.approx(data["controller"]["k_lean"])
+            and controller.k_lean != shipped_k()[0])
     assert math.isfinite(controller.k_rate)

@@ -26,7 +26,8 @@ def browser():
 def page(run, browser):  # noqa: F811
     browser.get(run[0])
     wait_for(browser, "return window.sbmbLive.latest !== null && window.sbmbLive.info !== null "
-                      "&& window.sbmbLive.params.length > 0 && (window.sbmbLive.fields || []).length > 0", WAIT_S)
+                      "&& window.sbmbLive.params.length > 0 && (window.sbmbLive.fields || []).length > 0",
+             WAIT_S)
     return browser
 
 
@@ -51,7 +52,8 @@ def test_any_field_of_the_row_can_be_added_to_a_chart(page):
     grab = "return arguments[0].toDataURL()"
     before, t0 = page.execute_script(grab, canvas), page.execute_script("return window.sbmbLive.latest.t_s")
     wait_for(page, "return window.sbmbLive.latest.t_s > %r" % (t0 + 1.0), WAIT_S)
-    wait_for(page, "return document.querySelector('#custom-charts canvas').toDataURL() !== '%s'" % before, WAIT_S)
+    wait_for(page, "return document.querySelector('#custom-charts canvas').toDataURL() !== '%s'" % before,
+             WAIT_S)
     spec = page.execute_script("const c = window.sbmbLive.charts[window.sbmbLive.charts.length - 1];"
                                "return [c.spec.title, c.spec.left.unit, c.spec.series[0].key]")
     assert spec == ["gyr_raw_x_rad_s", "rad/s", "gyr_raw_x_rad_s"]
@@ -73,7 +75,8 @@ def test_each_parameter_says_what_it_does_in_view(page):
     assert "trim" in target and "returns to the balance point" in target and "settles at a speed" in target
     note = page.find_element("id", "note-motor")
     assert note.is_displayed()
-    assert "dead-zone compensation" in note.text and "[actuator] driver" in note.text and "--config" in note.text
+    assert ("dead-zone compensation" in note.text and "[actuator] driver" in note.text
+            and "--config" in note.text)
 
 
 # Every visible element: its box within its parent's (1 px of rounding), and the text of every cell,
@@ -83,15 +86,18 @@ const out = [];
 const name = (e) => e.tagName.toLowerCase() + (e.id ? "#" + e.id : "") +
   (e.className && typeof e.className === "string" ? "." + e.className.split(" ").join(".") : "") +
   (e.dataset && e.dataset.name ? "[" + e.dataset.name + "]" : "");
-if (document.documentElement.scrollWidth > window.innerWidth) out.push("page " + document.documentElement.scrollWidth);
+const pageWidth = document.documentElement.scrollWidth;
+if (pageWidth > window.innerWidth) out.push("page " + pageWidth);
 for (const e of document.body.querySelectorAll("*")) {
   if (!e.getClientRects().length || ["OPTION", "SCRIPT"].includes(e.tagName)) continue;
   const p = e.parentElement, r = e.getBoundingClientRect(), q = p.getBoundingClientRect();
   if (r.width && (r.left < q.left - 1 || r.right > q.right + 1)) out.push(name(e) + " outside " + name(p));
-  if (e.scrollWidth > e.clientWidth + 1 && getComputedStyle(e).overflowX !== "visible") out.push(name(e) + " clipped");
+  if (e.scrollWidth > e.clientWidth + 1 && getComputedStyle(e).overflowX !== "visible")
+    out.push(name(e) + " clipped");
 }
 for (const e of document.querySelectorAll(".pname, td, button, th, label, h2, .tag, .state")) {
-  if (e.getClientRects().length && e.scrollWidth > e.clientWidth + 1) out.push(name(e) + " cut: " + e.textContent);
+  if (e.getClientRects().length && e.scrollWidth > e.clientWidth + 1)
+    out.push(name(e) + " cut: " + e.textContent);
 }
 return [window.innerWidth, out];
 """
@@ -102,7 +108,8 @@ def test_nothing_is_cut_at_1280_px(page):
     assert 1200 <= width <= 1280
     assert problems == []
     names = page.execute_script("return [...document.querySelectorAll('.pname')].map((e) => "
-                                "[e.textContent, e.scrollWidth, e.clientWidth, e.getBoundingClientRect().right, "
+                                "[e.textContent, e.scrollWidth, e.clientWidth, "
+                                "e.getBoundingClientRect().right, "
                                 "e.closest('td').getBoundingClientRect().right])")
     assert len(names) >= 1
     for text, scroll, client, right, cell_right in names:
@@ -127,7 +134,8 @@ def test_a_replays_page_hides_what_cannot_act(browser):
         browser.get(server.page_url)
         wait_for(browser, "return window.sbmbLive.info !== null && window.sbmbLive.latest !== null", WAIT_S)
         wait_for(browser, "return document.getElementById('supervisor-box').hidden", WAIT_S)
-        ids = ("supervisor-box", "arm", "disarm", "reset", "save", "revert", "drive-box", "params-box", "charts")
+        ids = ("supervisor-box", "arm", "disarm", "reset", "save", "revert", "drive-box", "params-box",
+               "charts")
         seen.update({i: browser.find_element("id", i).is_displayed() for i in ids})
         seen["label"] = browser.execute_script(
             "return window.sbmbLive.charts.find((c) => c.spec.title === 'loop timing')"
@@ -150,9 +158,11 @@ def test_nothing_is_cut_at_1280_px_with_the_standing_lqrs_parameters(browser, tm
     s.loop.start_realtime()
     try:
         browser.get(s.server.page_url)
-        wait_for(browser, "return window.sbmbLive.latest !== null && window.sbmbLive.params.length >= 8", WAIT_S)
+        wait_for(browser, "return window.sbmbLive.latest !== null && window.sbmbLive.params.length >= 8",
+                 WAIT_S)
         width, problems = browser.execute_script(OVERFLOWS)
-        names = browser.execute_script("return [...document.querySelectorAll('.pname')].map((e) => e.textContent)")
+        names = browser.execute_script("return [...document.querySelectorAll('.pname')].map((e) => "
+                                       "e.textContent)")
     finally:
         s.loop.stop()
         s.close()

@@ -84,12 +84,14 @@ EVIL_HEADERS = [
     ("Origin null with the token", {"Origin": "null", "Authorization": "Bearer " + TOKEN}, 403),
     ("rebinding Host with the token", {"Host": "evil.example:PORT", "Origin": "http://evil.example:PORT",
                                        "Authorization": "Bearer " + TOKEN}, 403),
-    ("rebinding Host 127.0.0.1.nip.io", {"Host": "127.0.0.1.nip.io:PORT", "Authorization": "Bearer " + TOKEN}, 403),
+    ("rebinding Host 127.0.0.1.nip.io", {"Host": "127.0.0.1.nip.io:PORT", "Authorization": "Bearer " + TOKEN},
+     403),
 ]
 
 
 @pytest.mark.parametrize("label, headers, code", EVIL_HEADERS, ids=[e[0] for e in EVIL_HEADERS])
-def test_post_rc_from_anyone_but_the_owners_page_is_refused_with_nothing_driven(stepped, label, headers, code):
+def test_post_rc_from_anyone_but_the_owners_page_is_refused_with_nothing_driven(stepped, label, headers,
+                                                                                code):
     body = b'{"chars": "FG"}'
     head = {"Host": "127.0.0.1:PORT", "Content-Type": "application/json", "Content-Length": str(len(body))}
     head.update(headers)
@@ -105,7 +107,8 @@ def test_the_owners_page_drives_the_parser(stepped):
     code, answer = stepped.rc("FG", headers=dict(OWN, Origin=stepped.url.rstrip("/")))
     assert code == 200 and stepped.port.received == 2
     stepped.loop.run(2)
-    assert stepped.protocol.drive_fraction() == 1.0 and stepped.protocol.steer_deg < stepped.protocol.centre_deg
+    assert (stepped.protocol.drive_fraction() == 1.0
+            and stepped.protocol.steer_deg < stepped.protocol.centre_deg)
     code, answer = stepped.rc("S")  # the answer: the parser's state before the loop took the S
     assert code == 200 and answer["link_up"] is True and answer["drive"] == 1.0
     stepped.loop.run(2)
@@ -114,7 +117,8 @@ def test_the_owners_page_drives_the_parser(stepped):
 
 @pytest.mark.parametrize("chars, names", [
     ("X", "'X'"), ("x", "'x'"), ("FX", "chars[1] = 'X'"), ("Fx", "chars[1] = 'x'"),  # the arm gesture
-    ("$k=1\n", "chars[0] = '$'"), ("F\n", "chars[1] = '\\n'"), ("set k_lean 840", "chars[0] = 's'"),  # text lines
+    # text lines
+    ("$k=1\n", "chars[0] = '$'"), ("F\n", "chars[1] = '\\n'"), ("set k_lean 840", "chars[0] = 's'"),
     ("", "expected a string"), (7, "expected a string"), (["F"], "expected a string"),
     ("F" * (MAX_CHARS + 1), "at most %d" % MAX_CHARS),
 ])
@@ -186,8 +190,9 @@ def hold(s, chars, until, what):
     deadline = time.monotonic() + WAIT_S
     while not until():
         assert time.monotonic() < deadline, "%s: not seen within %.0f s; last row %s" % (
-            what, WAIT_S, json.dumps({k: s.loop.rows[-1].get(k) for k in ("t_s", "state", "drive_pwm", "steer_deg",
-                                                                           "true_speed_m_s")}))
+            what, WAIT_S,
+            json.dumps({k: s.loop.rows[-1].get(k) for k in ("t_s", "state", "drive_pwm", "steer_deg",
+                                                            "true_speed_m_s")}))
         code, answer = s.rc(chars)
         assert code in (200, 429), answer
         time.sleep(0.05)
@@ -197,7 +202,8 @@ def test_drive_characters_while_disarmed_move_nothing_and_once_armed_they_do(rea
     s = realtime
     assert s.loop.supervisor.state == "disarmed"
     # full speed and a full left turn held, until the parser has them and 100 periods ran on them
-    hold(s, "FG", lambda: s.protocol.drive_fraction() == 1.0 and s.protocol.steer_deg <= s.protocol.centre_deg - 5,
+    hold(s, "FG", lambda: s.protocol.drive_fraction() == 1.0
+         and s.protocol.steer_deg <= s.protocol.centre_deg - 5,
          "the parser driving forward and steering left")
     held_from = len(s.loop.rows)
     hold(s, "FG", lambda: len(s.loop.rows) >= held_from + 100, "100 periods with the keys held")
@@ -209,7 +215,8 @@ def test_drive_characters_while_disarmed_move_nothing_and_once_armed_they_do(rea
     assert get_json(s.url + "arm", "POST", headers=OWN)[0] == 200
     hold(s, "F", lambda: any(r["state"] == "armed" and r["drive_pwm"] and r["true_speed_m_s"] > 0.05
                              for r in s.loop.rows[held_from:]), "armed: the drive moving the bike")
-    hold(s, "G", lambda: any(r["state"] == "armed" and r["true_steer_deg"] < -1.0 for r in s.loop.rows[held_from:]),
+    hold(s, "G",
+         lambda: any(r["state"] == "armed" and r["true_steer_deg"] < -1.0 for r in s.loop.rows[held_from:]),
          "armed: the servo steering left")
     hold(s, "S", lambda: s.protocol.drive_fraction() == 0, "stopped")
     assert get_json(s.url + "disarm", "POST", headers=OWN)[0] == 200

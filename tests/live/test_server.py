@@ -22,8 +22,8 @@ from sbmb.live.tuning import Tuner
 
 TOKEN = "t0k3n-for-the-tests_0123456789abcdef"
 # What every /ws row carries.
-ISSUE_FIELDS = ("t_s", "state", "lean_deg", "lean_rate_deg_s", "target_deg", "pwm", "voltage_v", "wheel_speed_rad_s",
-                "steer_deg", "speed_m_s", "lateness_us", "fault", "qw", "qx", "qy", "qz")
+ISSUE_FIELDS = ("t_s", "state", "lean_deg", "lean_rate_deg_s", "target_deg", "pwm", "voltage_v",
+                "wheel_speed_rad_s", "steer_deg", "speed_m_s", "lateness_us", "fault", "qw", "qx", "qy", "qz")
 
 
 class Live:
@@ -33,8 +33,10 @@ class Live:
         self.loop = SimLoop()
         self.feed = TelemetryFeed(rate_hz=25.0)
         self.loop.balance.sinks.append(self.feed)
-        tunables, redesign = controller_tunables("lqr-fast", self.loop.controller, self.loop.balance.setpoint, PARAMS)
-        self.tuner = Tuner(tunables, self.loop.balance.post, str(tmp_path / "tunables.toml"), redesign) if with_tuner else None
+        tunables, redesign = controller_tunables("lqr-fast", self.loop.controller, self.loop.balance.setpoint,
+                                                 PARAMS)
+        self.tuner = (Tuner(tunables, self.loop.balance.post, str(tmp_path / "tunables.toml"),
+                            redesign) if with_tuner else None)
         arming = Arming(self.loop.balance.request, self.loop.supervisor) if with_tuner else None
         self.server = LiveServer("127.0.0.1", 0, self.feed, {"source": "live" if with_tuner else "replay"},
                                  self.tuner, arming, TOKEN).start()
@@ -81,19 +83,23 @@ def get_json(url, method="GET", body=None, raw=None, headers=None):
 def test_the_page_and_its_files_are_served(live):
     code, ctype, page = request(live.url)
     assert code == 200 and ctype.startswith("text/html") and b"/static/app.js" in page
-    for name, kind in (("app.js", "text/javascript"), ("charts.js", "text/javascript"), ("style.css", "text/css")):
+    for name, kind in (("app.js", "text/javascript"), ("charts.js", "text/javascript"),
+                       ("style.css", "text/css")):
         code, ctype, data = request(live.url + "static/" + name)
         assert code == 200 and ctype.startswith(kind) and len(data) > 500
     for name in os.listdir(STATIC_DIR):  # the bike has no internet: nothing is fetched from elsewhere
-        assert not re.search(rb"(https?:)?//[a-z0-9.-]+\.[a-z]{2,}/", request(live.url + "static/" + name)[2]), name
+        assert (not re.search(rb"(https?:)?//[a-z0-9.-]+\.[a-z]{2,}/",
+                              request(live.url + "static/" + name)[2])), name
     assert request(live.url + "static/../server.py")[0] == 404
     assert get_json(live.url + "nothing")[0] == 404
 
 
 def test_parameters_round_trip_through_the_loop(live):
     code, params = get_json(live.url + "params")
-    assert code == 200 and {p["name"] for p in params} >= {"balance.target_deg", "controller.k_lean", "lqr.q_lean"}
-    assert all(set(p) >= {"name", "value", "unit", "min", "max", "state"} and p["state"] == "saved" for p in params)
+    assert (code == 200
+            and {p["name"] for p in params} >= {"balance.target_deg", "controller.k_lean", "lqr.q_lean"})
+    assert all(set(p) >= {"name", "value", "unit", "min", "max", "state"}
+               and p["state"] == "saved" for p in params)
     code, answer = get_json(live.url + "params", "POST", {"name": "balance.target_deg", "value": 0.75})
     assert code == 200 and answer["state"] == "pending" and answer["value"] == 0.75
     live.loop.run(1)
@@ -112,8 +118,10 @@ def test_parameters_round_trip_through_the_loop(live):
 
 
 @pytest.mark.parametrize("body, raw, reason", [
-    ({"name": "controller.k_lean", "value": 1e7}, None, "controller.k_lean: 1e+07 V/rad is out of range [-50000, 50000]"),
-    ({"name": "controller.k_lean", "value": "-300"}, None, "controller.k_lean: expected a number, got '-300'"),
+    ({"name": "controller.k_lean", "value": 1e7}, None,
+     "controller.k_lean: 1e+07 V/rad is out of range [-50000, 50000]"),
+    ({"name": "controller.k_lean", "value": "-300"}, None,
+     "controller.k_lean: expected a number, got '-300'"),
     ({"name": "controller.k_lean", "value": True}, None, "expected a number, got True"),
     ({"name": "controller.k_lean", "value": None}, None, "expected a number, got None"),
     ({"name": "controller.k_yaw", "value": 1}, None, "unknown parameter 'controller.k_yaw'"),
@@ -145,7 +153,8 @@ def test_arming_goes_through_the_supervisor(live):
 def test_a_replay_serves_rows_but_no_parameters(tmp_path):
     s = Live(tmp_path, with_tuner=False)
     try:
-        play(s.feed, [{"t_s": i * 0.04, "state": "armed", "lean_deg": 0.1 * i} for i in range(50)], speed=None)
+        play(s.feed, [{"t_s": i * 0.04, "state": "armed", "lean_deg": 0.1 * i} for i in range(50)],
+             speed=None)
         assert get_json(s.url + "params") == (200, [])
         for path in ("params", "params/save", "params/revert", "arm", "reset"):
             code, answer = get_json(s.url + path, "POST", {"name": "controller.k_lean", "value": 1})
@@ -188,8 +197,9 @@ def test_a_client_that_does_not_read_is_not_waited_for(live):
     takes nothing for STUCK_S) while another gets every row, the newest included."""
     stuck = socket.create_connection(("127.0.0.1", live.server.address[1]))
     stuck.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
-    stuck.sendall(b"GET /ws?token=%s HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
-                  b"Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n" % TOKEN.encode())
+    stuck.sendall(b"GET /ws?token=%s HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: "
+                  b"Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: "
+                  b"13\r\n\r\n" % TOKEN.encode())
     deadline = time.monotonic() + 5
     while live.server.clients < 1 and time.monotonic() < deadline:
         time.sleep(0.01)
@@ -210,7 +220,8 @@ def test_a_client_that_does_not_read_is_not_waited_for(live):
 def test_the_feed_keeps_one_row_per_period_of_the_rows_own_time_and_every_state_change():
     feed = TelemetryFeed(rate_hz=25.0, keep=1000)
     for i in range(300):  # 100 Hz: calibrating, armed at t = 0, stopped at t = 1.05 s
-        feed.write({"t_s": round(i * 0.01 - 1.0, 9), "state": "calibrating" if i < 100 else "armed" if i < 205 else "stopped",
+        feed.write({"t_s": round(i * 0.01 - 1.0, 9),
+                    "state": "calibrating" if i < 100 else "armed" if i < 205 else "stopped",
                     "fault": "" if i < 205 else "fell", "wheel_speed_est_rad_s": 2.0})
     kept = [r for _, r in feed.since(0)]
     grid = [round(-1.0 + 0.04 * k, 9) for k in range(75)]

@@ -26,7 +26,8 @@ def with_q_lean(q_lean):
 
 
 def make_tuner(loop, path):
-    tunables, redesign = controller_tunables(loop.controller_name, loop.controller, loop.balance.setpoint, PARAMS)
+    tunables, redesign = controller_tunables(loop.controller_name, loop.controller, loop.balance.setpoint,
+                                             PARAMS)
     return Tuner(tunables, loop.balance.post, str(path), redesign)
 
 
@@ -46,7 +47,8 @@ def test_checks_type_finiteness_and_range():
     reg = Tunables("pid")
     reg.add(Tunable("controller.kp", 40.0, "PWM/deg", 0.0, 1000.0, lambda v: None))
     assert reg.check("controller.kp", 12) == 12.0 and reg.parse("controller.kp", "1.5e2") == 150.0
-    for bad, reason in ((True, "expected a number"), ("12", "expected a number, got '12'"), (None, "expected a number"),
+    for bad, reason in ((True, "expected a number"), ("12", "expected a number, got '12'"),
+                        (None, "expected a number"),
                         ([1], "expected a number"), (float("nan"), "finite"), (float("inf"), "finite"),
                         (1000.5, r"out of range \[0, 1000\]"), (-1, "out of range")):
         with pytest.raises(UserError, match=reason):
@@ -65,7 +67,8 @@ def test_every_controller_has_tunables_a_phone_terminal_can_type(name):
     tunables, redesign = controller_tunables(name, loop.controller, loop.balance.setpoint, PARAMS)
     names = tunables.names()
     assert "balance.target_deg" in names
-    assert ("controller.k_lean" in names) == (name not in ("pid", "riding-lqr")) and ("controller.kp" in names) == (name == "pid")
+    assert (("controller.k_lean" in names) == (name not in ("pid", "riding-lqr"))
+            and ("controller.kp" in names) == (name == "pid"))
     for t in tunables:
         assert all(c in NAME_CHARS for c in t.name) and "x" not in t.name
         assert t.lo <= t.default <= t.hi and t.state() == SAVED
@@ -86,7 +89,8 @@ def test_a_change_reaches_the_loop_at_the_next_period(loop, tuner):
 
 
 def test_refused_values_change_nothing(loop, tuner):
-    for name, value in (("controller.k_lean", 1e6), ("lqr.r", 0.0), ("controller.k_lean", "-300"), ("nope", 1.0)):
+    for name, value in (("controller.k_lean", 1e6), ("lqr.r", 0.0), ("controller.k_lean", "-300"),
+                        ("nope", 1.0)):
         with pytest.raises(UserError):
             tuner.set(name, value)
     assert all(t.state() == SAVED for t in tuner.tunables) and loop.balance._posted == []
@@ -98,9 +102,10 @@ def test_a_weight_change_redesigns_the_gains_off_the_loop(loop, tuner):
     assert [t.state() for t in tuner.tunables if t.name.startswith("controller.k_")] == [PENDING] * 3
     loop.run(1)
     expected = with_q_lean(1000.0)
-    np.testing.assert_allclose([loop.controller.k_lean, loop.controller.k_rate, loop.controller.k_wheel], expected,
-                               rtol=1e-8)
-    assert all(t.state() == APPLIED for t in tuner.tunables if t.name.startswith(("controller.k_", "lqr.q_lean")))
+    np.testing.assert_allclose([loop.controller.k_lean, loop.controller.k_rate, loop.controller.k_wheel],
+                               expected, rtol=1e-8)
+    assert all(t.state() == APPLIED for t in tuner.tunables
+               if t.name.startswith(("controller.k_", "lqr.q_lean")))
 
 
 def test_a_gain_typed_during_a_redesign_wins(loop, tuner):
@@ -117,7 +122,8 @@ def test_a_gain_typed_during_a_redesign_wins(loop, tuner):
 
 
 def test_a_redesign_out_of_the_gain_ranges_is_refused(loop, tuner, monkeypatch):
-    tuner._redesign = lambda w: {"controller.k_lean": -1e9, "controller.k_rate": -1.0, "controller.k_wheel": -1.0}
+    tuner._redesign = lambda w: {"controller.k_lean": -1e9, "controller.k_rate": -1.0,
+                                 "controller.k_wheel": -1.0}
     error = tuner.set("lqr.q_lean", 1000.0).wait(5.0)
     assert "redesign refused" in error and "controller.k_lean" in error
     q = tuner.tunables.get("lqr.q_lean")
@@ -158,7 +164,8 @@ def test_the_overlay_is_applied_at_the_next_start(loop, tuner, tmp_path):
     again = make_tuner(fresh, tmp_path / "tunables.toml")
     assert again.load_overlay(str(tmp_path / "tunables.toml")) == 5  # target, q_lean and the three gains
     assert all(t.state() == SAVED for t in again.tunables)
-    assert fresh.controller.k_lean == loop.controller.k_lean and fresh.balance.setpoint.lean_rad == math.radians(1.0)
+    assert (fresh.controller.k_lean == loop.controller.k_lean
+            and fresh.balance.setpoint.lean_rad == math.radians(1.0))
 
 
 def test_an_overlay_whose_weights_cannot_be_designed_is_a_config_error(tmp_path):
@@ -167,7 +174,8 @@ def test_an_overlay_whose_weights_cannot_be_designed_is_a_config_error(tmp_path)
     loop = SimLoop()
     tuner = make_tuner(loop, path)
     tuner._redesign = lqr_refusing
-    with pytest.raises(ConfigError, match="hand.toml: its LQR weights give gains the loop refuses: dlqr: the Riccati"):
+    with pytest.raises(ConfigError,
+                       match="hand.toml: its LQR weights give gains the loop refuses: dlqr: the Riccati"):
         tuner.load_overlay(str(path))
     assert loop.controller.k_lean == shipped_k()[0]
 
@@ -188,8 +196,10 @@ def test_an_overlay_with_weights_only_gets_its_gains_designed(tmp_path):
 @pytest.mark.parametrize("text, message", [
     ('controller_name = "pid"\n',
      r"controller_name = 'pid': the overlay was saved for that controller, this run uses 'lqr-fast'"),
-    ('controller_name = "lqr-fast"\n[controller]\nk_lean = 1e7\n', r"hand.toml: controller.k_lean: 1e\+07 V/rad is out of range"),
-    ('controller_name = "lqr-fast"\n[controller]\nk_yaw = 1.0\n', r"unknown parameter controller.k_yaw \(known: balance.target_deg"),
+    ('controller_name = "lqr-fast"\n[controller]\nk_lean = 1e7\n',
+     r"hand.toml: controller.k_lean: 1e\+07 V/rad is out of range"),
+    ('controller_name = "lqr-fast"\n[controller]\nk_yaw = 1.0\n',
+     r"unknown parameter controller.k_yaw \(known: balance.target_deg"),
     ('controller_name = "lqr-fast"\ncontroller = 3\n', "controller must be a table"),
     ('controller_name = "lqr-fast"\n[lqr]\nr = "big"\n', "lqr.r: expected a number, got 'big'"),
     ('controller_name = "lqr-fast"\n[gain\n', "not valid TOML"),

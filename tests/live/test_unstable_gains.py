@@ -51,7 +51,8 @@ def test_the_line_protocol_cannot_set_gains_that_cannot_balance(live, label, cha
 
 
 def test_a_negated_gain_set_cannot_be_built_one_gain_at_a_time(live):
-    """Each step toward -K is checked with the gains already asked for: the first that tips it over is refused."""
+    """Each step toward -K is checked with the gains already asked for: the first that tips it over is
+    refused."""
     answers = [get_json(live.url + "params", "POST", {"name": n, "value": -v})[0]
                for n, v in zip(("controller.k_wheel", "controller.k_rate", "controller.k_lean"), K[::-1])]
     assert 400 in answers and live.loop.controller.k_lean == K[0]
@@ -103,6 +104,7 @@ if __name__ == "__main__":  # `python tests/live/test_unstable_gains.py`: each c
                     print("%s: line 'set %s %.6g' -> %s" % (label, name, value, replies[0]))
             server.loop.run(3)
             print("loop's gains after all of them: %r (shipped %r)" % (
-                (server.loop.controller.k_lean, server.loop.controller.k_rate, server.loop.controller.k_wheel), K))
+                (server.loop.controller.k_lean, server.loop.controller.k_rate,
+                 server.loop.controller.k_wheel), K))
         finally:
             server.close()

@@ -24,7 +24,8 @@ def messages(path):
 def test_mcap_reader_reads_every_row_with_loop_clock_timestamps(sim_logs):
     summary, out, metadata = messages(sim_logs.mcap)
     telemetry = [(c, m) for s, c, m in out if c.topic == TELEMETRY_TOPIC]
-    assert len(telemetry) == len(sim_logs.rows) == summary.statistics.channel_message_counts[telemetry[0][0].id]
+    assert (len(telemetry) == len(sim_logs.rows)
+            == summary.statistics.channel_message_counts[telemetry[0][0].id])
     for (channel, message), row in zip(telemetry, sim_logs.rows):
         assert message.log_time == message.publish_time == row["t_us"] * 1000  # the loop's clock, ns
         assert json.loads(message.data) == {k: v for k, v in row.items() if v is not None}
@@ -46,7 +47,8 @@ def test_channels_are_json_with_json_schemas_foxglove_can_use(sim_logs):
     schema, _, rows = by_topic[TELEMETRY_TOPIC]
     props = json.loads(schema.data)["properties"]
     assert list(props) == list(column_order(sim_logs.rows[0]))
-    assert props["lean_deg"] == {"type": "number", "description": "deg"} and props["state"]["type"] == "string"
+    assert (props["lean_deg"] == {"type": "number", "description": "deg"}
+            and props["state"]["type"] == "string")
     assert props["pwm"]["type"] == "integer" and all(props[k]["description"] == UNITS[k] for k in props)
     schema, _, transforms = by_topic[ATTITUDE_TOPIC]
     assert schema.name == "foxglove.FrameTransform"

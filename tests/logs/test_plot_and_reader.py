@@ -30,11 +30,13 @@ def test_plot_marks_the_fall_on_every_panel(fall_logs, tmp_path, monkeypatch):
     lines = []
     real = matplotlib.axes.Axes.axvline
     monkeypatch.setattr(matplotlib.axes.Axes, "axvline",
-                        lambda self, x=0, *a, **kw: lines.append((x, kw.get("color"))) or real(self, x, *a, **kw))
+                        lambda self, x=0, *a, **kw: lines.append((x, kw.get("color")))
+                        or real(self, x, *a, **kw))
     assert cli.main(["plot", fall_logs.csv, "--out", str(tmp_path / "fall.png")]) == 0
     fall_t = next(r["t_s"] for r in fall_logs.rows if r["fault"])
     marks = [x for x, colour in lines if colour == "tab:red" and x != pytest.approx(1.0)]  # not the push
-    assert marks == pytest.approx([fall_t] * 4, abs=1e-5)  # lean, outputs, wheel, loop timing (time passes in sim)
+    # lean, outputs, wheel, loop timing (time passes in sim)
+    assert marks == pytest.approx([fall_t] * 4, abs=1e-5)
 
 
 def test_a_log_with_only_the_old_columns_still_plots(tmp_path):
@@ -43,15 +45,16 @@ def test_a_log_with_only_the_old_columns_still_plots(tmp_path):
     log = CsvLog(path, ("t_s", "state", "lean_deg", "lean_rate_deg_s", "target_deg", "wheel_speed_est_rad_s",
                         "pwm", "voltage_v"))
     for i in range(200):
-        log.write({"t_s": i * 0.01, "state": "armed", "lean_deg": 1.0, "lean_rate_deg_s": 0.0, "target_deg": 0.0,
-                   "wheel_speed_est_rad_s": 0.1 * i, "pwm": 10, "voltage_v": 10 * 6 / 255})
+        log.write({"t_s": i * 0.01, "state": "armed", "lean_deg": 1.0, "lean_rate_deg_s": 0.0,
+                   "target_deg": 0.0, "wheel_speed_est_rad_s": 0.1 * i, "pwm": 10, "voltage_v": 10 * 6 / 255})
     log.close()
     assert cli.main(["plot", path]) == 0 and image_is_drawn(tmp_path / "old.png")
 
 
 @pytest.mark.parametrize("content, message", [
     (b"", "empty file"),
-    (b"t,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z\n0,0,0,0,0,0,-9.8\n", "line 1 has no t_s column (an IMU log: sbmb fuse reads it)"),
+    (b"t,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z\n0,0,0,0,0,0,-9.8\n",
+     "line 1 has no t_s column (an IMU log: sbmb fuse reads it)"),
     (b"\x89PNG\r\n\x1a\n\x00\x00\xff\xfe", "byte 0 is not UTF-8: neither a CSV nor an MCAP file"),
     (b"t_s,lean_deg,pwm\n0,1.5,3\n0.01,abc,3\n", "line 3, column lean_deg: 'abc' is not a number"),
     (b"t_s,lean_deg,pwm\n0,1.5,3.5\n", "line 2, column pwm: '3.5' is not a whole number"),
@@ -77,8 +80,10 @@ def test_the_raw_imu_log_is_what_the_loop_read(sim_logs):
     assert len(samples) == len(sim_logs.rows)
     for (t, gyr, acc, mag, speed), row in zip(samples, sim_logs.rows):
         assert t == pytest.approx(row["t_s"], abs=1e-6)
-        assert gyr == pytest.approx((row["gyr_raw_x_rad_s"], row["gyr_raw_y_rad_s"], row["gyr_raw_z_rad_s"]), rel=1e-8)
-        assert acc == pytest.approx((row["acc_raw_x_m_s2"], row["acc_raw_y_m_s2"], row["acc_raw_z_m_s2"]), rel=1e-8)
+        assert (gyr == pytest.approx((row["gyr_raw_x_rad_s"], row["gyr_raw_y_rad_s"], row["gyr_raw_z_rad_s"]),
+                                     rel=1e-8))
+        assert (acc == pytest.approx((row["acc_raw_x_m_s2"], row["acc_raw_y_m_s2"], row["acc_raw_z_m_s2"]),
+                                     rel=1e-8))
         assert (mag is None) == (row["mag_raw_x_ut"] is None) and speed is None
 
 

@@ -33,24 +33,26 @@ def test_same_settings_reproduce_every_recorded_command_exactly(sim_logs, tmp_pa
     assert s["replayed_rows"] == s["recorded_rows"] == len(sim_logs.rows)
     for name in ("lean_deg", "voltage_v", "pwm", "wheel_speed_est_rad_s"):
         c = s["compare"][name]
-        assert c["rms_diff"] == 0.0 and c["max_abs_diff"] == 0.0 and c["equal_rows"] == len(sim_logs.rows), name
+        assert (c["rms_diff"] == 0.0 and c["max_abs_diff"] == 0.0
+                and c["equal_rows"] == len(sim_logs.rows)), name
     replayed = read_log(str(tmp_path / "replay.csv"))
     assert [r["pwm"] for r in replayed.rows] == [r["pwm"] for r in sim_logs.rows]
 
 
 @pytest.mark.parametrize("controller", ["pid", "lqr-encoder"])
 def test_every_controller_is_reproduced(tmp_path, controller):
-    # The thesis PID survives these 2 s only on the thesis's idealized hardware (behind the L293D it falls in 0.8 s).
+    # The thesis PID survives these 2 s only on the thesis's idealized hardware (behind the L293D it falls in
+    # 0.8 s).
     params = thesis_model(load_params()) if controller == "pid" else load_params()
     gains = gains_for(params)
     path = str(tmp_path / "sim.mcap")
-    r = simulate(params, Scenario(controller=controller, duration_s=2.0, push_at_s=0.5, push_torque_n_m=0.03), logs=[path],
-                 gains=gains)
+    r = simulate(params, Scenario(controller=controller, duration_s=2.0, push_at_s=0.5, push_torque_n_m=0.03),
+                 logs=[path], gains=gains)
     from sbmb.control.controllers import make_controller
     from sbmb.fusion.registry import make_bike_estimator
 
-    rows = replay(read_log(path), params, make_bike_estimator("kalman2", params), make_controller(controller, params, gains),
-                  encoder=controller == "lqr-encoder")
+    rows = replay(read_log(path), params, make_bike_estimator("kalman2", params),
+                  make_controller(controller, params, gains), encoder=controller == "lqr-encoder")
     terms = ("u_p_v", "u_i_v", "u_d_v") if controller == "pid" else ("u_lean_v", "u_rate_v", "u_wheel_v")
     for name, c in compare(r.recorder.rows, rows, ("pwm", "voltage_v", "lean_deg") + terms).items():
         assert c["equal_rows"] == c["rows"] > 100, name
@@ -66,7 +68,8 @@ def test_another_lean_gain_changes_only_its_own_term(sim_logs, tmp_path, capsys)
     """The estimator and the wheel-speed estimate see the same data as recorded (the wheel got the recorded
     voltage), so doubling K_lean doubles the lean term and leaves the others as they were."""
     k_lean = gains_for(load_params())["lqr_fast_discrete"][0]
-    s = replay_cli(capsys, sim_logs.mcap, "--out", str(tmp_path), "--set", "controller.k_lean=%r" % (2 * k_lean))
+    s = replay_cli(capsys, sim_logs.mcap, "--out", str(tmp_path), "--set", "controller.k_lean=%r"
+                   % (2 * k_lean))
     assert s["compare"]["lean_deg"]["rms_diff"] == 0.0
     assert s["compare"]["voltage_v"]["rms_diff"] > 0.1
     replayed = read_log(str(tmp_path / "replay.csv")).rows
@@ -97,7 +100,8 @@ def test_configuration_and_filter_settings_are_applied(sim_logs, tmp_path, capsy
 def test_a_tighter_fall_limit_stops_the_replay_earlier(fall_logs, tmp_path, capsys):
     s = replay_cli(capsys, fall_logs.csv, "--out", str(tmp_path), "--set", "supervisor.capture_margin_deg=0")
     assert "outside the capture region" in s["replayed_stop"]
-    first_fault = [[r["state"] for r in read_log(p).rows].index("fault") for p in (fall_logs.csv, str(tmp_path / "replay.csv"))]
+    first_fault = [[r["state"] for r in read_log(p).rows].index("fault")
+                   for p in (fall_logs.csv, str(tmp_path / "replay.csv"))]
     assert first_fault[1] < first_fault[0]
 
 
@@ -127,8 +131,8 @@ def test_a_run_with_a_calibration_replays_from_its_calibrated_values(tmp_path, c
         board = SimBoard(params, lean_deg=2.0, hold_until_s=params.loop.calibration_s)
         board.scripted_arm_s = 0.0  # a test stand: armed as it lets go
         run_command.ride(board, params, run_command.make_bike_estimator("kalman2", params),
-                         run_command.make_controller("lqr-fast", params, gains), [log], 2.0, calibration=Offset(),
-                         gains=gains)
+                         run_command.make_controller("lqr-fast", params, gains), [log], 2.0,
+                         calibration=Offset(), gains=gains)
     finally:
         log.close()
     rows = read_log(path).rows
@@ -168,7 +172,8 @@ def test_a_log_without_raw_imu_cannot_be_replayed(tmp_path, capsys):
 def test_the_log_benchmark_reports_every_writer_and_an_exact_replay(capsys):
     assert cli.main(["bench", "log", "--duration", "1", "--json"]) == 0
     f = json.loads(capsys.readouterr().out)
-    assert len(f["writers"]) == 6 and all(w["us_per_row"] or w["bytes_per_min"] for w in f["writers"].values())
+    assert (len(f["writers"]) == 6
+            and all(w["us_per_row"] or w["bytes_per_min"] for w in f["writers"].values()))
     for replayed in f["replay"].values():
         assert replayed["rows"] == f["rows"] and set(replayed["max_abs_diff"].values()) == {0.0}
 
@@ -180,9 +185,11 @@ def test_another_calibration_is_applied_to_the_raw_samples(sim_logs, tmp_path, c
 
     thesis = os.path.join(os.path.dirname(sbmb.__file__), "data", "thesis_calibration.json")
     s = replay_cli(capsys, sim_logs.mcap, "--out", str(tmp_path), "--calibration", thesis)
-    assert s["compare"]["lean_deg"]["max_abs_diff"] > 0.1  # the thesis bike's accelerometer fit moves the lean
+    # the thesis bike's accelerometer fit moves the lean
+    assert s["compare"]["lean_deg"]["max_abs_diff"] > 0.1
     replayed = read_log(str(tmp_path / "replay.csv")).rows
-    assert replayed[10]["acc_z_m_s2"] is not None and replayed[10]["acc_z_m_s2"] != replayed[10]["acc_raw_z_m_s2"]
+    assert (replayed[10]["acc_z_m_s2"] is not None
+            and replayed[10]["acc_z_m_s2"] != replayed[10]["acc_raw_z_m_s2"])
 
 
 def test_replayed_rows_reach_the_live_page(sim_logs):
@@ -231,11 +238,13 @@ def test_a_nan_from_the_sensor_is_kept_in_the_csv_and_replayed_as_it_was(tmp_pat
     def glitchy():
         count[0] += 1
         s = read()
-        return ImuSample(s.t, (float("nan"), s.gyr[1], s.gyr[2]), s.acc, s.mag) if count[0] in (150, 151) else s
+        return (ImuSample(s.t, (float("nan"), s.gyr[1], s.gyr[2]), s.acc,
+                          s.mag) if count[0] in (150, 151) else s)
 
     board.imu.read = glitchy
     path, imu = str(tmp_path / "run.csv"), str(tmp_path / "imu.csv")
-    logs = [open_log(path, run_metadata("run", params, "lqr-fast", "kalman2", gains, board="sim")), ImuLog(imu)]
+    logs = [open_log(path, run_metadata("run", params, "lqr-fast", "kalman2", gains, board="sim")),
+            ImuLog(imu)]
     try:
         run_command.ride(board, params, run_command.make_bike_estimator("kalman2", params),
                          run_command.make_controller("lqr-fast", params, gains), logs, 2.0, gains=gains)
@@ -243,11 +252,14 @@ def test_a_nan_from_the_sensor_is_kept_in_the_csv_and_replayed_as_it_was(tmp_pat
         close_all(logs)
     rows = read_log(path).rows
     assert math.isnan(rows[149]["gyr_raw_x_rad_s"]) and rows[149]["state"] == "fault"  # motor off, latched
-    assert rows[149]["fault_code"] == "imu_nonfinite" and rows[149]["pwm"] == 0 and rows[148]["state"] == "armed"
-    read_rows = [r for r in rows if r["gyr_raw_x_rad_s"] is not None]  # after the fault the disarmed bike falls:
+    assert (rows[149]["fault_code"] == "imu_nonfinite" and rows[149]["pwm"] == 0
+            and rows[148]["state"] == "armed")
+    # after the fault the disarmed bike falls:
+    read_rows = [r for r in rows if r["gyr_raw_x_rad_s"] is not None]
     assert len(read_rows) < len(rows) - 2  # its gyro saturates, a sensor fault, no sample in those rows
     # the IMU format has no NaN: those two samples are left out
-    assert len(read_imu_csv(imu)) == len([r for r in read_rows if not math.isnan(r["gyr_raw_x_rad_s"])]) == len(read_rows) - 2
+    assert (len(read_imu_csv(imu)) == len([r for r in read_rows
+                                           if not math.isnan(r["gyr_raw_x_rad_s"])]) == len(read_rows) - 2)
     assert cli.main(["plot", path]) == 0 and "wrote" in capsys.readouterr().out
     s = replay_cli(capsys, path, "--out", str(tmp_path / "r"))
     assert s["compare"]["pwm"]["equal_rows"] == len(rows) == s["replayed_rows"]
@@ -265,7 +277,8 @@ def test_a_recorded_configuration_comes_back_as_it_was_and_an_older_one_gets_the
 
 
 def test_a_fall_limit_under_the_arm_limit_is_refused_in_one_line(sim_logs, tmp_path, capsys):
-    assert cli.main(["replay", sim_logs.csv, "--out", str(tmp_path), "--set", "supervisor.fall_lean_deg=2"]) == 2
+    assert (cli.main(["replay", sim_logs.csv, "--out", str(tmp_path), "--set",
+                      "supervisor.fall_lean_deg=2"]) == 2)
     err = capsys.readouterr().err
     assert "supervisor.arm_max_lean_deg = 3.0 must be below supervisor.fall_lean_deg = 2.0" in err
     assert len(err.strip().splitlines()) == 1

@@ -62,8 +62,8 @@ class Board:
 board = Board()
 log = CsvLog(PATH, flush_every=10)
 loop = FixedRateLoop(board.clock, 10000)
-balance = BalanceLoop(board, Kalman2(), ThesisPID(), Supervisor(loop_period_s=0.01, imu_stuck_samples=0), 6.0, 255,
-                      calibration_s=0.5, sinks=[log])
+balance = BalanceLoop(board, Kalman2(), ThesisPID(), Supervisor(loop_period_s=0.01, imu_stuck_samples=0),
+                      6.0, 255, calibration_s=0.5, sinks=[log])
 balance.request(Request(ARM, "test stand", at_s=0.0))  # armed at release
 balance.timing = loop.stats
 loop.run(balance.step, 150)
@@ -76,8 +76,12 @@ print("ok")
 def test_rows_written_under_micropython_read_back_like_cpython_s(tmp_path):
     paths = {k: str(tmp_path / ("%s.csv" % k)) for k in ("mpy", "cpy")}
     assert run_micropython("PATH = %r\n" % paths["mpy"] + SCRIPT).strip() == "ok"
-    subprocess.run([sys.executable, "-c", "PATH = %r\n" % paths["cpy"] + SCRIPT], check=True, capture_output=True,
-                   env=dict(os.environ, PYTHONPATH=SRC))
+    subprocess.run(
+        [sys.executable, "-c", "PATH = %r\n" % paths["cpy"] + SCRIPT],
+        check=True,
+        capture_output=True,
+        env=dict(os.environ, PYTHONPATH=SRC),
+    )
     mpy, cpy = read_log(paths["mpy"]), read_log(paths["cpy"])
     assert mpy.columns == cpy.columns and all(c in UNITS for c in mpy.columns)
     assert len(mpy.rows) == len(cpy.rows) == 150

@@ -15,8 +15,10 @@ from sbmb.logs.reader import read_log
 from sbmb.params import load_params
 from sbmb.sim.scenario import Scenario, simulate
 
-SIM_CSV_COLUMNS = ["t_s", "state", "lean_deg", "lean_rate_deg_s", "target_deg", "wheel_speed_est_rad_s", "pwm",
-                   "voltage_v", "true_lean_deg", "true_wheel_speed_rad_s"]  # as docs/simulation.md documents sim.csv
+SIM_CSV_COLUMNS = ["t_s", "state", "lean_deg", "lean_rate_deg_s", "target_deg", "wheel_speed_est_rad_s",
+                   "pwm",
+                   # as docs/simulation.md documents sim.csv
+                   "voltage_v", "true_lean_deg", "true_wheel_speed_rad_s"]
 
 
 def test_fields_are_unique_and_carry_a_unit_column():
@@ -28,7 +30,8 @@ def test_fields_are_unique_and_carry_a_unit_column():
 @pytest.mark.parametrize("controller", ["lqr-fast", "pid", "lqr-encoder"])
 def test_every_key_of_every_row_is_documented_and_the_same_in_every_row(controller):
     params = load_params()
-    r = simulate(params, Scenario(controller=controller, duration_s=0.5, push_torque_n_m=0.0), gains=gains_for(params))
+    r = simulate(params, Scenario(controller=controller, duration_s=0.5, push_torque_n_m=0.0),
+                 gains=gains_for(params))
     rows = r.recorder.rows
     keys = list(rows[0])
     assert [k for k in keys if k not in UNITS] == []
@@ -39,7 +42,8 @@ def test_every_key_of_every_row_is_documented_and_the_same_in_every_row(controll
     assert armed and all(row[t] is not None for row in armed for t in terms)
     assert all(row[t] is None for row in rows if row["state"] == "calibrating" for t in terms)
     encoder = [row["wheel_speed_enc_rad_s"] for row in armed]
-    assert all(v is not None for v in encoder) if controller == "lqr-encoder" else all(v is None for v in encoder)
+    assert (all(v is not None for v in encoder) if controller == "lqr-encoder"
+            else all(v is None for v in encoder))
 
 
 K_LEAN = load_gains(SHIPPED_GAINS)["lqr_fast_discrete"][0]
@@ -71,7 +75,8 @@ def test_rows_carry_raw_imu_estimates_and_timing(sim_logs):
     assert sim_logs.rows[-1]["gyro_bias_x_rad_s"] == pytest.approx(math.radians(1.0), abs=math.radians(0.1))
     assert [r["t_us"] for r in sim_logs.rows[:3]] == [0, 10000, 20000]
     assert row["lateness_us"] == 0 and row["overruns"] == 0
-    assert row["acc_lean_deg"] == pytest.approx(math.degrees(math.atan2(-row["acc_raw_y_m_s2"], -row["acc_raw_z_m_s2"])))
+    assert (row["acc_lean_deg"]
+            == pytest.approx(math.degrees(math.atan2(-row["acc_raw_y_m_s2"], -row["acc_raw_z_m_s2"]))))
 
 
 def test_csv_holds_exact_fields_bit_for_bit_and_the_rest_to_six_digits(sim_logs):
@@ -105,14 +110,14 @@ def test_the_fast_csv_log_writes_the_bytes_of_the_plain_one(tmp_path):
             return "other, with a comma"
 
     rows = [
-        {"t_s": -1.0, "state": "calibrating", "fault": "", "pwm": 0, "lean_deg": 0.1 + 0.2, "acc_lean_deg": 1 / 3.0,
-         "event": None, "overruns": True},
+        {"t_s": -1.0, "state": "calibrating", "fault": "", "pwm": 0, "lean_deg": 0.1 + 0.2,
+         "acc_lean_deg": 1 / 3.0, "event": None, "overruns": True},
         {"t_s": 0.01, "state": "armed", "fault": 'fell, "hard"\nat once', "pwm": -17, "lean_deg": None,
          "acc_lean_deg": 2, "event": Other(), "overruns": 3},
-        {"t_s": 0.02, "state": "armed", "fault": "", "pwm": 255, "lean_deg": -1e-300, "acc_lean_deg": float("nan"),
-         "event": "a,b", "overruns": 3, "gyr_raw_x_rad_s": float("inf")},
-        {"t_s": 0.03, "state": "armed", "fault": "", "pwm": 255, "lean_deg": -1e-300, "acc_lean_deg": 12345678.9,
-         "event": "plain", "overruns": 4},
+        {"t_s": 0.02, "state": "armed", "fault": "", "pwm": 255, "lean_deg": -1e-300,
+         "acc_lean_deg": float("nan"), "event": "a,b", "overruns": 3, "gyr_raw_x_rad_s": float("inf")},
+        {"t_s": 0.03, "state": "armed", "fault": "", "pwm": 255, "lean_deg": -1e-300,
+         "acc_lean_deg": 12345678.9, "event": "plain", "overruns": 4},
     ]
     columns = tuple(rows[2])
     texts = []
@@ -148,7 +153,8 @@ def test_a_run_log_is_on_disk_row_by_row_while_the_loop_runs(tmp_path):
     log = CsvLog(path, flush_every=1)
     try:
         run_command.ride(board, params, run_command.make_bike_estimator("kalman2", params),
-                         run_command.make_controller("lqr-fast", params, gains_for(params)), [log, Peek()], 0.2)
+                         run_command.make_controller("lqr-fast", params, gains_for(params)), [log, Peek()],
+                         0.2)
     finally:
         log.close()
     assert seen == list(range(2, 2 + len(seen)))  # header + every row written before the next sink ran

@@ -1,5 +1,6 @@
 # Runs the real-time core (the loop builder, loop, supervisor, balance step, estimators, controllers) on
-# a pure-Python plant. Executed under MicroPython and CPython by test_core_under_micropython.py; prints one line per
+# a pure-Python plant. Executed under MicroPython and CPython by test_core_under_micropython.py; prints one
+# line per
 # controller with the final state, so the two interpreters can be compared.
 import math
 
@@ -100,8 +101,9 @@ def run(name, periods=550, trace=False):
     runner.request(Request(ARM, "test stand", at_s=0.0))  # armed at release
     stats = runner.loop.run(runner.step, periods)
     x = board.plant.x
-    print("%s %s %d %.9f %.9f %.9f %d" % (name, runner.supervisor.state, stats.iterations, math.degrees(x[0]), x[2],
-                                           math.degrees(runner.balance.lean_rad), board.wheel_motor.pwm))
+    print("%s %s %d %.9f %.9f %.9f %d"
+          % (name, runner.supervisor.state, stats.iterations, math.degrees(x[0]), x[2],
+             math.degrees(runner.balance.lean_rad), board.wheel_motor.pwm))
     if trace:
         print("pwm " + " ".join("%d" % p for p in board.wheel_motor.trace))
 

@@ -11,8 +11,8 @@ def test_loop_controllers_and_filters_run_under_micropython_as_under_cpython():
     with open(SCRIPT) as f:
         source = f.read()
     mpy = run_micropython(source).split("\n")
-    cpy = subprocess.run([sys.executable, SCRIPT], capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=SRC),
-                         check=True).stdout.split("\n")
+    cpy = subprocess.run([sys.executable, SCRIPT], capture_output=True, text=True,
+                         env=dict(os.environ, PYTHONPATH=SRC), check=True).stdout.split("\n")
     assert [l.split()[:3] for l in mpy if l] == [["lqr-fast", "armed", "550"], ["pid", "armed", "550"]]
     for m_line, c_line in zip(mpy, cpy):
         m_vals, c_vals = m_line.split()[3:], c_line.split()[3:]

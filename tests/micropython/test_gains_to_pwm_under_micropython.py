@@ -1,7 +1,8 @@
-"""What `sbmb run` needs between a gains file and a PWM value, under the MicroPython unix port: the shipped gains file read by sbmb.control.gains and checked against the configuration (as the
-Pico reads it, sbmb.pico.config), the supervisor, estimator and controller built from them
-(sbmb.assembly.assemble, make_bike_estimator, make_controller), the balance step on a pure-Python plant;
-the same PWM values as CPython's."""
+"""What `sbmb run` needs between a gains file and a PWM value, under the MicroPython unix port: the shipped
+gains file read by sbmb.control.gains and checked against the configuration (as the Pico reads it,
+sbmb.pico.config), the supervisor, estimator and controller built from them (sbmb.assembly.assemble,
+make_bike_estimator, make_controller), the balance step on a pure-Python plant; the same PWM values as
+CPython's."""
 
 import json
 import os
@@ -38,9 +39,10 @@ check_gains(gains, params, "gains.json")
 out = {}
 for name in ("lqr-fast", "lqr", "pid"):
     board = Board(3.0)
-    runner = assemble(params, board, make_controller(name, params, gains), make_bike_estimator("kalman2", params),
-                      gains, arming=SIM_TEST_STAND, watchdog=False,
-                      supervisor_overrides={"imu_stuck_samples": 0})  # a noiseless IMU repeats itself held still
+    # a noiseless IMU repeats itself held still: no stuck-sample check
+    runner = assemble(params, board, make_controller(name, params, gains),
+                      make_bike_estimator("kalman2", params), gains, arming=SIM_TEST_STAND, watchdog=False,
+                      supervisor_overrides={"imu_stuck_samples": 0})
     runner.request(Request(ARM, "test stand", at_s=0.0))
     sup = runner.supervisor
     pwm = []
@@ -59,8 +61,15 @@ def test_gains_file_to_pwm_runs_under_micropython_as_under_cpython(tmp_path):
     bike.write_text(json.dumps(config_data(load_params())))
     script = SCRIPT % {"here": HERE, "bike": str(bike), "gains": SHIPPED_GAINS}
     mpy = json.loads(run_micropython(script, heap=HEAP_64_BIT))
-    cpy = json.loads(subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True,
-                                    env=dict(os.environ, PYTHONPATH=SRC)).stdout)
+    cpy = json.loads(
+        subprocess.run(
+            [sys.executable, "-c", script],
+            capture_output=True,
+            text=True,
+            check=True,
+            env=dict(os.environ, PYTHONPATH=SRC),
+        ).stdout
+    )
     for name in ("lqr-fast", "lqr", "pid"):
         assert mpy[name]["state"] == cpy[name]["state"] == "armed"
         assert max(abs(p) for p in mpy[name]["pwm"]) > 0  # the motor was driven

@@ -40,7 +40,8 @@ controllers = (
 for name, c in controllers:
     for k in range(300):
         t = k * 0.01
-        m = Measured(lean_rad=0.002 * math.sin(3 * t), lean_rate_rad_s=0.006 * math.cos(3 * t), speed_m_s=0.01 * k)
+        m = Measured(lean_rad=0.002 * math.sin(3 * t), lean_rate_rad_s=0.006 * math.cos(3 * t),
+                     speed_m_s=0.01 * k)
         u, s = c.step(m, Setpoint(steer_rad=0.1 * math.sin(t), speed_m_s=0.01 * k), 0.01)
         c.observe_applied(u, m.lean_rate_rad_s, 0.01)
         if k %% 50 == 49:

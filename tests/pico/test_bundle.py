@@ -49,7 +49,8 @@ def test_a_gains_file_for_another_bike_is_refused_with_one_line(tmp_path, capsys
 
 def test_a_pin_used_twice_is_refused_naming_both(tmp_path, capsys):
     board = tmp_path / "my-pico.toml"
-    board.write_text('name = "pico"\nfactory = "sbmb.hal.pico_board:open_pico_board"\n[wheel_motor]\nin1_pin = 4\n')
+    board.write_text('name = "pico"\nfactory = "sbmb.hal.pico_board:open_pico_board"\n[wheel_motor]\nin1_pin '
+                     '= 4\n')
     assert main(["pico", "bundle", "--out", str(tmp_path / "b"), "--board", str(board)]) == 2
     err = capsys.readouterr().err
     assert "[wheel_motor] in1_pin = 4 is already [i2c] sda_pin" in err

@@ -56,7 +56,8 @@ def _cpython_lines():
     code = "import closed_loop_script as s\ns.run('lqr-fast', %d, True)\ns.run('pid', %d, True)\n" % (PERIODS,
                                                                                                    PERIODS)
     env = dict(os.environ, PYTHONPATH=os.pathsep.join((SRC, os.path.dirname(SCRIPT))))
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True).stdout
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         check=True).stdout
     return [line for line in out.split("\n") if line]
 
 

@@ -65,7 +65,8 @@ def test_clamp_diodes_at_the_datasheet_current(params):
     wheel = channel(params)
     chip = wheel.chip
     assert chip.clamp_diode_v(DATASHEET_CURRENT_A) == pytest.approx(1.3)
-    assert chip.high_side_drop_v(DATASHEET_CURRENT_A) + chip.low_side_drop_v(DATASHEET_CURRENT_A) == pytest.approx(2.6)
+    assert (chip.high_side_drop_v(DATASHEET_CURRENT_A)
+            + chip.low_side_drop_v(DATASHEET_CURRENT_A) == pytest.approx(2.6))
 
 
 def test_overload_heats_the_die_to_shutdown_and_it_recovers(params):
@@ -100,14 +101,16 @@ def test_overload_heats_the_die_to_shutdown_and_it_recovers(params):
 
 # --- the average model against the PWM edges --------------------------------------------------------
 
-CASES = [(f, d, e, decay) for f in (490.196, 976.5625, 7812.5) for d in (0.1, 0.35, 0.7, 0.9) for e in (-1.5, 0.0, 2.5)
+CASES = [(f, d, e, decay) for f in (490.196, 976.5625,
+                                    7812.5) for d in (0.1, 0.35, 0.7, 0.9) for e in (-1.5, 0.0, 2.5)
          for decay in ("fast", "slow")]
 
 
 @pytest.fixture(scope="module")
 def edge_means(params):
     chip = channel(params).chip
-    return {(f, d, e, decay): edge_mean_current(chip, d, f, e, 7.4, R_OHM, L_H, decay) for f, d, e, decay in CASES}
+    return {(f, d, e, decay): edge_mean_current(chip, d, f, e, 7.4, R_OHM, L_H,
+                                                decay) for f, d, e, decay in CASES}
 
 
 def test_average_model_matches_the_pwm_edges(params, edge_means):
@@ -173,7 +176,8 @@ def test_nano_frequencies_are_the_timers():
 ])
 def test_impossible_pwm_frequency_is_named(params, kind, hz, message):
     p = params.replace(actuator__pwm_generator=kind, actuator__pwm_frequency_hz=hz)
-    with pytest.raises(ConfigError, match=r"actuator\.pwm_frequency_hz = %r: .*%s" % (hz, message.replace(".", r"\."))):
+    with pytest.raises(ConfigError, match=r"actuator\.pwm_frequency_hz = %r: .*%s"
+                       % (hz, message.replace(".", r"\."))):
         pwm_generator(p)
 
 

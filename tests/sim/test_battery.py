@@ -17,11 +17,12 @@ def test_cell_voltage_runs_from_empty_to_full():
 
 
 def test_series_parallel_sets_voltage_resistance_and_capacity():
-    b = Battery(cells_series=2, cells_parallel=2, cell_capacity_ah=2.0, cell_resistance_ohm=0.1, wiring_ohm=0.05,
-                state_of_charge=1.0)
+    b = Battery(cells_series=2, cells_parallel=2, cell_capacity_ah=2.0, cell_resistance_ohm=0.1,
+                wiring_ohm=0.05, state_of_charge=1.0)
     assert b.open_circuit_v() == pytest.approx(8.4)
     assert b.resistance_ohm == pytest.approx(0.15) and b.capacity_ah == pytest.approx(4.0)
-    four = Battery(cells_series=4, cells_parallel=1, cell_resistance_ohm=0.1, wiring_ohm=0.0, state_of_charge=0.0)
+    four = Battery(cells_series=4, cells_parallel=1, cell_resistance_ohm=0.1, wiring_ohm=0.0,
+                   state_of_charge=0.0)
     assert four.open_circuit_v() == pytest.approx(12.0) and four.resistance_ohm == pytest.approx(0.4)
 
 

@@ -27,14 +27,15 @@ def gains(params):
     return design_gains(params)
 
 
-@pytest.mark.parametrize("controller,hardware", [("lqr-fast", "shipped"), ("lqr-encoder", "shipped"), ("lqr", "thesis")])
+@pytest.mark.parametrize("controller,hardware",
+                         [("lqr-fast", "shipped"), ("lqr-encoder", "shipped"), ("lqr", "thesis")])
 def test_state_feedback_controllers_recover_and_hold(params, gains, controller, hardware):
     """On the shipped bike (L293D, battery, time passing) and, for the thesis's gentle LQR, on the thesis's
     idealized hardware: on the L293D its small commands fall in the bridge's low-duty dead zone and it
     circles upright by about 2 deg instead (sbmb bench robust)."""
     truth = params if hardware == "shipped" else thesis_model(params)
-    r = simulate(params, Scenario(controller=controller, lean_deg=3.0, duration_s=20.0, push_torque_n_m=0.05), gains=gains,
-                 plant_params=truth)
+    r = simulate(params, Scenario(controller=controller, lean_deg=3.0, duration_s=20.0, push_torque_n_m=0.05),
+                 gains=gains, plant_params=truth)
     m = r.metrics
     assert m["recovered"], m["stop_reason"]
     assert m["settling_time_s"] is not None and m["push_settling_time_s"] is not None
@@ -46,8 +47,8 @@ def test_thesis_pid_balances_a_while_then_falls(params, gains):
     """No wheel-speed feedback: the lean oscillates slowly while the wheel spins up, then it falls (on the
     thesis's idealized hardware; behind the L293D its PWM steps, tuned for 6 V at the motor, let it fall
     within a second)."""
-    r = simulate(params, Scenario(controller="pid", lean_deg=3.0, duration_s=60.0, push_torque_n_m=0.0), gains=gains,
-                 plant_params=thesis_model(params))
+    r = simulate(params, Scenario(controller="pid", lean_deg=3.0, duration_s=60.0, push_torque_n_m=0.0),
+                 gains=gains, plant_params=thesis_model(params))
     t = r.recorder.column("t_s")
     lean = r.recorder.column("true_lean_deg")
     assert r.metrics["stop_reason"].startswith("fell")
@@ -81,7 +82,8 @@ def test_gains_round_trip_and_bad_files(gains, tmp_path):
     with pytest.raises(ConfigError, match=r"bad.json: lqr: expected a list of 3 numbers, got \[1, 2\]"):
         load_gains(str(tmp_path / "bad.json"))
     (tmp_path / "nan.json").write_text(json.dumps(dict(gains, lqr_fast_discrete=[float("nan"), 1.0, 1.0])))
-    with pytest.raises(ConfigError, match=r"nan.json: lqr_fast_discrete\[0\]: expected a finite number, got nan"):
+    with pytest.raises(ConfigError,
+                       match=r"nan.json: lqr_fast_discrete\[0\]: expected a finite number, got nan"):
         load_gains(str(tmp_path / "nan.json"))
     (tmp_path / "old.json").write_text('{"version": 1, "lqr": [1, 2, 3]}')
     with pytest.raises(ConfigError, match="gains version 1, expected 2"):
@@ -103,8 +105,8 @@ class FailingImu:
 
 
 def _balance(params, gains, board):
-    runner = assemble(params.replace(loop__calibration_s=0.5), board, make_controller("lqr-fast", params, gains),
-                      Kalman2(), gains, arming=SIM_TEST_STAND)
+    runner = assemble(params.replace(loop__calibration_s=0.5), board,
+                      make_controller("lqr-fast", params, gains), Kalman2(), gains, arming=SIM_TEST_STAND)
     runner.request(Request(ARM, "test stand", at_s=0.0))
     return runner.balance, runner.supervisor
 

@@ -19,12 +19,14 @@ def thesis():
 def test_physical_limits_of_the_thesis_bike(thesis):
     c = PlantConstants(thesis)
     stall_torque = c.k_t_n_m_a * c.voltage_max_v / c.resistance_ohm
-    assert static_limit_deg(thesis) == pytest.approx(math.degrees(math.asin(stall_torque / c.gravity_torque_n_m)), rel=1e-9)
+    assert (static_limit_deg(thesis)
+            == pytest.approx(math.degrees(math.asin(stall_torque / c.gravity_torque_n_m)), rel=1e-9))
     assert static_limit_deg(thesis) == pytest.approx(7.314, abs=5e-4)
     limit = dynamic_limit_deg(thesis)
     # Below the static bound (the back-EMF erodes the torque while the wheel spins up), and just so:
     assert 0.99 * static_limit_deg(thesis) < limit < static_limit_deg(thesis)
-    assert full_command_recovers(thesis, math.radians(limit - 0.01)) and not full_command_recovers(thesis, math.radians(limit + 0.01))
+    assert (full_command_recovers(thesis, math.radians(limit - 0.01))
+            and not full_command_recovers(thesis, math.radians(limit + 0.01)))
 
 
 def test_the_shipped_bike_is_limited_by_its_l293d_and_battery():
@@ -39,7 +41,8 @@ def test_the_shipped_bike_is_limited_by_its_l293d_and_battery():
         v = ocv - r_pack * (i + p.battery.load_w / v)
         i = (v - 2.0) / (c.resistance_ohm + 1.0)
     assert stall_current_a(p) == pytest.approx(i, abs=1e-6)
-    assert static_limit_deg(p) == pytest.approx(math.degrees(math.asin(c.k_t_n_m_a * i / c.gravity_torque_n_m)), abs=1e-6)
+    assert (static_limit_deg(p)
+            == pytest.approx(math.degrees(math.asin(c.k_t_n_m_a * i / c.gravity_torque_n_m)), abs=1e-6))
     limit = dynamic_limit_deg(p)
     assert limit < 0.8 * dynamic_limit_deg(ideal_hardware(p))
     full = p.replace(battery__state_of_charge=1.0)

@@ -64,7 +64,8 @@ def test_every_new_key_has_a_bad_value_here():
 @pytest.mark.parametrize("section,key", [(s, k) for s in OUT_OF_RANGE for k in OUT_OF_RANGE[s]])
 def test_out_of_range_is_named(tmp_path, section, key):
     path = write(tmp_path, with_value(section, key, OUT_OF_RANGE[section][key]))
-    with pytest.raises(ConfigError, match=r"^%s: %s\.%s = .* is not physical: expected " % (path, section, key)) as e:
+    with pytest.raises(ConfigError, match=r"^%s: %s\.%s = .* is not physical: expected "
+                       % (path, section, key)) as e:
         load_params(path)
     assert "\n" not in str(e.value)
 
@@ -79,8 +80,9 @@ def test_wrong_type_is_named(tmp_path, section, key):
         load_params(path)
 
 
-@pytest.mark.parametrize("section,key,value", [("actuator", "dead_time_us", "nan"), ("battery", "load_w", "inf"),
-                                               ("timing", "compute_us", "-inf")])
+@pytest.mark.parametrize("section,key,value",
+                         [("actuator", "dead_time_us", "nan"), ("battery", "load_w", "inf"),
+                          ("timing", "compute_us", "-inf")])
 def test_non_finite_is_named(tmp_path, section, key, value):
     text = with_value(section, key, 0.0).replace("%s = 0.0" % key, "%s = %s" % (key, value))
     with pytest.raises(ConfigError, match=r"%s\.%s: expected a finite number" % (section, key)):
@@ -94,7 +96,8 @@ def test_non_finite_is_named(tmp_path, section, key, value):
 ])
 def test_relations_between_keys(tmp_path, key, value, expected):
     path = write(tmp_path, with_value("actuator", key, value))
-    with pytest.raises(ConfigError, match=r"actuator\.%s = %r is not physical: expected %s" % (key, value, expected)):
+    with pytest.raises(ConfigError, match=r"actuator\.%s = %r is not physical: expected %s"
+                       % (key, value, expected)):
         load_params(path)
 
 

@@ -18,7 +18,8 @@ def test_ideal_sensor_reads_gravity_at_a_lean_within_one_count():
     mag = field_in_body(lean_quaternion(lean), (20.0, 1.0, 45.0))
     s = model.sample(0.0, gyr, acc, mag)
     count_acc = 9.80665 / 8192
-    assert s.acc == pytest.approx((0.0, -G * math.sin(lean) + 0.07 * 0.0, 0.07 * 0.04 - G * math.cos(lean)), abs=count_acc)
+    assert (s.acc == pytest.approx((0.0, -G * math.sin(lean) + 0.07 * 0.0, 0.07 * 0.04 - G * math.cos(lean)),
+                                   abs=count_acc))
     assert s.gyr == pytest.approx((0.2, 0.0, 0.0), abs=math.radians(1 / 65.5))
     assert s.mag == pytest.approx(mag, abs=0.15)
 
@@ -31,7 +32,8 @@ def test_accelerometer_sees_the_lever_arm():
 
 def test_quantization_and_saturation_at_full_scale():
     model = ImuErrorModel(load_params(), 100.0, ideal=True)  # +-4 g, +-500 dps
-    gyr, acc, mag, overflow = model.counts((math.radians(600.0), 0.0, math.radians(1.0)), (50.0, -50.0, 1.0), (5000.0, 0, 0))
+    gyr, acc, mag, overflow = model.counts((math.radians(600.0), 0.0, math.radians(1.0)), (50.0, -50.0, 1.0),
+                                           (5000.0, 0, 0))
     assert gyr == (32767, 0, 66) and acc == (32767, -32768, round(8192 / 9.80665))
     assert overflow
 
@@ -58,8 +60,10 @@ def test_noise_matches_the_density():
 
 
 def test_bias_and_misalignment_from_config():
-    p = load_params().replace(sensor_model__misalignment_deg=[0.0, 0.0, 10.0], sensor_model__gyro_bias_dps=[1.0, 0.0, 0.0],
-                              sensor_model__accel_noise_ug_per_rt_hz=0.0, sensor_model__gyro_noise_dps_per_rt_hz=0.0,
+    p = load_params().replace(sensor_model__misalignment_deg=[0.0, 0.0, 10.0],
+                              sensor_model__gyro_bias_dps=[1.0, 0.0, 0.0],
+                              sensor_model__accel_noise_ug_per_rt_hz=0.0,
+                              sensor_model__gyro_noise_dps_per_rt_hz=0.0,
                               sensor_model__gyro_bias_walk_dps_per_rt_s=0.0)
     model = ImuErrorModel(p, 100.0)
     g, a, _ = model.chip_values((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0, 0, 0))
@@ -94,4 +98,5 @@ def test_the_field_leans_with_the_frame():
     lean = math.radians(20.0)
     s, c = math.sin(lean), math.cos(lean)
     mn, me, md = 20.0, 1.0, 45.0
-    assert field_in_body(lean_quaternion(lean), (mn, me, md)) == pytest.approx((mn, c * me + s * md, -s * me + c * md))
+    assert (field_in_body(lean_quaternion(lean),
+                          (mn, me, md)) == pytest.approx((mn, c * me + s * md, -s * me + c * md)))

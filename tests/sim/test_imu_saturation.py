@@ -14,7 +14,8 @@ def test_a_push_that_saturates_the_gyro_stops_as_saturated_not_as_fell():
     integral under-reads the lean, and the stop reason names the saturation (before: "fell: lean ...
     beyond the 25.0 deg limit"). A slower fall is cut by the capture region before the gyro clips."""
     params = load_params()
-    result = simulate(params, Scenario(duration_s=3.0, push_torque_n_m=10.0, push_at_s=1.0, push_duration_s=0.02))
+    result = simulate(params,
+                      Scenario(duration_s=3.0, push_torque_n_m=10.0, push_at_s=1.0, push_duration_s=0.02))
     reason = result.metrics["stop_reason"]
     assert reason.startswith("sensor fault:") and "gyroscope saturated at its +-500 deg/s" in reason, reason
     assert "fell" not in reason

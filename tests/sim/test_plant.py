@@ -146,12 +146,14 @@ def test_four_state_fast_path_is_the_model_equations():
 def test_a_wheel_tied_to_the_frame_falls_with_the_whole_bikes_inertia(c, n_states):
     """Motor off, the wheel locked: the bike one rigid body, lean'' = M g l sin(lean) / It; the wheel
     free (3 states, no current: the wheel keeps its absolute speed), lean'' = M g l sin(lean) / (It - I2)."""
-    locked, free = Plant(c, n_states, 1000.0, (0.01,) + (0.0,) * (n_states - 1)), Plant(c, 3, 1000.0, (0.01, 0.0, 0.0))
+    locked, free = Plant(c, n_states, 1000.0,
+                         (0.01,) + (0.0,) * (n_states - 1)), Plant(c, 3, 1000.0, (0.01, 0.0, 0.0))
     locked.wheel_locked = True
     for plant, inertia in ((locked, c.inertia_total_kg_m2), (free, c.lean_inertia_kg_m2)):
         rate_s = math.sqrt(c.gravity_torque_n_m / inertia)
         plant.set_wheel_drive(0.0, 1e9)  # open terminals: no current
         plant.advance(0.2)
-        assert plant.x[0] == pytest.approx(0.01 * math.cosh(rate_s * 0.2), rel=2e-4)  # small leans: sin = lean
+        # small leans: sin = lean
+        assert plant.x[0] == pytest.approx(0.01 * math.cosh(rate_s * 0.2), rel=2e-4)
     assert locked.x[2] == 0.0 and locked.truth()["wheel_speed_rad_s"] == 0.0
     assert free.x[2] == pytest.approx(-free.x[1], rel=1e-6)  # the frame turns about the still wheel

@@ -41,7 +41,8 @@ def test_the_text_summary_names_the_scenario_and_the_figures(tmp_path, capsys):
                  "--no-plot", "--speed-sensor", "8"])
     out = capsys.readouterr().out
     assert code == 0 and out.startswith("sbmb ride: %s (scenario file), riding-wheel controller" % scenario)
-    assert "stayed up        yes" in out and "peak wheel speed" in out and not (tmp_path / "ride.png").exists()
+    assert ("stayed up        yes" in out and "peak wheel speed" in out
+            and not (tmp_path / "ride.png").exists())
 
 
 @pytest.mark.parametrize("args, words", [

@@ -58,7 +58,8 @@ def test_each_riding_controller_rides_the_figure8_leaning_into_its_turns(figure8
 
 
 def test_the_standing_controller_falls_in_a_turn_it_cannot_lean_into(params, gains):
-    """Held upright in a 0.6 m turn at 1 m/s, gravity and the turn ask the wheel for more than its stall torque."""
+    """Held upright in a 0.6 m turn at 1 m/s, gravity and the turn ask the wheel for more than its stall
+    torque."""
     result = ride(params, gains, "figure8", 1.0, "lqr-fast")
     assert not result.metrics["stayed_up"] and result.stop_reason.startswith("fell")
 
@@ -76,13 +77,15 @@ def test_the_servo_stays_within_its_range_and_rate_in_every_ride(params, gains, 
 
 
 @pytest.mark.parametrize("controller", ["riding-wheel", "riding-lqr"])
-def test_rc_link_loss_while_riding_stops_the_drive_and_straightens_the_bars_but_keeps_balancing(params, gains, controller):
+def test_rc_link_loss_while_riding_stops_the_drive_and_straightens_the_bars_but_keeps_balancing(params, gains,
+                                                                                                controller):
     result = ride(params, gains, "link-loss", 1.0, controller)
     rows = after_release(result)
     silent_from = result.scenario.events[-1][0]
     lost_at = silent_from + 0.5  # the protocol's link timeout
     turning = [r for r in rows if silent_from - 0.5 < r["t_s"] < silent_from]
-    assert min(abs(r["true_steer_deg"]) for r in turning) > 10.0 and min(r["true_speed_m_s"] for r in turning) > 0.9
+    assert (min(abs(r["true_steer_deg"]) for r in turning) > 10.0
+            and min(r["true_speed_m_s"] for r in turning) > 0.9)
     before = [r for r in rows if r["t_s"] < lost_at - 0.02]
     after = [r for r in rows if r["t_s"] > lost_at + 0.02]
     assert before[-1]["steer_cmd_deg"] > 10.0 and before[-1]["speed_cmd_m_s"] == pytest.approx(1.0)
@@ -136,7 +139,8 @@ def test_the_gyro_sees_a_speed_estimate_the_bike_contradicts(params, gains):
     assert with_sensor.metrics["speed_implausible_s"] == 0.0
     model_only = ride(params, gains, "figure8", 1.0, plant_params=carpet)
     assert model_only.metrics["speed_implausible_s"] > 0.1
-    flagged = [r["t_s"] for r in after_release(model_only) if "speed_implausible" in (r["failsafe"] or "").split()]
+    flagged = [r["t_s"] for r in after_release(model_only)
+               if "speed_implausible" in (r["failsafe"] or "").split()]
     assert not model_only.metrics["stayed_up"]
     assert flagged and flagged[0] < model_only.metrics["ride_s"] - 0.1
 
@@ -168,7 +172,8 @@ def test_the_tour_turns_both_ways_stops_and_starts_into_a_turn(params, gains):
     assert max(headings) > 60.0 and min(headings) < -60.0  # a quarter turn one way, a half circle the other
     speeds = [r["true_speed_m_s"] for r in rows]
     assert max(speeds) > 0.9
-    stop = next(k for k in range(speeds.index(max(speeds)), len(speeds)) if speeds[k] < 0.02)  # the first stop
+    # the first stop
+    stop = next(k for k in range(speeds.index(max(speeds)), len(speeds)) if speeds[k] < 0.02)
     assert max(speeds[stop:]) > 0.3
     restart = [r for r in rows[stop:] if r["true_speed_m_s"] > 0.05]
     assert max(abs(r["true_steer_deg"]) for r in restart) > 2.0  # the restart is into a turn
@@ -181,7 +186,8 @@ def test_a_scenario_file_holds_buttons_and_names_bad_lines(tmp_path):
     assert scenario.events == [(0.5, b"q"), (1.0, b"F"), (1.0 + RESEND_S, b"F"), (1.0 + 2 * RESEND_S, b"F"),
                                (1.0 + 3 * RESEND_S, b"F"), (1.0 + 4 * RESEND_S, b"F"), (2.0, b"S")]
     assert scenario.duration_s == pytest.approx(5.0)
-    for text, words in (("1.0\n", ":1: expected 'TIME CHARACTERS'"), ("x F\n", ":1: expected a time in seconds"),
+    for text, words in (("1.0\n", ":1: expected 'TIME CHARACTERS'"),
+                        ("x F\n", ":1: expected a time in seconds"),
                         ("-1 F\n", "finite and >= 0"), ("2..1 F\n", r"ends \(1 s\) before it starts"),
                         ("# nothing\n", "no events")):
         path.write_text(text)
@@ -215,7 +221,8 @@ def test_replay_reproduces_a_ride_with_its_recorded_speed(params, gains, tmp_pat
     recorded = simulate_ride(p, builtin("slalom", p, 1.5), gains=gains, csv_path=path)
     rows = replay(read_log(path), p, make_bike_estimator("bike", p), make_controller("riding-lqr", p, gains))
     assert max(abs(r["speed_m_s"]) for r in recorded.recorder.rows) > 1.4
-    for name, c in compare(recorded.recorder.rows, rows, ("lean_deg", "voltage_v", "pwm", "steer_deg")).items():
+    for name, c in compare(recorded.recorder.rows, rows,
+                           ("lean_deg", "voltage_v", "pwm", "steer_deg")).items():
         if name == "steer_deg":  # the rider's steer comes back from the log in degrees: to rounding
             assert c["max_abs_diff"] < 1e-12 and c["rows"] > 1000
         else:

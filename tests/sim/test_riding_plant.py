@@ -112,7 +112,8 @@ def test_at_standstill_with_the_bars_held_the_lean_is_the_standing_plants(params
         if i == 100:
             riding.push(0.05, 0.05)
             standing.push(0.05, 0.05)
-        for plant, lean, rate in ((riding, riding.x[0], riding.lean_rate_rad_s()), (standing, standing.x[0], standing.x[1])):
+        for plant, lean, rate in ((riding, riding.x[0], riding.lean_rate_rad_s()),
+                                  (standing, standing.x[0], standing.x[1])):
             plant.set_wheel_drive(max(-6.0, min(6.0, 300.0 * lean + 30.0 * rate)), 0.5)
             plant.advance(0.01)
         t = riding.truth()
@@ -153,7 +154,8 @@ def test_the_drive_free_runs_at_the_rated_speed_and_stalls_at_the_rated_current(
     plant.set_drive_drive(p.drive.nominal_voltage_v, 0.0)
     assert plant.drive_current_a() == pytest.approx(p.drive.stall_current_a)
     plant.advance(30.0)
-    rated_m_s = p.drive.free_run_speed_rpm / p.drive.gear_ratio * 2 * math.pi / 60 * p.geometry.rear_wheel_radius_m
+    rated_m_s = (p.drive.free_run_speed_rpm / p.drive.gear_ratio * 2 * math.pi / 60
+                 * p.geometry.rear_wheel_radius_m)
     assert plant.x[4] == pytest.approx(rated_m_s, rel=1e-4)
     assert plant.drive_current_a() == pytest.approx(p.drive.free_run_current_a, rel=1e-3)
     assert plant.truth()["x_m"] == pytest.approx(plant.x[5]) and plant.truth()["y_m"] == 0.0  # straight ahead
@@ -189,7 +191,8 @@ def test_a_steady_turn_reads_as_a_coordinated_turn(params):
     plant = RidingPlant(params, 500.0)
     plant.set_steer_command_rad(steer)
     gm = params.geometry
-    # the lean the plant's lean row balances at (no wheel torque): g K0_ll sin(lean) = -(g K0_ls steer + v^2 K2_ls tan steer)
+    # the lean the plant's lean row balances at (no wheel torque): g K0_ll sin(lean) = -(g K0_ls steer + v^2
+    # K2_ls tan steer)
     sin_lean = -(plant.g_k0_12 * steer + plant.k2_12 * v * v * math.tan(steer)) / plant.g_k0_11
     lean = math.asin(sin_lean)
     plant.x = (lean, 0.0, 0.0, steer, v, 0.0, 0.0, 0.0, 0.0, 0.0)  # the servo arrived: steer' = 0
@@ -244,8 +247,8 @@ def _turning_plant(params, physics_hz, held=False):
 
 def _copy(plant, params, physics_hz):
     other = RidingPlant(params, physics_hz)
-    for name in ("x", "t_s", "source_v", "series_ohm", "drive_source_v", "drive_series_ohm", "steer_cmd_rad", "held",
-                 "_push_torque_n_m", "push_until_s"):
+    for name in ("x", "t_s", "source_v", "series_ohm", "drive_source_v", "drive_series_ohm", "steer_cmd_rad",
+                 "held", "_push_torque_n_m", "push_until_s"):
         setattr(other, name, getattr(plant, name))
     return other
 

@@ -58,7 +58,8 @@ def test_the_read_time_is_the_drivers_transfers(params):
     transfers = driver_transfers(fifo)
     expected = sum(i2c_read_us(n, 400e3, 25.0) for n in transfers)
     assert Timing(fifo).imu_read_us(2) == pytest.approx(expected)
-    assert sum(transfers) == 41  # FIFO count, two 14-byte samples, AK8963, full-scale pair, a checked register
+    # FIFO count, two 14-byte samples, AK8963, full-scale pair, a checked register
+    assert sum(transfers) == 41
 
 
 def test_the_newest_read_is_the_drivers_transfers(params):
@@ -69,7 +70,8 @@ def test_the_newest_read_is_the_drivers_transfers(params):
     assert transfers == [1, 8, 14, 2, 1]
     timing = Timing(params)
     assert timing.imu_read_us(1) == pytest.approx(sum(i2c_read_us(n, 400e3, 25.0) for n in transfers))
-    assert timing.before_sample_us() == pytest.approx(i2c_read_us(1, 400e3, 25.0) + i2c_read_us(8, 400e3, 25.0))
+    assert (timing.before_sample_us() == pytest.approx(i2c_read_us(1, 400e3, 25.0)
+                                                       + i2c_read_us(8, 400e3, 25.0)))
 
 
 def test_read_and_compute_move_the_virtual_clock(params):
@@ -130,7 +132,8 @@ def test_fifo_samples_are_averaged(params):
 def latency_ms(params, **timing):
     p = params.replace(**{"timing__" + k: v for k, v in timing.items()})
     m = simulate(p, Scenario(lean_deg=2.0, duration_s=2.0, push_torque_n_m=0.0, ideal_sensors=True)).metrics
-    return m["hardware"]["latency_ms"]["median"], m  # a reversal adds its dead time; the median is the path itself
+    # a reversal adds its dead time; the median is the path itself
+    return m["hardware"]["latency_ms"]["median"], m
 
 
 def test_latency_follows_its_sources(params):

@@ -47,7 +47,8 @@ def test_a_board_file_that_does_not_match_sees_gravity_elsewhere():
     assert board.imu.read().acc == pytest.approx((G, 0.0, 0.0), abs=0.01)
 
 
-@pytest.mark.parametrize("wired,fixed,sign", [(False, False, 1), (True, False, -1), (False, True, -1), (True, True, 1)])
+@pytest.mark.parametrize("wired,fixed,sign",
+                         [(False, False, 1), (True, False, -1), (False, True, -1), (True, True, 1)])
 def test_motor_signs(wired, fixed, sign):
     board = open_sim_board(sim_config({"wheel_motor_reversed": wired, "drive_motor_reversed": wired},
                                       wheel_motor={"reverse": fixed}, drive_motor={"reverse": fixed}))
@@ -62,7 +63,8 @@ def test_servo_bars_follow_the_true_centre_and_direction():
     board = open_sim_board(sim_config({"servo_reversed": True, "servo_centre_deg": 97.0}))
     servo = board.steer_servo
     servo.set_angle_deg(100.0)
-    assert servo.bars_deg() == pytest.approx(-3.0)  # the horn at 100, three degrees right of centre: bars left
+    # the horn at 100, three degrees right of centre: bars left
+    assert servo.bars_deg() == pytest.approx(-3.0)
     board = open_sim_board(sim_config({"servo_reversed": True, "servo_centre_deg": 97.0},
                                       steer_servo={"reverse": True, "centre_deg": 97.0}))
     board.steer_servo.set_angle_deg(100.0)

@@ -34,10 +34,11 @@ def check_wheel_motor(ctx):
     board, person, rate = ctx.board, ctx.person, ctx.rate_hz
     pwm = int(round(WHEEL_PULSE_FRACTION * ctx.params.actuator.pwm_max))
     expected = 1 if PlantConstants(ctx.params).letters()["e"] > 0 else -1
-    person.do("stand_hold", "Put the bike upright on its stand, the wheel guard on. Hold the frame loosely at "
-                            "the seat with both hands, fingers away from the wheel, so that it can rock a little.")
-    if not person.consent("The reaction wheel will get PWM %+d (of %d) for %.1f s: it jerks the frame a little."
-                          % (pwm, ctx.params.actuator.pwm_max, WHEEL_PULSE_S)):
+    person.do("stand_hold",
+              "Put the bike upright on its stand, the wheel guard on. Hold the frame loosely at "
+              "the seat with both hands, fingers away from the wheel, so that it can rock a little.")
+    if not person.consent("The reaction wheel will get PWM %+d (of %d) for %.1f s: it jerks the frame a "
+                          "little." % (pwm, ctx.params.actuator.pwm_max, WHEEL_PULSE_S)):
         return Result(False, "not run: the wheel pulse needs your go-ahead (--yes, or type yes)", stop=True)
     still = record(board, 0.3, rate)
     motor = board.wheel_motor
@@ -90,9 +91,12 @@ def check_drive_motor(ctx):
     if answer == "f":
         return Result(True, "PWM %+d turned the rear wheel forward" % pwm)
     if answer == "b":
-        return Result(False, "PWM %+d turned the rear wheel backward: [drive_motor] reverse = %s (or swap its "
-                      "leads)" % (pwm, "false" if reverse else "true"), {"drive_motor": {"reverse": not reverse}})
-    return Result(False, "PWM %+d did not turn the rear wheel: check the motor's supply and the L293D's EN3,4 and "
+        return Result(False,
+                      "PWM %+d turned the rear wheel backward: [drive_motor] reverse = %s (or swap its "
+                      "leads)" % (pwm, "false" if reverse else "true"),
+                      {"drive_motor": {"reverse": not reverse}})
+    return Result(False,
+                  "PWM %+d did not turn the rear wheel: check the motor's supply and the L293D's EN3,4 and "
                   "3A/4A" % pwm)
 
 
@@ -137,7 +141,8 @@ def check_servo_direction(ctx):
         return Result(False, "%.0f -> %.0f deg turned the front wheel left: [steer_servo] reverse = %s"
                       % (centre, target, "false" if cfg["reverse"] else "true"),
                       {"steer_servo": {"reverse": not cfg["reverse"]}})
-    return Result(False, "%.0f -> %.0f deg did not move the front wheel: check the servo's signal wire, its 5 V "
+    return Result(False,
+                  "%.0f -> %.0f deg did not move the front wheel: check the servo's signal wire, its 5 V "
                   "supply and the horn's screw" % (centre, target), stop=True)
 
 
@@ -168,9 +173,9 @@ def check_servo_centre(ctx):
         horn += (-sign if answer == "r" else sign) * step
         if abs(horn - centre) > TRIM_MAX_DEG:
             _move(ctx, servo, centre)
-            return Result(False, "the front wheel is still not straight %.0f deg from centre_deg %.1f: take the horn "
-                          "off and put it back on the splines nearest straight, then run this step again"
-                          % (TRIM_MAX_DEG, centre), stop=True)
+            return Result(False, "the front wheel is still not straight %.0f deg from centre_deg %.1f: take "
+                          "the horn off and put it back on the splines nearest straight, then run this step "
+                          "again" % (TRIM_MAX_DEG, centre), stop=True)
     horn = round(horn / TRIM_RESOLUTION_DEG) * TRIM_RESOLUTION_DEG
     _move(ctx, servo, _horn_command(cfg, horn))
     if abs(horn - centre) < TRIM_RESOLUTION_DEG:
@@ -179,8 +184,9 @@ def check_servo_centre(ctx):
     shift = horn - centre
     if not cfg["min_deg"] <= horn <= cfg["max_deg"]:  # the limits move with it (the travel step checks them)
         fix.update(min_deg=cfg["min_deg"] + shift, max_deg=cfg["max_deg"] + shift)
-    return Result(False, "the front wheel is straight with the horn at %.2f deg, not at centre_deg %.2f (%d answers): "
-                  "[steer_servo] centre_deg = %.2f" % (horn, centre, asked, horn), {"steer_servo": fix})
+    return Result(False, "the front wheel is straight with the horn at %.2f deg, not at centre_deg %.2f (%d "
+                  "answers): [steer_servo] centre_deg = %.2f" % (horn, centre, asked, horn),
+                  {"steer_servo": fix})
 
 
 def check_servo_travel(ctx):
@@ -199,13 +205,15 @@ def check_servo_travel(ctx):
             target = angle + side * TRAVEL_STEP_DEG
             target = min(target, limit) if side > 0 else max(target, limit)
             _move(ctx, servo, target)
-            answer = ctx.person.ask("steer_free", "Does the front wheel still turn freely (not at its stop, the servo "
-                                                  "not straining or buzzing)?", [("y", "yes"), ("n", "no")])
+            answer = ctx.person.ask("steer_free",
+                                    "Does the front wheel still turn freely (not at its stop, the servo "
+                                    "not straining or buzzing)?", [("y", "yes"), ("n", "no")])
             if answer == "n":
                 fix[key] = angle
                 break
             angle = target
-        found.append("%s to %.1f deg%s" % (name, angle, "" if key not in fix else " (stops before %.1f)" % limit))
+        found.append("%s to %.1f deg%s"
+                     % (name, angle, "" if key not in fix else " (stops before %.1f)" % limit))
         _move(ctx, servo, centre)
     if not fix:
         return Result(True, "the front wheel turns freely %s" % " and ".join(found))

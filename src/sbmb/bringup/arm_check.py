@@ -37,12 +37,13 @@ def check_first_arm(ctx):
         calibration = load_calibration(ctx.calibration_path, sensor=imu_identity(path))
     gains = gains_for_run(params, ctx.gains_path)
     board = ctx.board
-    ctx.person.do("stand_arm", "The first arm: the bike upright on its stand, the wheel guard on, one hand at the "
-                               "seat. Hold it still and upright until the wheel starts (after %.0f s of gyro "
-                               "calibration), then let go gently, the hand an inch away, ready to catch it."
+    ctx.person.do("stand_arm",
+                  "The first arm: the bike upright on its stand, the wheel guard on, one hand at the "
+                  "seat. Hold it still and upright until the wheel starts (after %.0f s of gyro "
+                  "calibration), then let go gently, the hand an inch away, ready to catch it."
                   % params.loop.calibration_s)
-    if not ctx.person.consent("The loop will arm for %.0f s with the reaction wheel limited to PWM +-%d (of %d), then "
-                              "disarm." % (FIRST_ARM_S, limit, params.actuator.pwm_max)):
+    if not ctx.person.consent("The loop will arm for %.0f s with the reaction wheel limited to PWM +-%d "
+                              "(of %d), then disarm." % (FIRST_ARM_S, limit, params.actuator.pwm_max)):
         return Result(False, "not run: arming needs your go-ahead (--yes, or type yes)", stop=True)
     rows = Rows()
     try:
@@ -58,9 +59,10 @@ def check_first_arm(ctx):
     worst = max(abs(r[2]) for r in armed)
     peak = max(abs(r[3]) for r in armed)
     at_limit = sum(1 for r in armed if abs(r[3]) >= limit)
-    seen = ("armed %.2f s after the calibration for %.1f s: lean within %.1f deg, PWM up to %d of the +-%d allowed "
-            "(at the limit in %d of %d periods)" % (armed[0][0], armed[-1][0] - armed[0][0], worst, peak, limit,
-                                                    at_limit, len(armed)))
+    seen = ("armed %.2f s after the calibration for %.1f s: lean within %.1f deg, PWM up to %d of the +-%d "
+            "allowed (at the limit in %d of %d periods)"
+            % (armed[0][0], armed[-1][0] - armed[0][0], worst, peak, limit,
+               at_limit, len(armed)))
     if run["fault"]:
         return Result(False, "%s; then %s" % (seen, run["reason"]),
                       stop=True)

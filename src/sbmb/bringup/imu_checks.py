@@ -58,7 +58,8 @@ def probe_i2c(bus, imu, pins=("GPIO2", "GPIO3")):
     device.write_byte(INT_PIN_CFG, 0x02)  # ... and the bypass on: the AK8963 on our bus
     wia = I2CDevice(bus, AK8963_ADDRESS, "AK8963", counters).probe_byte(AK8963_WIA)
     if wia != WIA_VALUE:
-        return Result(False, seen + "; no AK8963 answers at 0x0C through the bypass (WIA %s, expected 0x48): a part "
+        return Result(False,
+                      seen + "; no AK8963 answers at 0x0C through the bypass (WIA %s, expected 0x48): a part "
                       "sold as an MPU-9250 without one? [imu] mag = false runs without"
                       % ("none" if wia is None else "0x%02X" % wia), fix)
     return Result(not fix, seen + "; AK8963 WIA 0x48 at 0x0C through the bypass", fix)
@@ -85,8 +86,9 @@ def check_mounting(ctx):
     up = still_mean(board, 1.0, rate, g, "upright")
     person.do("tilt_right", "Tilt the bike to its right (right side down) by about 45 deg and hold it still.")
     right = still_mean(board, 1.0, rate, g, "tilted right")
-    person.do("tilt_forward", "Tilt the bike forward (front wheel down, nose first) by about 45 deg and hold it "
-                              "still.")
+    person.do("tilt_forward",
+              "Tilt the bike forward (front wheel down, nose first) by about 45 deg and hold it "
+              "still.")
     forward = still_mean(board, 1.0, rate, g, "tilted forward")
     correction, problem = mounting.find_correction(up, right, forward)
     readings = "upright %s, right %s, forward %s m/s^2" % (fmt_vec(up), fmt_vec(right), fmt_vec(forward))
@@ -125,23 +127,27 @@ def check_gyro_sign(ctx):
     person.do("upright", "Hold the bike upright and still again.")
     found = []
     for action, text, axis, name, angle_of in (
-            ("roll_right_and_back", "After Enter, within %.0f s: tilt the bike right by about 30 deg and back "
-                                    "upright, smoothly.", 0, "roll (x)", lambda a: math.atan2(-a[1], -a[2])),
-            ("pitch_forward_and_back", "After Enter, within %.0f s: tilt the bike forward by about 30 deg and "
-                                       "back, smoothly.", 1, "pitch (y)", lambda a: math.atan2(a[0], -a[2]))):
+            ("roll_right_and_back",
+             "After Enter, within %.0f s: tilt the bike right by about 30 deg and back "
+             "upright, smoothly.", 0, "roll (x)", lambda a: math.atan2(-a[1], -a[2])),
+            ("pitch_forward_and_back",
+             "After Enter, within %.0f s: tilt the bike forward by about 30 deg and "
+             "back, smoothly.", 1, "pitch (y)", lambda a: math.atan2(a[0], -a[2]))):
         still = record(board, 0.5, rate)
         person.do(action, text % GYRO_CHECK_S)
         accel_deg, gyro_deg = _swing(still, record(board, GYRO_CHECK_S, rate), axis, angle_of)
         if abs(accel_deg) < MIN_SWING_DEG:
-            raise StepFailed("%s: the accelerometer saw a swing of only %.1f deg: tilt by about 30 deg within "
-                             "the %.0f s" % (name, accel_deg, GYRO_CHECK_S))
+            raise StepFailed("%s: the accelerometer saw a swing of only %.1f deg: tilt by about 30 deg "
+                             "within the %.0f s" % (name, accel_deg, GYRO_CHECK_S))
         ratio = gyro_deg / accel_deg
         found.append("%s: accelerometer %+.1f deg, gyro %+.1f deg" % (name, accel_deg, gyro_deg))
         if ratio < 0:
-            return Result(False, "%s: the gyro turns the other way than the accelerometer: the chip's axes are one "
-                                 "frame, so the driver or firmware maps them differently; report it" % found[-1],
+            return Result(False,
+                          "%s: the gyro turns the other way than the accelerometer: the chip's axes are one "
+                          "frame, so the driver or firmware maps them differently; report it" % found[-1],
                           stop=True)
         if not GYRO_RATIO[0] <= ratio <= GYRO_RATIO[1]:
-            return Result(False, "%s: the gyro's angle is %.2f x the accelerometer's: check [imu] gyro_range_dps "
-                                 "against the chip's full scale" % (found[-1], ratio), stop=True)
+            return Result(False,
+                          "%s: the gyro's angle is %.2f x the accelerometer's: check [imu] gyro_range_dps "
+                          "against the chip's full scale" % (found[-1], ratio), stop=True)
     return Result(True, "; ".join(found) + ": same signs")

@@ -14,11 +14,13 @@ def check_rc_link(ctx):
     """A character from the phone's RC app through the board's Bluetooth link."""
     commands = ctx.board.commands
     if commands is None:
-        return Result(True, "no RC link on this board ([bluetooth] enabled = false, or none): nothing to check")
+        return Result(True,
+                      "no RC link on this board ([bluetooth] enabled = false, or none): nothing to check")
     protocol = commands.protocol
     before, unknown_before = protocol.bytes_seen, protocol.unknown_bytes
-    ctx.person.do("rc_send", "Connect the phone's RC app to the HC-05 (pair it first; PIN 1234 or 0000) and press "
-                             "any button, e.g. stop.")
+    ctx.person.do("rc_send",
+                  "Connect the phone's RC app to the HC-05 (pair it first; PIN 1234 or 0000) and press "
+                  "any button, e.g. stop.")
     clock = ctx.board.clock
     start = clock.now_us()
     events = []
@@ -28,9 +30,10 @@ def check_rc_link(ctx):
     events += [e for e in commands.poll() if e[0] != "link"]
     waited = (clock.now_us() - start) * 1e-6
     if protocol.bytes_seen == before:
-        return Result(False, "nothing from the phone in %.0f s: is the app connected (the HC-05's LED blinks slowly "
-                             "when paired)? Check the baud rate ([bluetooth] baud, the HC-05's default 9600) and "
-                             "that HC-05 TXD goes to the board's RX" % waited)
+        return Result(False,
+                      "nothing from the phone in %.0f s: is the app connected (the HC-05's LED blinks slowly "
+                      "when paired)? Check the baud rate ([bluetooth] baud, the HC-05's default 9600) and "
+                      "that HC-05 TXD goes to the board's RX" % waited)
     unknown = protocol.unknown_bytes - unknown_before
     what = ", ".join("%s %s" % (kind, value) for kind, value in events) or (
         "characters the RC protocol does not know: is the app in its car-controller mode?" if unknown else
@@ -56,18 +59,22 @@ def check_calibration(ctx):
     sensors = ["gyro", "accel"] + (["mag"] if ctx.has_magnetometer() else [])
     found = []
     for sensor, text in (("gyro", "Set the bike down and leave it still until the bar is full."),
-                         ("accel", "Hold the bike still in one orientation after another (upright, on each side, "
-                                   "nose down, nose up, upside down, and between), each for a second or two, as the "
-                                   "advice says."),
-                         ("mag", "Turn the bike slowly through every orientation, away from steel and magnets, "
-                                 "until the bar is full.")):
+                         ("accel",
+                          "Hold the bike still in one orientation after another (upright, on each side, "
+                          "nose down, nose up, upside down, and between), each for a second or two, as the "
+                          "advice says."),
+                         ("mag",
+                          "Turn the bike slowly through every orientation, away from steel and magnets, "
+                          "until the bar is full.")):
         if sensor not in sensors:
             continue
         ctx.person.say(text)
-        argv = ["calibrate", sensor, "--board", path, "--out", ctx.calibration_path, "--json"] + ctx.config_args
+        argv = (["calibrate", sensor, "--board", path, "--out", ctx.calibration_path,
+                 "--json"] + ctx.config_args)
         code, out = run_command(argv)
         if code != 0:
-            return Result(False, "sbmb %s exited %d (its message is above): calibrate again when it says what to "
+            return Result(False,
+                          "sbmb %s exited %d (its message is above): calibrate again when it says what to "
                           "change" % (" ".join(argv[:2]), code), stop=True)
         found.append(_calibration_summary(sensor, json.loads(out)))
     return Result(True, "; ".join(found) + "; saved to %s" % ctx.calibration_path)
@@ -93,7 +100,8 @@ def check_identify(ctx):
     if code != 0:
         return Result(False, "sbmb identify exited %d (its message is above)" % code)
     doc = json.loads(out)
-    return Result(True, "a = M g l / J = %.2f 1/s^2, B = (%s); the identified bike file is %s, with its gains "
-                        "beside it (sbmb run --config %s --gains ...)" % (
+    return Result(True,
+                  "a = M g l / J = %.2f 1/s^2, B = (%s); the identified bike file is %s, with its gains "
+                  "beside it (sbmb run --config %s --gains ...)" % (
                             doc["A"][1][0], ", ".join("%.3f" % b for b in doc["B"]), ctx.identified_path,
                             ctx.identified_path))

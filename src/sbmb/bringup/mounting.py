@@ -14,7 +14,8 @@ from sbmb.hal.alignment import compose, format_alignment
 
 MIN_TILT_DEG = 20.0   # a tilt smaller than this cannot tell one axis from another
 MAX_OFF_AXIS_DEG = 30.0  # a reading further than this from any axis: not a 90-degree mounting, or not held so
-BODY_NAMES = {(0, 1): "forward", (0, -1): "back", (1, 1): "right", (1, -1): "left", (2, 1): "down", (2, -1): "up"}
+BODY_NAMES = {(0, 1): "forward", (0, -1): "back", (1, 1): "right", (1, -1): "left", (2, 1): "down",
+              (2, -1): "up"}
 CHIP_AXES = "xyz"
 
 
@@ -56,16 +57,16 @@ def find_correction(upright, right, forward):
     x = _snap([-a for a in _orthogonal(forward, z)])
     for name, axis in (("upright", z), ("tilted right", y), ("tilted forward", x)):
         if axis[2] > MAX_OFF_AXIS_DEG:
-            return None, ("%s, gravity is %.0f deg from the nearest axis: hold the poses as asked (a chip mounted "
-                          "at an angle other than a multiple of 90 deg needs a mount that squares it)"
+            return None, ("%s, gravity is %.0f deg from the nearest axis: hold the poses as asked (a chip "
+                          "mounted at an angle other than a multiple of 90 deg needs a mount that squares it)"
                           % (name, axis[2]))
     if len(set((x[0], y[0], z[0]))) < 3:
         return None, "the tilts moved gravity along the same axis twice: tilt right, then forward, as asked"
     correction = ((x[0], x[1]), (y[0], y[1]), (z[0], z[1]))
     cross = _cross(_unit(x), _unit(y))
     if cross != _unit(z):
-        return None, ("the tilts fit no rigid mounting (a mirror image): was the first tilt to the right (right "
-                      "side down) and the second forward (front down)?")
+        return None, ("the tilts fit no rigid mounting (a mirror image): was the first tilt to the right "
+                      "(right side down) and the second forward (front down)?")
     return correction, None
 
 

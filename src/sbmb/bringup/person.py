@@ -29,12 +29,13 @@ class ConsolePerson:
 
     def _line(self, prompt):
         if not self.interactive:
-            raise UserError("bring-up needs you at the bike: run sbmb bringup in a terminal (this step asks: %s)"
-                            % prompt.strip())
+            raise UserError("bring-up needs you at the bike: run sbmb bringup in a terminal (this step asks: "
+                            "%s)" % prompt.strip())
         try:
             return self._read_line(prompt).strip()
         except EOFError:
-            raise UserError("bring-up needs you at the bike: the terminal closed while asking: %s" % prompt.strip())
+            raise UserError("bring-up needs you at the bike: the terminal closed while asking: %s"
+                            % prompt.strip())
 
     def do(self, action, text):
         self.out(text)

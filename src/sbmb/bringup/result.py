@@ -72,11 +72,11 @@ def still_mean(board, seconds, rate_hz, g_m_s2, pose):
     acc = [sum(s.acc[i] for _, s in samples) / len(samples) for i in range(3)]
     norm = math.sqrt(sum(a * a for a in acc))
     if worst > STILL_RAD_S:
-        raise StepFailed("%s: the bike turned at up to %.0f deg/s while it should be still: hold it still and "
-                         "run the step again" % (pose, math.degrees(worst)), stop=True)
+        raise StepFailed("%s: the bike turned at up to %.0f deg/s while it should be still: hold it still "
+                         "and run the step again" % (pose, math.degrees(worst)), stop=True)
     if abs(norm - g_m_s2) > GRAVITY_TOLERANCE * g_m_s2:
-        raise StepFailed("%s: the accelerometer reads |a| = %.2f m/s^2 at rest, expected about %.2f: check the "
-                         "[imu] accel_range_g against the chip's" % (pose, norm, g_m_s2), stop=True)
+        raise StepFailed("%s: the accelerometer reads |a| = %.2f m/s^2 at rest, expected about %.2f: check "
+                         "the [imu] accel_range_g against the chip's" % (pose, norm, g_m_s2), stop=True)
     return acc
 
 

@@ -49,7 +49,8 @@ def _sim_parts(params, hand, phone):
     def open_board(config):
         board = open_sim_board(config, params=params, lean_deg=0.0, hold_s=HELD_S)
         servo = config.get("steer_servo", {})
-        protocol = RcProtocol(servo.get("min_deg", 40.0), servo.get("max_deg", 140.0), servo.get("centre_deg", 90.0))
+        protocol = RcProtocol(servo.get("min_deg", 40.0), servo.get("max_deg", 140.0),
+                              servo.get("centre_deg", 90.0))
         board.commands = RcLink(phone.port, board.clock, protocol)
         hand.attach(board)
         return board
@@ -92,8 +93,8 @@ def _pi_parts(hardware, opened):
             try:
                 bus = SMBusI2C(s["i2c"]["bus"], s["i2c"]["timeout_ms"])
             except UserError as exc:
-                return Result(False, "%s: enable I2C (raspi-config, or dtparam=i2c_arm=on in config.txt)" % exc,
-                              stop=True)
+                return Result(False, "%s: enable I2C (raspi-config, or dtparam=i2c_arm=on in config.txt)"
+                              % exc, stop=True)
         try:
             return imu_checks.probe_i2c(bus, s["imu"], PI_I2C_PINS.get(s["i2c"]["bus"], ("SDA", "SCL")))
         finally:
@@ -119,8 +120,9 @@ def _bridge_parts(hardware, opened):
         try:
             board = ctx.board
         except SensorFault as exc:
-            return Result(False, "%s: check the MPU-9250's wiring to the Nano (VCC 3.3 V, GND, SDA A4, SCL A5, AD0 "
-                                 "to GND: the firmware talks to 0x68)" % exc, stop=True)
+            return Result(False,
+                          "%s: check the MPU-9250's wiring to the Nano (VCC 3.3 V, GND, SDA A4, SCL A5, AD0 "
+                          "to GND: the firmware talks to 0x68)" % exc, stop=True)
         return imu_checks.bridge_status(board)
 
     def has_magnetometer(ctx):
@@ -151,8 +153,8 @@ def make_bringup(board, params, person, hardware=None, hand=None, phone=None, op
         raise UserError("%s: bring-up knows the sim, pi and bridge boards, not factory %r" % (path, factory))
     open_board, probe_bus, has_magnetometer, defaults, check = parts
     check(config)  # a bad board file is one line before anything runs
-    return Bringup(path, text, config, open_board, probe_bus, person, params, has_magnetometer=has_magnetometer,
-                   defaults=defaults, **options)
+    return Bringup(path, text, config, open_board, probe_bus, person, params,
+                   has_magnetometer=has_magnetometer, defaults=defaults, **options)
 
 
 def simulated_bringup(board, params, start=None, end=None, yes=True, fallback=None, say=None, **options):

@@ -24,18 +24,24 @@ STEPS = (
      lambda ctx: ctx.probe_bus(ctx)),
     ("mounting", "the IMU's mounting from three held poses -> [imu] alignment", imu_checks.check_mounting),
     ("gyro_sign", "the gyro's roll and pitch against the accelerometer's", imu_checks.check_gyro_sign),
-    ("wheel_motor", "a short low pulse of the reaction wheel: the frame's reaction on the gyro -> [wheel_motor] "
-                    "reverse", actuator_checks.check_wheel_motor),
+    ("wheel_motor",
+     "a short low pulse of the reaction wheel: the frame's reaction on the gyro -> [wheel_motor] "
+     "reverse", actuator_checks.check_wheel_motor),
     ("drive_motor", "the drive motor's direction, the rear wheel lifted -> [drive_motor] reverse",
      actuator_checks.check_drive_motor),
-    ("servo_direction", "the servo's direction -> [steer_servo] reverse", actuator_checks.check_servo_direction),
+    ("servo_direction", "the servo's direction -> [steer_servo] reverse",
+     actuator_checks.check_servo_direction),
     ("servo_centre", "the servo angle that holds the front wheel straight -> [steer_servo] centre_deg",
      actuator_checks.check_servo_centre),
-    ("servo_travel", "the steering's free travel -> [steer_servo] min_deg, max_deg", actuator_checks.check_servo_travel),
+    ("servo_travel", "the steering's free travel -> [steer_servo] min_deg, max_deg",
+     actuator_checks.check_servo_travel),
     ("rc_link", "a character from the phone's RC app over the Bluetooth link", link_checks.check_rc_link),
-    ("calibration", "gyro, accelerometer and magnetometer calibration (sbmb calibrate)", link_checks.check_calibration),
-    ("first_arm", "a first arm on the stand with a reduced PWM limit and a short run", arm_check.check_first_arm),
-    ("identify", "the bike's model and gains from its own experiments (sbmb identify)", link_checks.check_identify),
+    ("calibration", "gyro, accelerometer and magnetometer calibration (sbmb calibrate)",
+     link_checks.check_calibration),
+    ("first_arm", "a first arm on the stand with a reduced PWM limit and a short run",
+     arm_check.check_first_arm),
+    ("identify", "the bike's model and gains from its own experiments (sbmb identify)",
+     link_checks.check_identify),
 )
 STEP_NAMES = tuple(name for name, _, _ in STEPS)
 IDLE_S = 0.02
@@ -95,11 +101,13 @@ class Bringup:
     """What the steps share: the board file (`source_path`, its text and parsed config, the fixes so far),
     `open_board(config)`, `probe_bus(ctx)` and the `defaults` of its sections for this kind of board,
     the person at the bike, the bike's configuration (`params`, from `config_path` when given), the
-    files the later steps write, and `say` for the report's lines. `board` opens on first use and after each fix; `close()` when done."""
+    files the later steps write, and `say` for the report's lines. `board` opens on first use and after each
+    fix; `close()` when done."""
 
     def __init__(self, source_path, text, config, open_board, probe_bus, person, params, out_path=None,
                  calibration_path="calibration.json", identified_path="identified.toml", config_path=None,
-                 gains_path=None, yes=False, identify_args=(), has_magnetometer=None, defaults=None, say=print):
+                 gains_path=None, yes=False, identify_args=(), has_magnetometer=None, defaults=None,
+                 say=print):
         self.source_path = source_path
         self.text = text
         self.config = config
@@ -213,7 +221,8 @@ def run_steps(ctx, start=None, end=None):
         if result.stop:
             stopped = name
     passed = all(s["passed"] for s in steps) and stopped is None
-    report = {"passed": passed, "steps": steps, "skipped": names[:first], "not_run": not_run, "fixes": ctx.fixes}
+    report = {"passed": passed, "steps": steps, "skipped": names[:first], "not_run": not_run,
+              "fixes": ctx.fixes}
     if stopped is not None:
         report["stopped_at"] = stopped
     return report

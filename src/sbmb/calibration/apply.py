@@ -35,7 +35,8 @@ def _affine(matrix, raw, offset):
 
 
 class Calibration:
-    """Corrections for one IMU: gyro bias [rad/s], accelerometer B [m/s^2] and M, magnetometer b [uT] and A."""
+    """Corrections for one IMU: gyro bias [rad/s], accelerometer B [m/s^2] and M, magnetometer b [uT] and
+    A."""
 
     def __init__(self, gyro_bias=ZERO, acc_bias=ZERO, acc_matrix=IDENTITY, mag_bias=ZERO,
                  mag_matrix=IDENTITY, sensor=None):
@@ -85,12 +86,14 @@ def _matrix(section, key, where):
     rows = checks.matrix(value, 3, 3, where)
     (a, b, c), (d, e, f), (g, h, i) = rows
     if max(abs(x) for row in rows for x in row) > MATRIX_ELEMENT_MAX:
-        raise ConfigError("%s: an element is out of range: expected each within +-%g" % (where, MATRIX_ELEMENT_MAX))
+        raise ConfigError("%s: an element is out of range: expected each within +-%g"
+                          % (where, MATRIX_ELEMENT_MAX))
     det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
     lo, hi = DETERMINANT_RANGE
     if not lo <= det <= hi:
         raise ConfigError("%s: matrix has determinant %.3g; a correction matrix must be invertible, keep the "
-                          "axes' handedness and scale by less than 10x (determinant %g ... %g)" % (where, det, lo, hi))
+                          "axes' handedness and scale by less than 10x (determinant %g ... %g)"
+                          % (where, det, lo, hi))
     return rows
 
 

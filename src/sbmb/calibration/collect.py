@@ -120,7 +120,8 @@ class AccelCollector:
 
     def fit(self):
         kwargs = {} if self.full_scale_m_s2 is None else {"full_scale_m_s2": self.full_scale_m_s2}
-        return fit_accelerometer(np.array(self.detector.poses).reshape(-1, 3), self.kind, self.gravity_m_s2, **kwargs)
+        return fit_accelerometer(np.array(self.detector.poses).reshape(-1, 3), self.kind, self.gravity_m_s2,
+                                 **kwargs)
 
 
 class MagCollector:

@@ -76,7 +76,8 @@ def _algebraic_start(kind, raw):
     elif kind == "diagonal":
         design = np.column_stack([x * x, y * y, z * z, 2 * x, 2 * y, 2 * z, one])
     else:
-        design = np.column_stack([x * x, y * y, z * z, 2 * x * y, 2 * x * z, 2 * y * z, 2 * x, 2 * y, 2 * z, one])
+        design = np.column_stack([x * x, y * y, z * z, 2 * x * y, 2 * x * z, 2 * y * z, 2 * x, 2 * y, 2 * z,
+                                  one])
     v = np.linalg.eigh(design.T @ design)[1][:, 0]  # the unit v minimising |design v|
     if kind == "hard_iron":
         quad = v[0] * np.eye(3)
@@ -183,7 +184,8 @@ class MagCalibration:
         return (np.asarray(raw, float) - self.hard_iron) @ self.soft_iron.T
 
 
-def fit_accelerometer(static_means, kind="full", gravity_m_s2=GRAVITY_M_S2, full_scale_m_s2=ACCEL_FULL_SCALE_M_S2):
+def fit_accelerometer(static_means, kind="full", gravity_m_s2=GRAVITY_M_S2,
+                      full_scale_m_s2=ACCEL_FULL_SCALE_M_S2):
     """Fits B and M to the mean accelerometer readings of many static orientations, (n, 3) [m/s^2]."""
     raw = np.asarray(static_means, float)
     check_saturation(raw, full_scale_m_s2, "m/s^2", "accelerometer")

@@ -63,7 +63,8 @@ def estimate_gyro_bias(t, gyr, acc, turn_limit_deg=TURN_LIMIT_DEG, tilt_limit_de
     saturated = np.abs(gyr) >= 0.995 * full_scale_rad_s
     if saturated.any():
         raise UserError("%d gyro samples are saturated (the full scale is %.0f deg/s): the sensor was "
-                        "moved hard; hold it still" % (int(saturated.any(axis=1).sum()), np.degrees(full_scale_rad_s)))
+                        "moved hard; hold it still"
+                        % (int(saturated.any(axis=1).sum()), np.degrees(full_scale_rad_s)))
     turned, tilted = motion_deg(t, gyr, acc)
     if turned > turn_limit_deg or tilted > tilt_limit_deg:
         raise UserError("the sensor moved while the gyro bias was measured: it turned %.2f deg (limit %.2g) "

@@ -15,7 +15,8 @@ from sbmb.errors import UserError
 AXES = "XYZ"
 # To bring an axis along the sensed vector, rotate about the next axis (X -> about Y, ...).
 ROTATE_ABOUT = {"X": "Y", "Y": "Z", "Z": "X"}
-AXIS_EXCITED_FRACTION = 0.2   # an axis whose readings span less than this of the widest span was never excited
+# an axis whose readings span less than this of the widest span was never excited
+AXIS_EXCITED_FRACTION = 0.2
 PLANE_RATIO = 0.05            # smallest/largest principal spread below this: all points in one plane
 SATURATION_FRACTION = 0.995   # |reading| at or above this fraction of full scale counts as saturated
 COVERAGE_BANDS = 4            # equal-area cells: 4 bands of equal height in z ...
@@ -110,14 +111,16 @@ def check_ellipsoid_data(raw, min_points, unit, what, advice_points):
 
 
 def check_fit(quality, radius, unit, what, kind):
-    """Raises UserError when the fitted surface does not explain the data (residual RMS over RESIDUAL_LIMIT)."""
+    """Raises UserError when the fitted surface does not explain the data (residual RMS over
+    RESIDUAL_LIMIT)."""
     if quality["residual_rms"] > RESIDUAL_LIMIT * radius:
         fuller = "" if kind == "full" else " or choose a fuller fit (--kind full)"
         raise UserError(
-            "the %s data do not lie on the fitted %s ellipsoid: it leaves %.3g %s RMS, %.1f %% of the %.4g %s "
-            "radius (limit %.0f %%); hold the sensor still in each pose, keep it away from magnets and moving "
-            "iron%s" % (what, kind, quality["residual_rms"], unit, 100 * quality["residual_rms"] / radius, radius,
-                        unit, 100 * RESIDUAL_LIMIT, fuller)
+            "the %s data do not lie on the fitted %s ellipsoid: it leaves %.3g %s RMS, %.1f %% of the %.4g "
+            "%s radius (limit %.0f %%); hold the sensor still in each pose, keep it away from magnets and "
+            "moving iron%s"
+            % (what, kind, quality["residual_rms"], unit, 100 * quality["residual_rms"] / radius, radius,
+               unit, 100 * RESIDUAL_LIMIT, fuller)
         )
 
 

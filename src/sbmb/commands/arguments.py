@@ -5,7 +5,8 @@ import math
 
 
 def _positive(number, quantity, unit, most):
-    """A parser of finite values > 0 and <= most; the messages name the number and the quantity with its unit."""
+    """A parser of finite values > 0 and <= most; the messages name the number and the quantity with its
+    unit."""
 
     def parse(text):
         try:
@@ -15,14 +16,16 @@ def _positive(number, quantity, unit, most):
         if not (math.isfinite(value) and value > 0.0):
             raise argparse.ArgumentTypeError("expected %s > 0 %s, got %s" % (quantity, unit, text))
         if value > most:
-            raise argparse.ArgumentTypeError("expected %s of at most %g %s, got %s" % (quantity, most, unit, text))
+            raise argparse.ArgumentTypeError("expected %s of at most %g %s, got %s"
+                                             % (quantity, most, unit, text))
         return value
 
     return parse
 
 
 positive_seconds = _positive("a number of seconds", "a duration", "s", 1e6)  # [s]; 1e6 s = 11.6 days
-positive_speed = _positive("a speed in m/s", "a speed", "m/s", 50.0)  # [m/s]; the riding model holds to a few m/s
+# [m/s]; the riding model holds to a few m/s
+positive_speed = _positive("a speed in m/s", "a speed", "m/s", 50.0)
 
 
 def _within(quantity, unit, lo, hi):
@@ -34,7 +37,8 @@ def _within(quantity, unit, lo, hi):
         except ValueError:
             raise argparse.ArgumentTypeError("expected %s in %s, got %r" % (quantity, unit, text)) from None
         if not (math.isfinite(value) and lo <= value <= hi):
-            raise argparse.ArgumentTypeError("expected %s of %g ... %g %s, got %s" % (quantity, lo, hi, unit, text))
+            raise argparse.ArgumentTypeError("expected %s of %g ... %g %s, got %s"
+                                             % (quantity, lo, hi, unit, text))
         return value
 
     return parse

@@ -11,27 +11,35 @@ from sbmb.errors import UserError
 
 def add_arguments(parser):
     parser.add_argument("--board", required=True, metavar="BOARD",
-                        help="the board to bring up: sim (the simulated bike and a simulated person), pi, bridge or "
-                             "a board TOML file")
+                        help="the board to bring up: sim (the simulated bike and a simulated person), pi, "
+                        "bridge or "
+                        "a board TOML file")
     parser.add_argument("--yes", action="store_true",
-                        help="go ahead with every step that moves a motor or the servo without asking (the bike on "
-                             "its stand, the wheel guard on)")
+                        help="go ahead with every step that moves a motor or the servo without asking (the "
+                        "bike on "
+                        "its stand, the wheel guard on)")
     parser.add_argument("--json", action="store_true",
-                        help='print {"passed", "steps": [{"name", "passed", "finding", "fix"}], ...} on stdout')
+                        help='print {"passed", "steps": [{"name", "passed", "finding", "fix"}], ...} on '
+                        'stdout')
     parser.add_argument("--out", metavar="FIXED.toml",
                         help="write the board file with every fix applied (comments kept), after each fix")
     parser.add_argument("--from", dest="start", choices=STEP_NAMES, metavar="STEP",
-                        help="resume at this step, skipping those before it (they passed in an earlier run whose "
-                             "fixes are in --board); steps: %s" % ", ".join(STEP_NAMES))
+                        help="resume at this step, skipping those before it (they passed in an earlier run "
+                        "whose "
+                        "fixes are in --board); steps: %s" % ", ".join(STEP_NAMES))
     parser.add_argument("--to", dest="end", choices=STEP_NAMES, metavar="STEP",
                         help="stop after this step (the rest another time, with --from)")
-    parser.add_argument("--config", metavar="BIKE.toml", help="bike configuration TOML (default: the thesis prototype)")
-    parser.add_argument("--gains", metavar="JSON", help="gains for the first arm (default: those of sbmb run)")
+    parser.add_argument("--config", metavar="BIKE.toml",
+                        help="bike configuration TOML (default: the thesis prototype)")
+    parser.add_argument("--gains", metavar="JSON",
+                        help="gains for the first arm (default: those of sbmb run)")
     parser.add_argument("--calibration", default="calibration.json", metavar="CAL.json",
                         help="the calibration file the calibration step writes (default %(default)s)")
     parser.add_argument("--identified", default="identified.toml", metavar="IDENTIFIED.toml",
-                        help="the bike file the identify step writes, its gains beside it (default %(default)s)")
-    parser.add_argument("--port", help="serial port: the Nano for the bridge board, the Bluetooth module for pi")
+                        help="the bike file the identify step writes, its gains beside it (default "
+                        "%(default)s)")
+    parser.add_argument("--port",
+                        help="serial port: the Nano for the bridge board, the Bluetooth module for pi")
 
 
 def run(args):
@@ -43,7 +51,8 @@ def run(args):
 
     if args.start and args.end and STEP_NAMES.index(args.end) < STEP_NAMES.index(args.start):
         raise UserError("--to %s comes before --from %s" % (args.end, args.start))
-    for option, path in (("--out", args.out), ("--calibration", args.calibration), ("--identified", args.identified)):
+    for option, path in (("--out", args.out), ("--calibration", args.calibration),
+                         ("--identified", args.identified)):
         folder = os.path.dirname(os.path.abspath(path)) if path else None
         if folder is not None and not (os.path.isdir(folder) and os.access(folder, os.W_OK)):
             raise UserError("%s %s: cannot write there (no such folder, or not writable)" % (option, path))
@@ -64,7 +73,8 @@ def run(args):
         if args.port:
             hardware["port"] = args.port
     try:
-        ctx = make_bringup(args.board, params, person, hardware=hardware, hand=hand, phone=phone, out_path=args.out,
+        ctx = make_bringup(args.board, params, person, hardware=hardware, hand=hand, phone=phone,
+                           out_path=args.out,
                            calibration_path=args.calibration, identified_path=args.identified,
                            config_path=args.config, gains_path=args.gains, yes=args.yes, say=say)
         try:

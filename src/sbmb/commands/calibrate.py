@@ -20,18 +20,23 @@ G0_M_S2 = 9.80665  # the unit of the accelerometer's full scale
 def add_arguments(parser):
     parser.add_argument("sensor", choices=("gyro", "accel", "mag"), help="what to calibrate")
     parser.add_argument("--board", default="sim", help="board to collect from: sim, pi, bridge or a board "
-                        "TOML file (default sim: the simulated IMU carried through a motion script, mounted as "
-                        "the sim board file's [sim.wiring] says)")
-    parser.add_argument("--from", dest="log", metavar="LOG.csv", help="fit a recorded log instead of collecting")
-    parser.add_argument("--out", default="calibration.json", help="calibration file to update (default %(default)s)")
+                        "TOML file (default sim: the simulated IMU carried through a motion script, mounted "
+                        "as the sim board file's [sim.wiring] says)")
+    parser.add_argument("--from", dest="log", metavar="LOG.csv",
+                        help="fit a recorded log instead of collecting")
+    parser.add_argument("--out", default="calibration.json",
+                        help="calibration file to update (default %(default)s)")
     parser.add_argument("--json", action="store_true", help="print the fitted parameters and quality as JSON")
     parser.add_argument("--plot", metavar="PNG", help="draw raw vs calibrated values (XY plane and 3-D)")
     parser.add_argument("--kind", choices=("hard_iron", "diagonal", "full", "auto"),
                         help="fit kind (accel default full, mag default auto)")
-    parser.add_argument("--config", help="bike configuration TOML (gravity, IMU ranges; the sim's sensor model)")
+    parser.add_argument("--config",
+                        help="bike configuration TOML (gravity, IMU ranges; the sim's sensor model)")
     parser.add_argument("--demo-distortion", action="store_true",
-                        help="sim only: apply sbmb.sim.calibration_motion.DEMO_DISTORTION to the simulated IMU")
-    parser.add_argument("--sensor-id", help="identity stored in the file (default: the board's name + ':MPU-9250')")
+                        help="sim only: apply sbmb.sim.calibration_motion.DEMO_DISTORTION to the simulated "
+                        "IMU")
+    parser.add_argument("--sensor-id",
+                        help="identity stored in the file (default: the board's name + ':MPU-9250')")
 
 
 def _collector(sensor, kind, params):
@@ -84,7 +89,8 @@ def _collect_live(args, params, collector):
         else:
             board = open_board(args.board, imu_only=True)
             try:
-                collect(board.imu, board.clock, collector, params.loop.rate_hz, LIVE_LIMIT_S[args.sensor], bar.update)
+                collect(board.imu, board.clock, collector, params.loop.rate_hz, LIVE_LIMIT_S[args.sensor],
+                        bar.update)
             finally:
                 board.close()
     finally:
@@ -106,16 +112,18 @@ def _report(sensor, result, out_path):
                  "B [m/s^2]: %s" % _vec(result.bias, "%.5f")]
         lines += ["M: " + _vec(row, "%.6f") for row in result.matrix]
     else:
-        report = {"sensor": sensor, "kind": result.kind, "A": [[float(v) for v in row] for row in result.soft_iron],
+        report = {"sensor": sensor, "kind": result.kind,
+                  "A": [[float(v) for v in row] for row in result.soft_iron],
                   "b": [float(v) for v in result.hard_iron], "field_strength_ut": result.field_strength_ut,
                   "quality": q}
         lines = ["magnetometer (%s fit, %d points): m = A (raw - b)" % (result.kind, q["points"]),
-                 "b [uT]: %s   field strength %.3f uT" % (_vec(result.hard_iron, "%.4f"), result.field_strength_ut)]
+                 "b [uT]: %s   field strength %.3f uT"
+                 % (_vec(result.hard_iron, "%.4f"), result.field_strength_ut)]
         lines += ["A: " + _vec(row, "%.6f") for row in result.soft_iron]
     if sensor != "gyro":
-        lines.append("norm spread %.3f %% -> %.3f %%, residual RMS %.4g, coverage %.0f %%, condition number %.3g"
-                     % (q["norm_spread_before_pct"], q["norm_spread_after_pct"], q["residual_rms"],
-                        q["coverage_pct"], q["condition_number"]))
+        lines.append("norm spread %.3f %% -> %.3f %%, residual RMS %.4g, coverage %.0f %%, condition number "
+                     "%.3g" % (q["norm_spread_before_pct"], q["norm_spread_after_pct"], q["residual_rms"],
+                               q["coverage_pct"], q["condition_number"]))
     report["file"] = out_path
     lines.append("saved to %s" % out_path)
     return report, lines
@@ -138,7 +146,8 @@ def _plot(args, collector, result):
 
 def run(args):
     if args.demo_distortion and (args.log or load_board_config(args.board)["factory"] != SIM_FACTORY):
-        raise UserError("--demo-distortion only applies to the live simulated board (--board sim without --from)")
+        raise UserError("--demo-distortion only applies to the live simulated board (--board sim without "
+                        "--from)")
     if args.kind and args.sensor == "gyro":
         raise UserError("--kind applies to accel and mag, not to the gyro")
     params = load_params(args.config)
@@ -158,7 +167,8 @@ def run(args):
     result = collector.fit()
     sensor_id = args.sensor_id or imu_identity(args.board)
     date = calfile.utc_now()
-    section = {"gyro": calfile.gyro_section, "accel": calfile.accel_section, "mag": calfile.mag_section}[args.sensor]
+    section = {"gyro": calfile.gyro_section, "accel": calfile.accel_section,
+               "mag": calfile.mag_section}[args.sensor]
     calfile.save_section(args.out, sensor_id, args.sensor, section(result, date))
     report, lines = _report(args.sensor, result, args.out)
     if args.plot:

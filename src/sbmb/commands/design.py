@@ -10,7 +10,8 @@ from sbmb.params import load_params
 
 def add_arguments(parser):
     parser.add_argument("--config", help="bike configuration TOML (default: the thesis prototype)")
-    parser.add_argument("--out", default="gains.json", metavar="JSON", help="gains file to write (default gains.json)")
+    parser.add_argument("--out", default="gains.json", metavar="JSON",
+                        help="gains file to write (default gains.json)")
     parser.add_argument("--json", action="store_true", help="also print the gains file's content")
 
 
@@ -25,5 +26,6 @@ def run(args):
     for key, value in gains.items():
         if isinstance(value, list) and value and all(isinstance(v, float) for v in value):
             print("  %-20s %s" % (key, ", ".join("%.6g" % v for v in value)))
-    print("  designed for %d configuration values; `sbmb run` refuses these gains for any other" % len(gains["model"]))
+    print("  designed for %d configuration values; `sbmb run` refuses these gains for any other"
+          % len(gains["model"]))
     return 0

@@ -21,11 +21,14 @@ from sbmb.params import load_params
 
 def add_arguments(parser):
     parser.add_argument("--board", default="sim", choices=("sim", "emulated", "bridge"),
-                        help="sim: the IMU error model, faults at imu.read(); emulated: the real MPU-9250 driver on "
-                             "the register-level chip, faults in the chip; bridge: the bridge board on a pty to the "
-                             "real Nano firmware in simavr, faults in its emulated chip, on the link and in the loop, "
-                             "motor off timed at the Nano's pins (needs a source checkout) (default sim)")
-    parser.add_argument("--fault", action="append", metavar="NAME", help="only this fault (repeatable; see --list)")
+                        help="sim: the IMU error model, faults at imu.read(); emulated: the real MPU-9250 "
+                        "driver on "
+                        "the register-level chip, faults in the chip; bridge: the bridge board on a pty to "
+                        "the real Nano firmware in simavr, faults in its emulated chip, on the link and in "
+                        "the loop, motor off timed at the Nano's pins (needs a source checkout) "
+                        "(default sim)")
+    parser.add_argument("--fault", action="append", metavar="NAME",
+                        help="only this fault (repeatable; see --list)")
     parser.add_argument("--list", action="store_true", help="list the faults and exit")
     parser.add_argument("--config", help="bike configuration TOML (default: the thesis prototype)")
     parser.add_argument("--seed", type=int, default=0, help="sensor noise and injection seed (default 0)")
@@ -43,7 +46,8 @@ def run(args):
     if args.list:
         bridge = set(f.name for f in bridge_campaign.bridge_faults())
         for fault in faults.values():
-            boards = tuple(b for b in fault.boards if b != "bridge") + (("bridge",) if fault.name in bridge else ())
+            boards = (tuple(b for b in fault.boards if b != "bridge")
+                      + (("bridge",) if fault.name in bridge else ()))
             print("%-22s %-22s %s" % (fault.name, ",".join(boards), fault.expected))
         return 0
     if args.board == "bridge":

@@ -27,7 +27,8 @@ def add_arguments(parser):
     parser.add_argument("input", nargs="?", help="IMU log (.csv) or BROAD trial (.mat)")
     parser.add_argument("--filter", default="ahrs9", help="estimator name (see --list; default ahrs9)")
     parser.add_argument("--out", help="output CSV (default: standard output)")
-    parser.add_argument("--plot", metavar="PNG", help="PNG: roll of the --filter estimator beside the thesis's "
+    parser.add_argument("--plot", metavar="PNG",
+                        help="PNG: roll of the --filter estimator beside the thesis's "
                         "methods (Fig. 4.21), unwrapped through +-180 deg")
     parser.add_argument("--list", action="store_true", help="list the estimators and their settings")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -68,7 +69,8 @@ def describe_estimators():
 def parse_settings(name, pairs):
     """--set KEY=VALUE strings -> settings dict typed like the estimator's defaults."""
     if name not in ESTIMATORS:
-        raise ConfigError("--filter: unknown estimator %r (known: %s)" % (name, ", ".join(sorted(ESTIMATORS))))
+        raise ConfigError("--filter: unknown estimator %r (known: %s)"
+                          % (name, ", ".join(sorted(ESTIMATORS))))
     known = ESTIMATORS[name].SETTINGS
     settings = {}
     for pair in pairs:
@@ -77,7 +79,8 @@ def parse_settings(name, pairs):
         if not sep:
             raise ConfigError("--set %r: expected KEY=VALUE" % pair)
         if key not in known:
-            raise ConfigError("--set %s: %s has no such setting (known: %s)" % (key, name, ", ".join(sorted(known))))
+            raise ConfigError("--set %s: %s has no such setting (known: %s)"
+                              % (key, name, ", ".join(sorted(known))))
         default = known[key][0]
         text = text.strip()
         if isinstance(default, bool):
@@ -115,7 +118,8 @@ def fuse(samples, name, settings):
         dt = (t - samples[k - 1][0]) if k > 0 else (samples[1][0] - t)
         est.update(gyr, acc, mag, dt, speed)
         q = est.quaternion
-        rows.append((t, q[0], q[1], q[2], q[3], math.degrees(est.roll), math.degrees(est.pitch), math.degrees(est.yaw)))
+        rows.append((t, q[0], q[1], q[2], q[3], math.degrees(est.roll), math.degrees(est.pitch),
+                     math.degrees(est.yaw)))
     return rows
 
 

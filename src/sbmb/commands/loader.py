@@ -37,7 +37,8 @@ def load_module(what, module_name):
             raise LoadError(what, "not available in this install (module %s missing)" % module_name) from None
         extra = EXTRA_OF.get(missing)
         hint = "pip install 'sbmb[%s]'" % extra if extra else "pip install %s" % missing
-        raise LoadError(what, "needs the Python package %r, which is not installed: %s" % (missing, hint)) from None
+        raise LoadError(what, "needs the Python package %r, which is not installed: %s"
+                        % (missing, hint)) from None
 
 
 def add_parsers(subparsers, registry, argv, run_key, what):
@@ -53,7 +54,8 @@ def add_parsers(subparsers, registry, argv, run_key, what):
         parser.set_defaults(**{run_key: module.run})
         nested = getattr(module, "SUBCOMMANDS", None)
         if nested is not None:
-            sub = parser.add_subparsers(dest=module.SUBCOMMAND_KEY.strip("_"), metavar=name.upper(), required=True)
+            sub = parser.add_subparsers(dest=module.SUBCOMMAND_KEY.strip("_"), metavar=name.upper(),
+                                        required=True)
             add_parsers(sub, nested, rest, module.SUBCOMMAND_KEY, "%s %s" % (what, name))
 
 

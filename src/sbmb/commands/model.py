@@ -40,14 +40,16 @@ def add_arguments(parser):
     parser.add_argument("--json", action="store_true",
                         help="print as JSON (keys in docs/controllers.md; --riding: docs/riding.md)")
     parser.add_argument("--plot", nargs="?", const=DEFAULT_PLOT, metavar="PNG",
-                        help="draw the continuous vs discrete (Euler, ZOH) open-loop response from [0.1, 0, 0] at "
-                             "Ts = 0.01 s (thesis Fig. 5.5); default file out/model_open_loop.png; with --riding the "
-                             "eigenvalues against speed (the paper's Fig. 3), default out/model_riding.png")
+                        help="draw the continuous vs discrete (Euler, ZOH) open-loop response from [0.1, 0, "
+                        "0] at "
+                        "Ts = 0.01 s (thesis Fig. 5.5); default file out/model_open_loop.png; with --riding "
+                        "the eigenvalues against speed (the paper's Fig. 3), default out/model_riding.png")
     parser.add_argument("--riding", action="store_true",
-                        help="the riding bike: the linearized Whipple-Carvallo model from [geometry] (reaction wheel "
-                             "locked, free steer), its eigenvalues against speed, weave and capsize speeds, and the "
-                             "riding-lqr closed loop; --config may also be a geometry-only file such as "
-                             "data/benchmark_bicycle.toml")
+                        help="the riding bike: the linearized Whipple-Carvallo model from [geometry] "
+                        "(reaction wheel "
+                        "locked, free steer), its eigenvalues against speed, weave and capsize speeds, and "
+                        "the riding-lqr closed loop; --config may also be a geometry-only file such as "
+                        "data/benchmark_bicycle.toml")
     speeds = parser.add_mutually_exclusive_group()
     speeds.add_argument("--speed", type=float, metavar="V", help="with --riding: one speed [m/s]")
     speeds.add_argument("--speeds", metavar="START:STOP:N",
@@ -64,7 +66,8 @@ def open_loop_responses(A, ts_s=OPEN_LOOP_TS_S, horizon_s=OPEN_LOOP_HORIZON_S, x
     t_fine = np.linspace(0.0, horizon_s, 20 * n + 1)
     continuous = np.real(np.array([eigvecs @ (np.exp(eigvals * t) * coeffs) for t in t_fine]))
     out = {"continuous": (t_fine, continuous)}
-    for label, (Ad, _) in (("Euler (eq. 4.8)", discretize_euler(A, B, ts_s)), ("ZOH", discretize_zoh(A, B, ts_s))):
+    for label, (Ad, _) in (("Euler (eq. 4.8)", discretize_euler(A, B, ts_s)),
+                           ("ZOH", discretize_zoh(A, B, ts_s))):
         xs = [x0]
         for _ in range(n):
             xs.append(Ad @ xs[-1])
@@ -113,7 +116,8 @@ def describe(params):
         "A": A.tolist(),
         "B": B.ravel().tolist(),
         "thesis_eq_5_25": {"A": thesis_A.tolist(), "B": thesis_B.ravel().tolist(),
-                           "note": "the thesis's form: It (with the wheel's spin inertia) in the lean equation"},
+                           "note": "the thesis's form: It (with the wheel's spin inertia) in the lean "
+                           "equation"},
         "eigenvalues": eig.real.tolist(),
         "eigenvalues_imag": eig.imag.tolist(),
         "controllability_rank": controllability_rank(A, B),
@@ -142,18 +146,21 @@ def format_text(d):
         lines.append("  [%s] " % section + ", ".join("%s = %s" % kv for kv in values.items()))
     lines += [
         "derived:",
-        "  It = %.6g kg m^2 (wheel locked), lean inertia J = It - I2 = %.6g kg m^2, M g l = %.6g N m, R = %.4g ohm, "
-        "k_e = %.6g V s, k_t = %.6g N m/A (%s)"
-        % (dv["inertia_total_kg_m2"], dv["lean_inertia_kg_m2"], dv["gravity_torque_n_m"], dv["resistance_ohm"],
-           dv["k_e_v_s"], dv["k_t_n_m_a"], dv["torque_constant_from"]),
-        "  stall torque: back-EMF k x I_stall = %.4g N m, datasheet %.4g N m (they disagree; parameter estimation "
-        "settles it); k_t = k_e: free run at the nominal voltage %.5g rpm with this k (datasheet %.5g rpm; the "
-        "stall torque's k = %.4g gives %.4g rpm)"
+        "  It = %.6g kg m^2 (wheel locked), lean inertia J = It - I2 = %.6g kg m^2, M g l = %.6g N m, R = "
+        "%.4g ohm, k_e = %.6g V s, k_t = %.6g N m/A (%s)"
+        % (dv["inertia_total_kg_m2"], dv["lean_inertia_kg_m2"], dv["gravity_torque_n_m"],
+           dv["resistance_ohm"], dv["k_e_v_s"], dv["k_t_n_m_a"], dv["torque_constant_from"]),
+        "  stall torque: back-EMF k x I_stall = %.4g N m, datasheet %.4g N m (they disagree; parameter "
+        "estimation settles it); k_t = k_e: free run at the nominal voltage %.5g rpm with this k (datasheet "
+        "%.5g rpm; the stall torque's k = %.4g gives %.4g rpm)"
         % (dv["stall_torque_from_k_n_m"], dv["stall_torque_datasheet_n_m"], dv["free_run_speed_rpm"],
-           dv["free_run_speed_datasheet_rpm"], dv["stall_torque_k_n_m_a"], dv["stall_torque_free_run_speed_rpm"]),
+           dv["free_run_speed_datasheet_rpm"], dv["stall_torque_k_n_m_a"],
+           dv["stall_torque_free_run_speed_rpm"]),
         "  a..f (eq. 5.24 with J): " + ", ".join("%s = %.6g" % (k, L[k]) for k in "abcdef"),
-        "linear 3-state model, x = (lean, lean rate, wheel speed), u = voltage; beside it eq. 5.25 as the thesis",
-        "prints it (It in the lean equation, which breaks the angular-momentum balance when the motor pushes):",
+        "linear 3-state model, x = (lean, lean rate, wheel speed), u = voltage; beside it eq. 5.25 as the "
+        "thesis",
+        "prints it (It in the lean equation, which breaks the angular-momentum balance when the motor "
+        "pushes):",
     ]
     thesis = d["thesis_eq_5_25"]
     for i, row in enumerate(d["A"]):
@@ -161,14 +168,16 @@ def format_text(d):
                      % (_row(row), d["B"][i], _row(thesis["A"][i], "%9.4g"), thesis["B"][i]))
     lines += [
         "  eigenvalues: " + ", ".join("%.5g" % e for e in d["eigenvalues"]),
-        "  controllability rank %d of 3 (%s)" % (d["controllability_rank"], "controllable" if d["controllable"] else "NOT controllable"),
+        "  controllability rank %d of 3 (%s)"
+        % (d["controllability_rank"], "controllable" if d["controllable"] else "NOT controllable"),
         "  observability rank: " + ", ".join("%s %d" % kv for kv in d["observability_rank"].items()),
         "LQR, u = -K x (Q = diag%s, R = %g):" % (tuple(d["lqr_q"]), d["lqr_r"]),
         "  continuous            K = %s" % _row(d["K_lqr"], "%.5g"),
         "  discrete (ZOH, %.3g s) K = %s" % (d["sample_time_s"], _row(d["K_lqr_discrete"], "%.5g")),
-        "  lqr-fast, Q = diag%s: discrete K = %s" % (tuple(d["fast_lqr_q"]), _row(d["K_lqr_fast_discrete"], "%.5g")),
-        "discretization: forward Euler vs ZOH from a lean of 0.1 rad (%.2f deg) at rest, open loop, over 1 s: "
-        "lean differs by up to %.3g rad = %.0f deg in the linear model, which falls past any real lean: a "
+        "  lqr-fast, Q = diag%s: discrete K = %s"
+        % (tuple(d["fast_lqr_q"]), _row(d["K_lqr_fast_discrete"], "%.5g")),
+        "discretization: forward Euler vs ZOH from a lean of 0.1 rad (%.2f deg) at rest, open loop, over 1 "
+        "s: lean differs by up to %.3g rad = %.0f deg in the linear model, which falls past any real lean: a "
         "check of the discretization, not a lean the bike reaches (ZOH is exact)"
         % (math.degrees(0.1), diff_rad, math.degrees(diff_rad)),
     ]
@@ -210,5 +219,6 @@ def run_riding(args):
     if plot:
         plot_eigenvalues(d, plot)
         d["plot"] = plot
-    print(json.dumps(d, indent=2) if args.json else format_riding_text(d) + ("\nplot: %s" % plot if plot else ""))
+    print(json.dumps(d, indent=2) if args.json else format_riding_text(d)
+          + ("\nplot: %s" % plot if plot else ""))
     return 0

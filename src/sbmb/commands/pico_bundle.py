@@ -8,16 +8,20 @@ from sbmb.fusion.registry import ESTIMATORS
 def add_bundle_arguments(parser):
     parser.add_argument("--config", help="bike configuration TOML (default: the thesis prototype)")
     parser.add_argument("--board", default="pico", help="pico board name or board TOML path (default pico)")
-    parser.add_argument("--controller", default="lqr-fast", choices=CONTROLLERS, help="controller (default lqr-fast)")
-    parser.add_argument("--filter", default="kalman2", choices=sorted(ESTIMATORS), help="estimator (default kalman2)")
-    parser.add_argument("--gains", metavar="JSON", help="gains file from `sbmb design` (default: the shipped gains of "
-                                                        "the default bike; refused when designed for another model)")
+    parser.add_argument("--controller", default="lqr-fast", choices=CONTROLLERS,
+                        help="controller (default lqr-fast)")
+    parser.add_argument("--filter", default="kalman2", choices=sorted(ESTIMATORS),
+                        help="estimator (default kalman2)")
+    parser.add_argument("--gains", metavar="JSON",
+                        help="gains file from `sbmb design` (default: the shipped gains of "
+                        "the default bike; refused when designed for another model)")
 
 
 def add_arguments(parser):
     parser.add_argument("--out", required=True, metavar="DIR", help="the folder to write (made if missing)")
     add_bundle_arguments(parser)
-    parser.add_argument("--calibration", metavar="JSON", help="IMU calibration file (sbmb calibrate) for the Pico's IMU")
+    parser.add_argument("--calibration", metavar="JSON",
+                        help="IMU calibration file (sbmb calibrate) for the Pico's IMU")
 
 
 def run(args):
@@ -25,6 +29,6 @@ def run(args):
 
     size = write_bundle(args.out, args.controller, args.filter, args.config, args.board, args.gains,
                         args.calibration)
-    print("sbmb pico bundle: %s: %d files (%d modules as .mpy), %d bytes; copy it with sbmb pico deploy --port PORT"
-          % (args.out, size["files"], size["modules"], size["bytes"]))
+    print("sbmb pico bundle: %s: %d files (%d modules as .mpy), %d bytes; copy it with sbmb pico deploy "
+          "--port PORT" % (args.out, size["files"], size["modules"], size["bytes"]))
     return 0

@@ -24,13 +24,17 @@ JSON_KEYS = ("recovered", "max_abs_lean_deg", "simulated_s", "step_us", "heap_fr
 def add_arguments(parser):
     parser.add_argument("--duration", type=positive_seconds, default=DEFAULT_DURATION_S, metavar="S",
                         help="simulated time after the release [s] (default %g)" % DEFAULT_DURATION_S)
-    parser.add_argument("--lean", type=lean_degrees, default=3.0, metavar="DEG", help="initial lean [deg] (default 3)")
+    parser.add_argument("--lean", type=lean_degrees, default=3.0, metavar="DEG",
+                        help="initial lean [deg] (default 3)")
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")
-    parser.add_argument("--firmware", metavar="BIN", help="MicroPython RPI_PICO flash image (default: the shipped "
-                                                         "v1.28.0, firmware/pico)")
-    parser.add_argument("--seed", type=int, default=0, metavar="N", help="random seed of the sensor noise (default 0)")
-    parser.add_argument("--parts", action="store_true", help="time the step's parts too (IMU read, estimator, "
-                                                            "controller, PWM writes; the probes cost heap)")
+    parser.add_argument("--firmware", metavar="BIN",
+                        help="MicroPython RPI_PICO flash image (default: the shipped "
+                        "v1.28.0, firmware/pico)")
+    parser.add_argument("--seed", type=int, default=0, metavar="N",
+                        help="random seed of the sensor noise (default 0)")
+    parser.add_argument("--parts", action="store_true",
+                        help="time the step's parts too (IMU read, estimator, "
+                        "controller, PWM writes; the probes cost heap)")
     add_bundle_arguments(parser)
 
 
@@ -48,7 +52,8 @@ def run(args):
         from sbmb.boards import load_board_config
         from sbmb.hal.pico_board import read_sections
 
-        pico = PicoSim(params, folder, args.firmware, args.lean, args.seed, read_sections(load_board_config(args.board)),
+        pico = PicoSim(params, folder, args.firmware, args.lean, args.seed,
+                       read_sections(load_board_config(args.board)),
                        standing_rc_keys(params.loop.calibration_s + args.duration + 1.0))
         try:
             push = DEFAULTS["push_n_m"] if DEFAULTS["push_at_s"] < args.duration else 0.0
@@ -69,17 +74,21 @@ def run(args):
 def format_summary(args, m):
     s, parts = m["step_us"] or {}, m["step_parts_us"] or {}
     lines = ["sbmb pico sim: %s on %s, %s / %s, lean %.1f deg, %.1f s" % (
-        "recovered" if m["recovered"] else "NOT recovered", m["firmware"], args.controller, args.filter, args.lean,
-        m["simulated_s"]),
-        "  max |lean|   %.2f deg, final %.2f deg" % (m["max_abs_lean_deg"] or 0.0, m["final_lean_deg"] or 0.0),
-        "  step         mean %.0f us, p99 %d us, max %d us (the Pico's ticks_us)" % (
+        "recovered" if m["recovered"] else "NOT recovered", m["firmware"], args.controller, args.filter,
+        args.lean, m["simulated_s"]),
+             "  max |lean|   %.2f deg, final %.2f deg"
+             % (m["max_abs_lean_deg"] or 0.0, m["final_lean_deg"] or 0.0),
+             "  step         mean %.0f us, p99 %d us, max %d us (the Pico's ticks_us)" % (
             s.get("mean", 0), s.get("p99", 0), s.get("max", 0))]
     for name in ("imu", "estimator", "controller", "pwm"):
         p = parts.get(name)
         if p:
             lines.append("    %-10s mean %.0f us, p99 %d us" % (name, p["mean"], p["p99"]))
     lines += ["  allocation   %s bytes per step (%s steps with a collection)" % (
-        "%.0f" % m["alloc_bytes_per_step"] if m["alloc_bytes_per_step"] is not None else "-", m["steps_with_gc"]),
-        "  heap free    %s bytes after start, %s at least" % (m["heap_free_after_start_bytes"], m["heap_free_min_bytes"]),
-        "  boot         %.2f s to the loop's start; state %s %s" % (m["boot_s"] or 0.0, m["state"], m["fault_code"] or "")]
+        "%.0f" % m["alloc_bytes_per_step"] if m["alloc_bytes_per_step"] is not None else "-",
+        m["steps_with_gc"]),
+              "  heap free    %s bytes after start, %s at least"
+              % (m["heap_free_after_start_bytes"], m["heap_free_min_bytes"]),
+              "  boot         %.2f s to the loop's start; state %s %s"
+              % (m["boot_s"] or 0.0, m["state"], m["fault_code"] or "")]
     return "\n".join(lines)

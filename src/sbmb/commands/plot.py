@@ -7,7 +7,8 @@ from sbmb.logs.settings import log_params
 
 
 def add_arguments(parser):
-    parser.add_argument("log", metavar="LOG", help="telemetry log written by sbmb sim or sbmb run (.csv or .mcap)")
+    parser.add_argument("log", metavar="LOG",
+                        help="telemetry log written by sbmb sim or sbmb run (.csv or .mcap)")
     parser.add_argument("--out", metavar="PNG", help="picture to write (default: LOG with .png)")
     parser.add_argument("--config", help="bike configuration TOML, for a log that does not record its own")
 
@@ -21,5 +22,6 @@ def run(args):
     meta = log.metadata
     what = ", ".join(str(meta[k]) for k in ("source", "controller", "filter") if meta.get(k))
     plot_log(log, out, params, title="%s%s" % (os.path.basename(args.log), ": " + what if what else ""))
-    print("sbmb plot: %d rows, %.1f s, wrote %s" % (len(log.rows), log.rows[-1]["t_s"] - log.rows[0]["t_s"], out))
+    print("sbmb plot: %d rows, %.1f s, wrote %s"
+          % (len(log.rows), log.rows[-1]["t_s"] - log.rows[0]["t_s"], out))
     return 0

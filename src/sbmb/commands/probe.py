@@ -115,7 +115,8 @@ def _probe_rest(s, motors, pin_factory, serial_port, clock, out, pwm_root):
             failures += 1
         else:
             waiting = port.read(256)
-            out("serial   ok    %s at %d baud, %d bytes waiting" % (bt["port"], bt["baud"], len(waiting or b"")))
+            out("serial   ok    %s at %d baud, %d bytes waiting"
+                % (bt["port"], bt["baud"], len(waiting or b"")))
             if serial_port is None:
                 port.close()
     if not motors:
@@ -143,8 +144,9 @@ def _probe_rest(s, motors, pin_factory, serial_port, clock, out, pwm_root):
                 for _ in range(MOTOR_PULSE_US // 10000):
                     clock.sleep_until_us(clock.now_us() + 10000)
                     servo.update()
-            out("servo    ok    swung %.0f -> %.0f -> %.0f deg" % (servo.centre_deg - 10, servo.centre_deg + 10,
-                                                              servo.centre_deg))
+            out("servo    ok    swung %.0f -> %.0f -> %.0f deg"
+                % (servo.centre_deg - 10, servo.centre_deg + 10,
+                   servo.centre_deg))
     finally:
         board.close()
     return failures

@@ -33,7 +33,8 @@ def add_arguments(parser):
     from sbmb.control.controllers import CONTROLLERS
     from sbmb.fusion.registry import ESTIMATORS
 
-    parser.add_argument("log", metavar="LOG", help="telemetry log written by sbmb sim or sbmb run (.csv or .mcap)")
+    parser.add_argument("log", metavar="LOG",
+                        help="telemetry log written by sbmb sim or sbmb run (.csv or .mcap)")
     parser.add_argument("--controller", choices=CONTROLLERS, help="controller (default: the recorded one)")
     parser.add_argument("--filter", choices=sorted(ESTIMATORS), help="estimator (default: the recorded one)")
     parser.add_argument("--gains", metavar="JSON", help="gains file (default: the recorded gains)")
@@ -44,12 +45,15 @@ def add_arguments(parser):
                         help="change a configuration key (section.key), an estimator setting (filter.key) "
                              "or a controller gain (controller.key); repeatable")
     parser.add_argument("--live", nargs="?", const="", metavar="HOST:PORT",
-                        help="also show the replayed rows in the live view at HOST:PORT (default 127.0.0.1:8765) "
-                             "until Ctrl-C")
+                        help="also show the replayed rows in the live view at HOST:PORT (default "
+                        "127.0.0.1:8765) "
+                        "until Ctrl-C")
     parser.add_argument("--speed", type=float, default=1.0, metavar="X",
-                        help="with --live: rows shown at X times real time (default 1; 0: as fast as they come)")
+                        help="with --live: rows shown at X times real time (default 1; 0: as fast as they "
+                        "come)")
     add_live_arguments(parser)
-    parser.add_argument("--out", default="out", metavar="DIR", help="folder for replay.csv and replay.png (default out)")
+    parser.add_argument("--out", default="out", metavar="DIR",
+                        help="folder for replay.csv and replay.png (default out)")
     parser.add_argument("--no-plot", action="store_true", help="skip the PNG")
     parser.add_argument("--json", action="store_true",
                         help="print the summary as JSON (keys in docs/logs.md)")
@@ -68,7 +72,8 @@ def run(args):
         params = params.replace(**config_changes)
     controller_name = args.controller or recorded(log, "controller", "--controller", CONTROLLERS)
     filter_name = args.filter or recorded(log, "filter", "--filter", ESTIMATORS)
-    filter_settings = dict(log.metadata.get("filter_settings") or {}) if filter_name == log.metadata.get("filter") else {}
+    filter_settings = (dict(log.metadata.get("filter_settings")
+                            or {}) if filter_name == log.metadata.get("filter") else {})
     if filter_pairs:
         from sbmb.commands.fuse import parse_settings
 
@@ -103,8 +108,8 @@ def run(args):
         "log": args.log,
         "controller": controller_name,
         "filter": filter_name,
-        "changes": args.set + (["--gains " + args.gains] if args.gains else []) + (["--config " + args.config] if args.config else []),
-        "param_changes": len(applied),
+        "changes": args.set + (["--gains " + args.gains] if args.gains else [])
+        + (["--config " + args.config] if args.config else []), "param_changes": len(applied),
         "recorded_rows": len(log.rows),
         "replayed_rows": len(rows),
         "recorded_stop": _stop(log.rows),
@@ -113,8 +118,8 @@ def run(args):
     }
     from sbmb.logs.meta import run_metadata
 
-    meta = run_metadata("replay of %s" % args.log, params, controller_name, filter_name, gains, filter_settings,
-                        calibration=args.calibration, controller_settings=gain_changes)
+    meta = run_metadata("replay of %s" % args.log, params, controller_name, filter_name, gains,
+                        filter_settings, calibration=args.calibration, controller_settings=gain_changes)
     written = [_write_csv(os.path.join(args.out, "replay.csv"), rows, meta)]
     if not args.no_plot:
         from sbmb.plots import plot_replay
@@ -158,8 +163,8 @@ def show_live(rows, address, params, names, speed, wait, new_token=False, max_cl
     checks.number(speed, "--speed", lo=0.0)
     host, port = parse_address(address or DEFAULT_LIVE)
     feed = TelemetryFeed()
-    server = start_server(host, port, feed, dict(view_info(params), source="replay", **names), new_token=new_token,
-                          max_clients=max_clients, what="replay in the live view")
+    server = start_server(host, port, feed, dict(view_info(params), source="replay", **names),
+                          new_token=new_token, max_clients=max_clients, what="replay in the live view")
     try:
         play(feed, rows, speed=speed or None)
         wait(server)
@@ -177,7 +182,8 @@ def wait_for_ctrl_c(server):
 
 
 def split_settings(pairs):
-    """--set strings -> (config changes {section__key: value}, filter KEY=VALUE strings, gains {key: value})."""
+    """--set strings -> (config changes {section__key: value}, filter KEY=VALUE strings, gains {key:
+    value})."""
     from sbmb.params import SCHEMA
 
     config, filt, gains = {}, [], {}
@@ -193,10 +199,11 @@ def split_settings(pairs):
         elif section == "controller":
             gains[name] = checks.parse_number(text, "--set %s" % pair)
         elif section in SCHEMA:
-            raise ConfigError("--set %s: no key %s in [%s] (known: %s)" % (pair, name, section, ", ".join(SCHEMA[section])))
+            raise ConfigError("--set %s: no key %s in [%s] (known: %s)"
+                              % (pair, name, section, ", ".join(SCHEMA[section])))
         else:
-            raise ConfigError("--set %s: unknown section %r (a configuration section: %s; or filter, controller)"
-                              % (pair, section, ", ".join(SCHEMA)))
+            raise ConfigError("--set %s: unknown section %r (a configuration section: %s; or filter, "
+                              "controller)" % (pair, section, ", ".join(SCHEMA)))
     return config, filt, gains
 
 
@@ -213,8 +220,8 @@ GAIN_KEYS = {"pid": ("kp", "ki", "kd"), "lqr": ("k_lean", "k_rate", "k_wheel")}
 def set_gain(controller, name, key, value):
     known = GAIN_KEYS["pid" if name == "pid" else "lqr"]
     if key not in known:
-        raise ConfigError("--set controller.%s: %s has no such gain (known: %s; configuration keys: lqr_q, lqr_r, "
-                          "fast_lqr_q)" % (key, name, ", ".join(known)))
+        raise ConfigError("--set controller.%s: %s has no such gain (known: %s; configuration keys: lqr_q, "
+                          "lqr_r, fast_lqr_q)" % (key, name, ", ".join(known)))
     setattr(controller, key, value)
 
 
@@ -224,7 +231,8 @@ def _check_balance(controller, params, changes):
 
     Ad, Bd = standing_model(params)
     K = [controller.k_lean, controller.k_rate, controller.k_wheel]
-    named = ", ".join("controller.%s=%s" % (k, changes[k]) for k in ("k_lean", "k_rate", "k_wheel") if k in changes)
+    named = ", ".join("controller.%s=%s"
+                      % (k, changes[k]) for k in ("k_lean", "k_rate", "k_wheel") if k in changes)
     refusal = standing_refusal(Ad, Bd, K, 1.0 / params.loop.rate_hz, "--set " + named)
     if refusal:
         raise ConfigError(refusal)
@@ -271,7 +279,8 @@ def _write_csv(path, rows, meta):
 
 def format_summary(s):
     lines = ["sbmb replay: %s, %s controller, %s estimator%s" % (s["log"], s["controller"], s["filter"],
-                                                                ", " + " ".join(s["changes"]) if s["changes"] else ""),
+                                                                ", " + " ".join(s["changes"]) if s["changes"]
+                                                                 else ""),
              "  rows       %d replayed of %d recorded, %d recorded parameter change%s applied"
              % (s["replayed_rows"], s["recorded_rows"], s["param_changes"],
                 "" if s["param_changes"] == 1 else "s")]
@@ -279,6 +288,7 @@ def format_summary(s):
         if c["rows"]:
             lines.append("  %-22s RMS diff %.3g, max %.3g, %d of %d rows identical"
                          % (name, c["rms_diff"], c["max_abs_diff"], c["equal_rows"], c["rows"]))
-    lines.append("  stop       recorded: %s; replayed: %s" % (s["recorded_stop"] or "none", s["replayed_stop"] or "none"))
+    lines.append("  stop       recorded: %s; replayed: %s"
+                 % (s["recorded_stop"] or "none", s["replayed_stop"] or "none"))
     lines.append("  wrote      %s" % ", ".join(s["files"]))
     return "\n".join(lines)

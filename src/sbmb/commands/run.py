@@ -47,43 +47,54 @@ from sbmb.params import load_params
 
 EXIT_FAULT = 3
 DEFAULT_CONTROLLER, DEFAULT_FILTER = "lqr-fast", "kalman2"
-RIDING_CONTROLLER, RIDING_FILTER = "riding-lqr", "bike"  # sbmb ride's: they balance a bike that rides and turns
+# sbmb ride's: they balance a bike that rides and turns
+RIDING_CONTROLLER, RIDING_FILTER = "riding-lqr", "bike"
 
 
 def add_arguments(parser):
-    parser.add_argument("--board", default="pi", help="board name (pi, sim, bridge) or board TOML path (default pi)")
+    parser.add_argument("--board", default="pi",
+                        help="board name (pi, sim, bridge) or board TOML path (default pi)")
     parser.add_argument("--config", help="bike configuration TOML (default: the thesis prototype)")
-    parser.add_argument("--duration", type=positive_seconds, metavar="S", help="stop after this many seconds (default: run until stopped)")
-    parser.add_argument("--port", help="serial port: the Nano for the bridge board, the Bluetooth module for pi")
+    parser.add_argument("--duration", type=positive_seconds, metavar="S",
+                        help="stop after this many seconds (default: run until stopped)")
+    parser.add_argument("--port",
+                        help="serial port: the Nano for the bridge board, the Bluetooth module for pi")
     parser.add_argument("--controller", choices=CONTROLLERS,
                         help="controller (default lqr-fast; riding-lqr on the sim board, as sbmb ride)")
     parser.add_argument("--filter", choices=sorted(ESTIMATORS),
                         help="estimator (default kalman2; bike on the sim board, as sbmb ride)")
-    parser.add_argument("--gains", metavar="JSON", help="gains file from `sbmb design` (default: the shipped gains of "
-                                                        "the default bike; refused when designed for another model)")
+    parser.add_argument("--gains", metavar="JSON",
+                        help="gains file from `sbmb design` (default: the shipped gains of "
+                        "the default bike; refused when designed for another model)")
     parser.add_argument("--calibration", metavar="JSON", help="IMU calibration file (sbmb calibrate)")
     parser.add_argument("--sensor-id", help="the IMU's identity the calibration file must name "
-                                            "(default: the board's name + ':MPU-9250', as sbmb calibrate writes it)")
+                                            "(default: the board's name + ':MPU-9250', as sbmb calibrate "
+                        "writes it)")
     parser.add_argument("--log", action="append", metavar="PATH",
                         help="telemetry log, CSV or MCAP by the extension (.csv, .mcap); repeatable (default "
-                             "out/run.csv); {time} in the name becomes the UTC start time")
-    parser.add_argument("--imu-log", metavar="CSV", help="also write the raw IMU (t, gyr_*, acc_*, mag_*, speed) "
-                                                        "for sbmb fuse and sbmb calibrate --from")
+                        "out/run.csv); {time} in the name becomes the UTC start time")
+    parser.add_argument("--imu-log", metavar="CSV",
+                        help="also write the raw IMU (t, gyr_*, acc_*, mag_*, speed) "
+                        "for sbmb fuse and sbmb calibrate --from")
     parser.add_argument("--tunables", metavar="TOML",
-                        help="overlay of tuned parameters: applied at start when it exists, written by the live "
-                             "view's save and the RC link's `save` (default: beside --config, "
-                             "NAME.tunables.toml; none with the shipped configuration); 'none': no overlay")
+                        help="overlay of tuned parameters: applied at start when it exists, written by the "
+                        "live "
+                        "view's save and the RC link's `save` (default: beside --config, "
+                        "NAME.tunables.toml; none with the shipped configuration); 'none': no overlay")
     parser.add_argument("--live", nargs="?", const=DEFAULT_LIVE, metavar="HOST:PORT",
-                        help="serve the live view (telemetry, 3-D attitude, parameters) at HOST:PORT (default %s); "
-                             "prints the page's URL with its token; the sim board then runs in real time"
-                             % DEFAULT_LIVE)
+                        help="serve the live view (telemetry, 3-D attitude, parameters) at HOST:PORT "
+                        "(default %s); "
+                        "prints the page's URL with its token; the sim board then runs in real time"
+                        % DEFAULT_LIVE)
     add_live_arguments(parser)
     parser.add_argument("--rc-pty", action="store_true",
-                        help="also open the RC link as a pseudo-terminal and print its path: a terminal, a script "
-                             "(pyserial) or a phone's Bluetooth bridge types the RC app's characters there")
+                        help="also open the RC link as a pseudo-terminal and print its path: a terminal, a "
+                        "script "
+                        "(pyserial) or a phone's Bluetooth bridge types the RC app's characters there")
     parser.add_argument("--realtime-priority", type=int, metavar="N",
-                        help="run the loop's thread at SCHED_FIFO priority N (2-98; Linux), the process's other "
-                             "threads below it at 1 (the Pi's service uses 50)")
+                        help="run the loop's thread at SCHED_FIFO priority N (2-98; Linux), the process's "
+                        "other "
+                        "threads below it at 1 (the Pi's service uses 50)")
     parser.add_argument("--outputs-off", action="store_true",
                         help="only turn every output of the board off and exit (systemd ExecStopPost)")
 
@@ -113,8 +124,8 @@ def run(args):
     live = parse_address(args.live) if args.live else None
     page_rc = PagePort() if live is not None else None
     session = RunSession(args.controller, params, overlay_path(args.tunables, args.config), live,
-                         dict(view_info(params), board=args.board, controller=args.controller, filter=args.filter,
-                              drive=drive_info(params)),
+                         dict(view_info(params), board=args.board, controller=args.controller,
+                              filter=args.filter, drive=drive_info(params)),
                          args.live_token == "new", args.live_clients, rc=page_rc)
     board = open_board(args.board, **options)
     atexit.register(stop_outputs, board)  # the last resort if anything below escapes the finally blocks
@@ -126,7 +137,8 @@ def run(args):
         if page_rc is not None or pty is not None:
             with_rc_inputs(board, params, [page_rc] if page_rc is not None else [], link_port=pty)
         if args.controller in NEEDS_ENCODER and board.wheel_encoder is None:
-            raise ConfigError("controller %r needs a wheel encoder; board %r has none" % (args.controller, args.board))
+            raise ConfigError("controller %r needs a wheel encoder; board %r has none"
+                              % (args.controller, args.board))
         sinks = []
 
         def open_logs(settings):
@@ -138,7 +150,8 @@ def run(args):
             return sinks
 
         try:
-            result = ride(board, params, make_bike_estimator(args.filter, params), make_controller(args.controller, params, gains),
+            result = ride(board, params, make_bike_estimator(args.filter, params),
+                          make_controller(args.controller, params, gains),
                           (), args.duration, calibration, session=session, realtime=live is not None,
                           gains=gains, realtime_priority=args.realtime_priority, open_logs=open_logs)
         finally:
@@ -163,10 +176,11 @@ def outputs_off(board_name):
 
         print("sbmb run: %s" % pi_outputs_off(config))
     elif factory == "sbmb.hal.bridge.board:open_bridge_board":
-        print("sbmb run: nothing to do on the bridge board: the Nano's 200 ms link watchdog stops its outputs "
-              "once the Pi is quiet")
+        print("sbmb run: nothing to do on the bridge board: the Nano's 200 ms link watchdog stops its "
+              "outputs once the Pi is quiet")
     else:
-        print("sbmb run: nothing to do on the %s board: its outputs end with the process" % config.get("name", board_name))
+        print("sbmb run: nothing to do on the %s board: its outputs end with the process"
+              % config.get("name", board_name))
     return 0
 
 
@@ -202,7 +216,8 @@ def ride(board, params, estimator, controller, sinks=(), duration_s=None, calibr
     restore = None
     if realtime_priority is not None:  # after the session's threads started: they stay below the loop
         watchdog_thread = getattr(runner.watchdog, "thread", None)
-        restore = loop_at_realtime(realtime_priority, [watchdog_thread] if watchdog_thread is not None else [])
+        restore = loop_at_realtime(realtime_priority,
+                                   [watchdog_thread] if watchdog_thread is not None else [])
     try:
         stats = runner.run(duration_s)
     finally:

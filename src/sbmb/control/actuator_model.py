@@ -72,7 +72,8 @@ def chopper_mean_current(duty, period_s, back_emf_v, on_v, on_ohm, off_v, off_oh
     if i_off < 0.0:
         t_zero = tau_off * math.log((peak - i_off) / -i_off)
         if t_zero <= t_off:
-            on_q = i_on * t_on - tau_on * peak  # integral of I_inf + (i0 - I_inf) e^(-t/tau): I_inf t + tau (i0 - i1)
+            # integral of I_inf + (i0 - I_inf) e^(-t/tau): I_inf t + tau (i0 - i1)
+            on_q = i_on * t_on - tau_on * peak
             off_q = i_off * t_zero + tau_off * peak
             return on_q / period_s, off_q / period_s, peak
     # Continuous: the current at the pulse's start is the fixed point of the period's map.
@@ -146,7 +147,8 @@ def pwm_generator(params):
     if kind in ("nano-fast", "nano-phase-correct"):
         made = nano_frequencies_hz(kind)
         if not any(abs(f - m) <= 1e-3 * m for m in made):
-            raise ConfigError("%s: a %s timer at 16 MHz makes %s Hz" % (where, kind, ", ".join("%.6g" % m for m in made)))
+            raise ConfigError("%s: a %s timer at 16 MHz makes %s Hz"
+                              % (where, kind, ", ".join("%.6g" % m for m in made)))
     elif kind == "gpiozero" and not 0.1 <= f <= 10000.0:
         raise ConfigError("%s: lgpio's software PWM runs at 0.1 ... 10000 Hz" % where)
     elif kind == "pi-hardware" and f > PI_PWM_CLOCK_HZ / a.pwm_max:
@@ -190,7 +192,8 @@ class L293DBridge:
         else:
             off_v, off_extra_ohm = self.low_side_v0 + self.diode_v0, 2.0 * s
         on_v = supply_v - self.high_side_v0 - self.low_side_v0
-        on_q, off_q, peak = chopper_mean_current(duty, period_s, back_emf_v, on_v, motor_resistance_ohm + 2.0 * s,
+        on_q, off_q, peak = chopper_mean_current(duty, period_s, back_emf_v, on_v,
+                                                 motor_resistance_ohm + 2.0 * s,
                                                  off_v, motor_resistance_ohm + off_extra_ohm, inductance_h)
         series = 2.0 * s if duty >= 1.0 else duty * 2.0 * s + (1.0 - duty) * off_extra_ohm
         return on_q, off_q, peak, series, off_v
@@ -199,5 +202,5 @@ class L293DBridge:
 def l293d_drops(params):
     """The L293DBridge drops of a configuration's [actuator] section."""
     a = params.actuator
-    return {"high_side_v": a.high_side_drop_v, "low_side_v": a.low_side_drop_v, "clamp_diode_v": a.clamp_diode_v,
-            "slope_ohm": a.drop_slope_ohm}
+    return {"high_side_v": a.high_side_drop_v, "low_side_v": a.low_side_drop_v,
+            "clamp_diode_v": a.clamp_diode_v, "slope_ohm": a.drop_slope_ohm}

@@ -8,7 +8,8 @@ from sbmb.control.model import derivatives_3state, rk4_step
 from sbmb.control.plant_constants import PlantConstants
 
 
-def capture_table(params, rates_rad_s=None, wheel_fractions=(-1.0, -0.75, -0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0),
+def capture_table(params, rates_rad_s=None,
+                  wheel_fractions=(-1.0, -0.75, -0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0),
                   lean_cap_rad=math.radians(60.0), dt_s=0.004, horizon_s=3.0, passes=4, candidates=16):
     """The capture region for sbmb.core.failsafe.CaptureRegion: for a lean >= 0, the largest lean [rad]
     that full recovering voltage brings back through upright, at each lean rate [rad/s] (positive:
@@ -57,7 +58,8 @@ def capture_table(params, rates_rad_s=None, wheel_fractions=(-1.0, -0.75, -0.5, 
         new_lo = lo + step * n_ok
         hi = np.minimum(hi, new_lo + step)
         lo = new_lo
-    return {"lean_rate_rad_s": [float(r) for r in rates_rad_s], "wheel_speed_rad_s": [float(w) for w in wheels],
+    return {"lean_rate_rad_s": [float(r) for r in rates_rad_s],
+            "wheel_speed_rad_s": [float(w) for w in wheels],
             "lean_max_rad": [[float(val) for val in row] for row in lo]}
 
 

@@ -52,8 +52,9 @@ def capture_refusal(table, c, where):
         for j in range(len(wheels)):
             bound = lean_bound_rad(c, rates[i], wheels[j], peak)
             if limits[i][j] > bound + TOLERANCE_RAD:
-                return ("%s.lean_max_rad[%d][%d] = %.4g rad (%.1f deg) at lean rate %g rad/s, wheel %.0f rad/s is "
-                        "beyond what the motor can recover: at most %.1f deg there (the 3-state model at %g V)"
+                return ("%s.lean_max_rad[%d][%d] = %.4g rad (%.1f deg) at lean rate %g rad/s, wheel %.0f "
+                        "rad/s is beyond what the motor can recover: at most %.1f deg there (the 3-state "
+                        "model at %g V)"
                         % (where, i, j, limits[i][j], math.degrees(limits[i][j]), rates[i], wheels[j],
                            math.degrees(bound), c.voltage_max_v))
     return ""

@@ -33,12 +33,14 @@ def make_controller(name, params, gains):
     driver = driver_model(params)
     estimator = WheelSpeedEstimator(c, driver)
     if name in ("riding-wheel", "riding-lqr"):
-        from sbmb.control.riding import GainSchedule, RidingLQR, RidingWheel, TurnLean  # a Pico loads them only here
+        # a Pico loads them only here
+        from sbmb.control.riding import GainSchedule, RidingLQR, RidingWheel, TurnLean
         from sbmb.control.steer_servo import SteerServo
 
         riding = gains.get("riding")
         if riding is None:
-            raise ConfigError("the gains have no \"riding\" entry (designed before riding existed): run sbmb design")
+            raise ConfigError("the gains have no \"riding\" entry (designed before riding existed): run sbmb "
+                              "design")
     if name == "riding-wheel":
         return RidingWheel(riding["wheel_lqr_discrete"], TurnLean(params), c.voltage_max_v, estimator)
     if name == "riding-lqr":

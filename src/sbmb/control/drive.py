@@ -32,12 +32,14 @@ class DriveConstants:
         free_speed_wheel = d.free_run_speed_rpm * RPM_TO_RAD_S / d.gear_ratio
         self.k_v_s = (d.nominal_voltage_v - self.resistance_ohm * d.free_run_current_a) / free_speed_wheel
         if self.k_v_s <= 0.0:
-            raise ValueError("drive: free_run_current_a x (nominal_voltage_v / stall_current_a) must stay below "
-                             "nominal_voltage_v")
+            raise ValueError("drive: free_run_current_a x (nominal_voltage_v / stall_current_a) must stay "
+                             "below nominal_voltage_v")
         r = self.wheel_radius_m
         self.effective_mass_kg = self.mass_kg + (
-            gm.rear_wheel_iyy_kg_m2 + d.gear_ratio ** 2 * d.rotor_inertia_kg_m2) / r ** 2 + gm.front_wheel_iyy_kg_m2 / gm.front_wheel_radius_m ** 2
-        self.resist_force_n = self.k_v_s * d.free_run_current_a / r + d.rolling_resistance * self.mass_kg * params.bike.g_m_s2
+            gm.rear_wheel_iyy_kg_m2 + d.gear_ratio ** 2
+            * d.rotor_inertia_kg_m2) / r ** 2 + gm.front_wheel_iyy_kg_m2 / gm.front_wheel_radius_m ** 2
+        self.resist_force_n = (self.k_v_s * d.free_run_current_a / r
+                               + d.rolling_resistance * self.mass_kg * params.bike.g_m_s2)
 
     def current_a(self, source_v, series_ohm, speed_m_s):
         """Motor current [A] at this forward speed, fed by source_v [V] through series_ohm [ohm]."""

@@ -42,8 +42,8 @@ class L293DDriverModel:
     L293DBridge; generator: a PwmGenerator; decay "fast" | "slow") fed by supply_v [V]; commands are
     PWM x voltage_max_v / pwm_max."""
 
-    def __init__(self, bridge, generator, decay, supply_v, voltage_max_v, pwm_max, resistance_ohm, inductance_h,
-                 k_e_v_s):
+    def __init__(self, bridge, generator, decay, supply_v, voltage_max_v, pwm_max, resistance_ohm,
+                 inductance_h, k_e_v_s):
         self.bridge = bridge
         self.generator = generator
         self.decay = decay
@@ -60,7 +60,8 @@ class L293DDriverModel:
     def _step_current(self, step, d, back_emf_v):
         """The mean current [A] of PWM d x step (a whole step > 0) in the direction d, >= 0."""
         on_q, off_q = self.bridge.period_mean(self._duties[step], self.generator.period_s, d * back_emf_v,
-                                              self.supply_v, self.resistance_ohm, self.inductance_h, self.decay)[:2]
+                                              self.supply_v, self.resistance_ohm, self.inductance_h,
+                                              self.decay)[:2]
         return on_q + off_q
 
     def _current(self, pwm, back_emf_v):
@@ -69,8 +70,10 @@ class L293DDriverModel:
         if not d:
             return 0.0, 0.0  # outputs off: no current flows (fast decay) or the wheel coasts (slow)
         duty = self.generator.duty(d * pwm)
-        on_q, off_q, _, series, _ = self.bridge.period_mean(duty, self.generator.period_s, d * back_emf_v, self.supply_v,
-                                                            self.resistance_ohm, self.inductance_h, self.decay)
+        on_q, off_q, _, series, _ = self.bridge.period_mean(duty, self.generator.period_s, d * back_emf_v,
+                                                            self.supply_v,
+                                                            self.resistance_ohm, self.inductance_h,
+                                                            self.decay)
         return d * (on_q + off_q), series
 
     def source(self, command_v, wheel_speed_rad_s):
@@ -133,14 +136,16 @@ def believed_supply_v(params):
     """The supply voltage [V] the bike believes: [battery]'s open-circuit voltage at its configured state
     of charge, or [actuator] supply_voltage_v with [battery] model = "ideal"."""
     a, b = params.actuator, params.battery
-    return a.supply_voltage_v if b.model == "ideal" else b.cells_series * cell_open_circuit_v(b.state_of_charge)
+    return (a.supply_voltage_v if b.model == "ideal"
+            else b.cells_series * cell_open_circuit_v(b.state_of_charge))
 
 
 def _model(params, resistance_ohm, inductance_h, k_e):
     a = params.actuator
     if a.driver == "ideal":
         return IdealDriverModel(a.supply_voltage_v)
-    return L293DDriverModel(L293DBridge(l293d_drops(params)), pwm_generator(params), a.decay, believed_supply_v(params),
+    return L293DDriverModel(L293DBridge(l293d_drops(params)), pwm_generator(params), a.decay,
+                            believed_supply_v(params),
                             a.supply_voltage_v, a.pwm_max, resistance_ohm, inductance_h, k_e)
 
 

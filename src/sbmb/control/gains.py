@@ -26,7 +26,8 @@ else:
 _TOO_DEEP = getattr(builtins, "RecursionError", RuntimeError)  # MicroPython raises RuntimeError
 
 # What the design depends on: whole configuration sections, or (section, key) for single keys.
-# ([actuator]: only what the controller assumes; the driver's model is the simulated bike's, not the design's.)
+# ([actuator]: only what the controller assumes; the driver's model is the simulated bike's, not the
+# design's.)
 MODEL_KEYS = ("bike", "motor", ("actuator", "supply_voltage_v"), ("actuator", "pwm_max"), "controller",
               ("loop", "rate_hz"), "geometry", ("steer_servo", "time_constant_s"))
 
@@ -84,16 +85,18 @@ def check_gains_file(gains, path):
     the controllers and the supervisor read, of the right kinds; ConfigError naming path otherwise."""
     if not isinstance(gains, dict) or gains.get("version") != GAINS_VERSION:
         version = gains.get("version") if isinstance(gains, dict) else None
-        raise ConfigError("%s: gains version %r, expected %r (design it again: sbmb design)" % (path, version, GAINS_VERSION))
+        raise ConfigError("%s: gains version %r, expected %r (design it again: sbmb design)"
+                          % (path, version, GAINS_VERSION))
     if not isinstance(gains.get("model"), dict):
-        raise ConfigError("%s: no \"model\" the gains were designed for (design it again: sbmb design)" % path)
+        raise ConfigError("%s: no \"model\" the gains were designed for (design it again: sbmb design)"
+                          % path)
     for key, n in REQUIRED_VECTORS.items():
         numbers(gains.get(key), n, "%s: %s" % (path, key))
     try:
         check_capture_table(gains.get("capture"), "capture")
     except ConfigError as exc:
-        raise ConfigError("%s: %s (the capture region the supervisor's cut-off needs; design it again: sbmb design)"
-                          % (path, exc)) from None
+        raise ConfigError("%s: %s (the capture region the supervisor's cut-off needs; design it again: sbmb "
+                          "design)" % (path, exc)) from None
     if "riding" in gains:
         check_riding_table(gains["riding"], "%s: riding" % path)
     return gains
@@ -117,7 +120,8 @@ def check_riding_table(riding, where):
     table = riding.get("lqr_discrete")
     if not isinstance(table, list) or len(table) != len(speeds):
         raise ConfigError("%s.lqr_discrete: expected one gain matrix per speed (%d), got %s"
-                          % (where, len(speeds), "%d" % len(table) if isinstance(table, list) else repr(table)))
+                          % (where, len(speeds), "%d"
+                             % len(table) if isinstance(table, list) else repr(table)))
     for k in range(len(table)):
         matrix(table[k], 2, 5, "%s.lqr_discrete[%d] (at %g m/s)" % (where, k, speeds[k]))
 

@@ -27,7 +27,8 @@ def jacobians_4state(c, x0=(0.0, 0.0, 0.0, 0.0), u0=0.0):
     kt, ke = c.k_t_n_m_a, c.k_e_v_s
     g = c.gravity_torque_n_m * math.cos(x0[0]) / it
     # d(friction)/dw: viscous plus the slope of the smoothed static friction.
-    dfric = c.viscous_friction_n_m_s + c.static_friction_n_m / W_STICTION_RAD_S / math.cosh(x0[2] / W_STICTION_RAD_S) ** 2
+    dfric = (c.viscous_friction_n_m_s
+             + c.static_friction_n_m / W_STICTION_RAD_S / math.cosh(x0[2] / W_STICTION_RAD_S) ** 2)
     A = np.array(
         [
             [0.0, 1.0, 0.0, 0.0],

@@ -42,7 +42,8 @@ def derivatives_3state(c, x, voltage, series_ohm=0.0, trig=math):
 
 def friction_torque(c, wheel_speed):
     """Viscous plus smoothed static friction [N m] opposing the wheel speed [rad/s] (eq. 5.10)."""
-    return c.viscous_friction_n_m_s * wheel_speed + c.static_friction_n_m * math.tanh(wheel_speed / W_STICTION_RAD_S)
+    return (c.viscous_friction_n_m_s * wheel_speed
+            + c.static_friction_n_m * math.tanh(wheel_speed / W_STICTION_RAD_S))
 
 
 def derivatives_4state(c, x, voltage, series_ohm=0.0):

@@ -26,7 +26,8 @@ class PlantConstants:
                          k_t i the winding turns into torque is the power k_e w i the back-EMF absorbs): from
                          the free-run point, (U - R I_free) / w_free (the thesis, "back_emf"), or from the
                          stall torque / stall current ("stall_torque")
-    free_run_speed_rad_s the free-run speed that constant implies at the nominal voltage, (U - R I_free) / k_e:
+    free_run_speed_rad_s the free-run speed that constant implies at the nominal voltage, (U - R I_free) /
+                         k_e:
                          the datasheet's with "back_emf" (free_run_speed_datasheet_rad_s), lower with the
                          datasheet's stronger stall torque
     no_load_speed_rad_s  that free-run speed scaled to the supply voltage: the wheel's limit
@@ -36,13 +37,16 @@ class PlantConstants:
         b, m = params.bike, params.motor
         lw = b.l1_m + b.l2_m
         self.inertia_total_kg_m2 = (
-            b.i1_kg_m2 + b.m1_kg * b.l1_m ** 2 + b.i2_kg_m2 + b.m2_kg * lw ** 2 + b.i3_kg_m2 + b.m3_kg * lw ** 2
+            b.i1_kg_m2 + b.m1_kg * b.l1_m ** 2 + b.i2_kg_m2 + b.m2_kg * lw ** 2 + b.i3_kg_m2
+            + b.m3_kg * lw ** 2
         )
         self.gravity_torque_n_m = (b.m1_kg * b.l1_m + (b.m2_kg + b.m3_kg) * lw) * b.g_m_s2
         self.wheel_inertia_kg_m2 = b.i2_kg_m2
         self.as_in_thesis = as_in_thesis
-        self.lean_inertia_kg_m2 = self.inertia_total_kg_m2 if as_in_thesis else self.inertia_total_kg_m2 - b.i2_kg_m2
-        self.resistance_ohm = m.resistance_ohm if m.resistance_ohm is not None else m.nominal_voltage_v / m.stall_current_a
+        self.lean_inertia_kg_m2 = (self.inertia_total_kg_m2 if as_in_thesis else self.inertia_total_kg_m2
+                                   - b.i2_kg_m2)
+        self.resistance_ohm = (m.resistance_ohm if m.resistance_ohm is not None
+                               else m.nominal_voltage_v / m.stall_current_a)
         self.free_run_speed_datasheet_rad_s = m.free_run_speed_rpm * RPM_TO_RAD_S
         free_emf_v = m.nominal_voltage_v - self.resistance_ohm * m.free_run_current_a
         back_emf_k = free_emf_v / self.free_run_speed_datasheet_rad_s

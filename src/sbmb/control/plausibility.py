@@ -34,9 +34,10 @@ def inertia_warnings(params):
     for inertia_key, mass_key, what in BOUNDED:
         c = checks[inertia_key]
         if not c["plausible"]:
-            lines.append("%s: [bike] %s = %.5g kg m^2 (%s) needs a radius of gyration of %.3f m for %s = %.4g kg, "
-                         "more than the wheel axis's height above the contact line (l1 + l2 = %.3f m): at most "
-                         "%.3g kg m^2; measure it on the bike" % (params.source, inertia_key, c["value_kg_m2"], what,
-                                                                  c["radius_of_gyration_m"], mass_key, c["mass_kg"],
-                                                                  c["height_m"], c["bound_kg_m2"]))
+            lines.append("%s: [bike] %s = %.5g kg m^2 (%s) needs a radius of gyration of %.3f m for %s = "
+                         "%.4g kg, more than the wheel axis's height above the contact line (l1 + l2 = %.3f "
+                         "m): at most %.3g kg m^2; measure it on the bike"
+                         % (params.source, inertia_key, c["value_kg_m2"], what,
+                            c["radius_of_gyration_m"], mass_key, c["mass_kg"],
+                            c["height_m"], c["bound_kg_m2"]))
     return lines

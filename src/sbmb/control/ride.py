@@ -3,9 +3,10 @@
 
 `BalanceLoop(..., ride=RideControl(...))` calls it twice a period:
 - `before(setpoint, dt_s)`, ahead of the estimator: polls the RC app (`board.commands`, sbmb.hal.bluetooth)
-  into the setpoint (its text lines go to `on_line(text)` when set): speed = the app's fraction of `top_speed_m_s`, ramped at `accel_m_s2`; steer = the
-  app's servo angle through the linkage (rad, + = right), slewing at most `steer_rate_deg_s`. Returns
-  the forward speed estimate (sbmb.control.speed_estimate: the drive model through its believed driver, corrected by
+  into the setpoint (its text lines go to `on_line(text)` when set): speed = the app's fraction of
+  `top_speed_m_s`, ramped at `accel_m_s2`; steer = the app's servo angle through the linkage (rad, + = right),
+  slewing at most `steer_rate_deg_s`. Returns the forward speed estimate (sbmb.control.speed_estimate: the
+  drive model through its believed driver, corrected by
   `board.speed_sensor` when fitted), which the loop hands to the estimator and the controller.
 - `check_speed(yaw_rate, lean, dt_s)`, after `after` while armed: the gyro's yaw rate against the one the
   steer and the speed estimate make (sbmb.control.speed_check); the loop turns its warning into the
@@ -15,7 +16,8 @@
   sensor) plus a PI correction on (commanded - estimated speed), as the PWM its believed driver turns
   into that voltage's current (sbmb.control.driver_model), within the board's `max_drive_pwm` (off once
   the command has come down to a stop); the servo gets the controller's steer
-  when it steers (riding-lqr: the rider's steer is then its turn command), else the rider's. Not armed: drive off, commands back to 0, bars straight.
+  when it steers (riding-lqr: the rider's steer is then its turn command), else the rider's. Not armed: drive
+  off, commands back to 0, bars straight.
 RC link lost (the protocol's timeout): the protocol stops the drive and centres the steer, so the speed
 command ramps to 0 and the bars go back to straight at the rider's pace, while the reaction wheel keeps
 balancing.
@@ -112,7 +114,8 @@ class RideControl:
         """After `after`: the yaw-rate check of the speed estimate over this period (the body's yaw rate
         and lean measured now); "" or the warning while the gyro disagrees with the estimate."""
         check = self.speed_check
-        if check is None or not check.update(self.speed.speed_m_s, yaw_rate_rad_s, lean_rad, self.servo_command_rad, dt_s):
+        if (check is None or not check.update(self.speed.speed_m_s, yaw_rate_rad_s, lean_rad,
+                                              self.servo_command_rad, dt_s)):
             return ""
         return "speed estimate implausible: gyro says %.2f m/s, model %.2f m/s" % (check.gyro_speed_m_s,
                                                                                    check.model_speed_m_s)

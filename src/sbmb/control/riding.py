@@ -129,7 +129,8 @@ class RidingLQR(_Riding):
     smoothed by two first-order lags of turn_time_constant_s (0: none) so that the turn it asks for
     starts and ends without a kink: the counter-steer then builds up instead of jumping."""
 
-    def __init__(self, schedule, turn_lean, servo, voltage_max_v, wheel_speed_estimator=None, turn_time_constant_s=0.0):
+    def __init__(self, schedule, turn_lean, servo, voltage_max_v, wheel_speed_estimator=None,
+                 turn_time_constant_s=0.0):
         _Riding.__init__(self, voltage_max_v, wheel_speed_estimator)
         self.schedule = schedule
         self.turn_lean = turn_lean

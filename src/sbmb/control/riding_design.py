@@ -135,7 +135,8 @@ def wheel_only_gains(model, q_runtime, r, ts_s):
     T3 = np.array([[1, 0, 0], [0, mf, 0], [0, 1, 1]], dtype=float)  # z3 = T3 (lean, lean', w)
     Ad, Bd = discretize_zoh(A3, B3, ts_s)
     Q = np.linalg.inv(T3).T @ np.diag(q_runtime) @ np.linalg.inv(T3)
-    Q = 0.5 * (Q + Q.T)  # symmetric to the last bit: python-control refuses it otherwise (e.g. q = 1e5, 1, 0.1)
+    # symmetric to the last bit: python-control refuses it otherwise (e.g. q = 1e5, 1, 0.1)
+    Q = 0.5 * (Q + Q.T)
     K, _, _ = control.dlqr(Ad, Bd, Q, np.array([[r]]))
     return (np.asarray(K) @ T3).ravel()
 
@@ -149,7 +150,8 @@ def design_riding(params):
     speeds = schedule_speeds(params)
     table = []
     for v in speeds:
-        q, r = riding_weights(v, c.riding_lqr_q, c.riding_lqr_r, c.fast_lqr_q, c.lqr_r, c.riding_steer_fade_speed_m_s)
+        q, r = riding_weights(v, c.riding_lqr_q, c.riding_lqr_r, c.fast_lqr_q, c.lqr_r,
+                              c.riding_steer_fade_speed_m_s)
         table.append(model.to_runtime(riding_lqr_gains(model, v, q, r, ts)).tolist())
     return {
         "runtime_state": list(RUNTIME_STATE),

@@ -37,9 +37,10 @@ def consistency_warnings(params):
     for key in ("roll_inertia_kg_m2", "gravity_torque_n_m"):
         standing, riding, rel = d[key]
         if abs(rel) > riding_model.CONSISTENCY_TOLERANCE:
-            lines.append("%s: [geometry] gives %s = %.5g, the standing model ([bike]) %.5g: %+.1f %% (more than 5 %%); "
-                         "the riding and standing models describe different bikes" % (params.source, key, riding,
-                                                                                       standing, 100 * rel))
+            lines.append("%s: [geometry] gives %s = %.5g, the standing model ([bike]) %.5g: %+.1f %% (more "
+                         "than 5 %%); the riding and standing models describe different bikes"
+                         % (params.source, key, riding,
+                            standing, 100 * rel))
     return lines
 
 
@@ -95,21 +96,24 @@ def format_riding_text(d):
              % (d["config"], d["reaction_wheel"]), "canonical matrices, q = (lean, steer):"]
     for name in ("M", "C1", "K0", "K2"):
         rows = d[name]
-        lines.append("  %-2s [[%12.6g %12.6g]  [%12.6g %12.6g]]" % (name, rows[0][0], rows[0][1], rows[1][0], rows[1][1]))
+        lines.append("  %-2s [[%12.6g %12.6g]  [%12.6g %12.6g]]"
+                     % (name, rows[0][0], rows[0][1], rows[1][0], rows[1][1]))
     w, c = d["weave_speed_m_s"], d["capsize_speed_m_s"]
     lines.append("weave speed %s, capsize speed %s; self-stable in between when weave < capsize"
                  % ("%.6f m/s" % w if w is not None else "none", "%.6f m/s" % c if c is not None else "none"))
     lines.append("free-steer eigenvalues [1/s] (re, im):")
     closed = d.get("closed_loop_eigenvalues")
     for i, v in enumerate(d["speeds_m_s"]):
-        row = "  v = %5s m/s: %s" % (_speed_label(v), ", ".join("%.4g%+.4gi" % tuple(e) for e in d["eigenvalues"][i]))
+        row = ("  v = %5s m/s: %s"
+               % (_speed_label(v), ", ".join("%.4g%+.4gi" % tuple(e) for e in d["eigenvalues"][i])))
         lines.append(row)
     if closed is not None:
         lines.append("riding-lqr closed loop (sampled, s = ln z / Ts; the table spans %g..%g m/s):"
                      % (d["schedule_speeds_m_s"][0], d["schedule_speeds_m_s"][-1]))
         for i, v in enumerate(d["speeds_m_s"]):
             lines.append("  v = %5s m/s: max re %.4g; %s" % (_speed_label(v), d["closed_loop_max_real"][i],
-                                                             ", ".join("%.4g%+.4gi" % tuple(e) for e in closed[i])))
+                                                             ", ".join("%.4g%+.4gi"
+                                                                       % tuple(e) for e in closed[i])))
         for k, s in d["standing_consistency"].items():
             lines.append("standing vs riding at v = 0: %s %.6g vs %.6g (%+.3f %%)"
                          % (k, s["standing"], s["riding_v0"], 100 * s["relative_difference"]))

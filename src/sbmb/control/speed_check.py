@@ -8,9 +8,9 @@ Over a window (exponential, WINDOW_S) the check fits the speed the gyro says, v_
 term)) / sum(kappa^2), beside the model's over the same weights, once the bars have steered enough to
 tell (the steer of at least MIN_STEER_DEG held over the window, or more for less time); the steer is
 the servo's lag behind its commands (sbmb.control.steer_servo). They disagree grossly when
-|v_gyro - v_model| > max(ABS_TOLERANCE_M_S, tolerance |v_model|) ([ride] speed_check_tolerance), and the speed is implausible once
-that has lasted HOLD_S: a stall, a carpet, a slope, a drive that gives more or less than its model.
-Riding straight the gyro cannot tell; riding-lqr's own balancing steers enough at speed.
+|v_gyro - v_model| > max(ABS_TOLERANCE_M_S, tolerance |v_model|) ([ride] speed_check_tolerance), and the speed
+is implausible once that has lasted HOLD_S: a stall, a carpet, a slope, a drive that gives more or less than
+its model. Riding straight the gyro cannot tell; riding-lqr's own balancing steers enough at speed.
 """
 
 import math

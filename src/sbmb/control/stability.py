@@ -67,8 +67,8 @@ def standing_refusal(Ad, Bd, K, ts_s, what):
     z = unstable_eigenvalue(Ad, Bd, K, ts_s)
     if z is None:
         return ""
-    return ("%s cannot balance the believed model: with K = [%s] its closed loop (3-state, ZOH at %.0f Hz) has "
-            "the eigenvalue %s, outside the unit circle" % (what, _numbers(K), 1.0 / ts_s, describe(z)))
+    return ("%s cannot balance the believed model: with K = [%s] its closed loop (3-state, ZOH at %.0f Hz) "
+            "has the eigenvalue %s, outside the unit circle" % (what, _numbers(K), 1.0 / ts_s, describe(z)))
 
 
 def check_gains_balance(gains, params, path):
@@ -90,9 +90,10 @@ def check_gains_balance(gains, params, path):
             Ad5, Bd5 = model.at(v)
             z = unstable_eigenvalue(Ad5, Bd5, model.state_gains(K), ts)
             if z is not None:
-                raise ConfigError("%s: riding.lqr_discrete at %g m/s cannot balance the believed riding model: with "
-                                  "K = [[%s], [%s]] its closed loop (ZOH at %.0f Hz) has the eigenvalue %s, outside "
-                                  "the unit circle" % (path, v, _numbers(K[0]), _numbers(K[1]), 1.0 / ts, describe(z)))
+                raise ConfigError("%s: riding.lqr_discrete at %g m/s cannot balance the believed riding "
+                                  "model: with K = [[%s], [%s]] its closed loop (ZOH at %.0f Hz) has the "
+                                  "eigenvalue %s, outside the unit circle"
+                                  % (path, v, _numbers(K[0]), _numbers(K[1]), 1.0 / ts, describe(z)))
 
 
 class RidingModel:

@@ -42,7 +42,8 @@ class StateFeedback:
         u_wheel = -self.k_wheel * self.wheel_speed_rad_s
         self.terms = (u_lean, u_rate, u_wheel)
         u = u_lean + u_rate + u_wheel
-        return self.driver.command_v(u, self.wheel_speed_rad_s), None  # NaN stays NaN: the supervisor stops the motor
+        # NaN stays NaN: the supervisor stops the motor
+        return self.driver.command_v(u, self.wheel_speed_rad_s), None
 
     def observe_applied(self, voltage_v, lean_rate_rad_s, dt_s):
         """Tells the wheel-speed estimate what command the motor got over the coming step."""

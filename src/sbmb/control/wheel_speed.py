@@ -47,6 +47,7 @@ class WheelSpeedEstimator:
         resistance = self.resistance_ohm + series_ohm
         gain = self.k_t / (resistance * self.wheel_inertia_kg_m2)  # W' per volt [rad/s^2/V]
         rate = gain * self.k_e  # 1 / time constant [1/s]
-        friction_v = friction_torque(self.c, w) * resistance / self.k_t  # the source that would balance it [V]
+        # the source that would balance it [V]
+        friction_v = friction_torque(self.c, w) * resistance / self.k_t
         target = (source_v - friction_v) / self.k_e + lean_rate_rad_s  # W where k_t i = tau_f
         self.absolute_speed_rad_s = target + (self.absolute_speed_rad_s - target) * math.exp(-rate * dt_s)

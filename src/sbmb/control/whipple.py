@@ -47,7 +47,8 @@ class WholeBike:
     def __init__(self, geometry):
         gm = geometry
         w, c, lam = gm.wheelbase_m, gm.trail_m, gm.steer_axis_tilt_rad
-        m_r, m_b, m_h, m_f = gm.rear_wheel_mass_kg, gm.rear_frame_mass_kg, gm.front_frame_mass_kg, gm.front_wheel_mass_kg
+        m_r, m_b, m_h, m_f = (gm.rear_wheel_mass_kg, gm.rear_frame_mass_kg, gm.front_frame_mass_kg,
+                              gm.front_wheel_mass_kg)
         r_r, r_f = gm.rear_wheel_radius_m, gm.front_wheel_radius_m
         x_b, z_b, x_h, z_h = gm.rear_frame_x_m, gm.rear_frame_z_m, gm.front_frame_x_m, gm.front_frame_z_m
         # The wheels' inertia about z equals that about x (rotationally symmetric wheels).
@@ -58,7 +59,8 @@ class WholeBike:
         self.z_m = (-r_r * m_r + z_b * m_b + z_h * m_h - r_f * m_f) / m
         self.txx = (i_rxx + gm.rear_frame_ixx_kg_m2 + gm.front_frame_ixx_kg_m2 + i_fxx
                     + m_r * r_r ** 2 + m_b * z_b ** 2 + m_h * z_h ** 2 + m_f * r_f ** 2)
-        self.txz = gm.rear_frame_ixz_kg_m2 + gm.front_frame_ixz_kg_m2 - m_b * x_b * z_b - m_h * x_h * z_h + m_f * w * r_f
+        self.txz = (gm.rear_frame_ixz_kg_m2 + gm.front_frame_ixz_kg_m2 - m_b * x_b * z_b - m_h * x_h * z_h
+                    + m_f * w * r_f)
         self.tzz = (i_rxx + gm.rear_frame_izz_kg_m2 + gm.front_frame_izz_kg_m2 + i_fxx
                     + m_b * x_b ** 2 + m_h * x_h ** 2 + m_f * w ** 2)
 

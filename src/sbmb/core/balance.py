@@ -201,7 +201,8 @@ class BalanceLoop:
                 else:
                     self.request(Request(RESET if sup.state == FAULT else ARM, "RC app"))
             elif name == "link":
-                sup.set_failsafe("rc_link_lost", not value, "RC link silent: drive off, bars straight, balancing on")
+                sup.set_failsafe("rc_link_lost", not value,
+                                 "RC link silent: drive off, bars straight, balancing on")
 
     def _serve_requests(self, t_us):
         """Serves the waiting requests in the order they came; a scripted one (`at_s`) waits for its time
@@ -227,11 +228,13 @@ class BalanceLoop:
         gx, gy, gz = sample.gyr
         bx, by, bz = self.gyro_bias
         rates = (gx - bx, gy - by, gz - bz)
-        acc = None if self._raw.flags & ACC_CLIPPED else sample.acc  # clipped: not gravity, the estimator skips it
+        # clipped: not gravity, the estimator skips it
+        acc = None if self._raw.flags & ACC_CLIPPED else sample.acc
         self.estimator.update(rates, acc, sample.mag, dt_s, self.measured.speed_m_s)
         self.lean_rad = self.estimator.roll
         self.lean_rate_rad_s = rates[0] - self.estimator.gyro_bias[0]
-        if not sup.check_values("estimate_nonfinite", "estimated lean and rate", (self.lean_rad, self.lean_rate_rad_s)):
+        if (not sup.check_values("estimate_nonfinite", "estimated lean and rate",
+                                 (self.lean_rad, self.lean_rate_rad_s))):
             self.estimator.reset()
             self.lean_rad = self.lean_rate_rad_s = 0.0
             return False
@@ -258,7 +261,8 @@ class BalanceLoop:
                              self.acc_lean_rad, battery() if battery is not None else None,
                              link() if link is not None else None, m.speed_m_s)
         if enabled and sup.armed_at_us != self._controller_armed_at_us:
-            self.controller.reset()  # armed since the last step, by whatever asked (script, RC app, live view)
+            # armed since the last step, by whatever asked (script, RC app, live view)
+            self.controller.reset()
             self._controller_armed_at_us = sup.armed_at_us
         return enabled
 
@@ -288,8 +292,8 @@ class BalanceLoop:
         if spread > self.max_calibration_motion_rad_s:
             self.supervisor.latch(
                 "calibration_moved",
-                "moved during gyro calibration: rate spread %.3f deg/s exceeds %.3f deg/s; hold the bike still"
-                % (math.degrees(spread), math.degrees(self.max_calibration_motion_rad_s)))
+                "moved during gyro calibration: rate spread %.3f deg/s exceeds %.3f deg/s; hold the bike "
+                "still" % (math.degrees(spread), math.degrees(self.max_calibration_motion_rad_s)))
             self._bias_sum, self._bias_n = [0.0, 0.0, 0.0], 0
             self._rate_min, self._rate_max = [1e9, 1e9, 1e9], [-1e9, -1e9, -1e9]
             self._calibration_ends_us = t_us + self._calibration_us

@@ -69,8 +69,10 @@ class ImuMonitor:
     def check(self, now_us, sample):
         """`now_us`: the board's clock [us] when the sample was read."""
         gyr, acc, mag = sample.gyr, sample.acc, sample.mag
-        if not (all_finite(gyr) and all_finite(acc) and sample.t_us is not None) or (mag is not None and not all_finite(mag)):
-            return ("imu_nonfinite", "IMU sample holds a non-finite value: gyr %r, acc %r, mag %r" % (gyr, acc, mag))
+        if (not (all_finite(gyr) and all_finite(acc) and sample.t_us is not None)
+            or (mag is not None and not all_finite(mag))):
+            return ("imu_nonfinite", "IMU sample holds a non-finite value: gyr %r, acc %r, mag %r"
+                    % (gyr, acc, mag))
         flags = sample.flags
         clipped = flags & ACC_CLIPPED
         for i in range(3):
@@ -82,7 +84,8 @@ class ImuMonitor:
         self._acc_clipped = self._acc_clipped + 1 if clipped else 0
         if self._acc_clipped >= self.acc_clip_samples:
             i = max(range(3), key=lambda k: abs(acc[k]))
-            return ("imu_saturated", "accelerometer axis %s at %.1f g: saturated %d samples in a row (range +-%.0f g)"
+            return ("imu_saturated",
+                    "accelerometer axis %s at %.1f g: saturated %d samples in a row (range +-%.0f g)"
                     % ("xyz"[i], acc[i] / G_M_S2, self._acc_clipped, self.acc_sat / 0.98 / G_M_S2))
         run_before = self._same
         stuck = self._stuck(gyr, acc)
@@ -177,8 +180,9 @@ class CaptureRegion:
     def check(self, lean_rad, rate_rad_s, wheel_rad_s):
         limit = self.lean_limit_rad(lean_rad, rate_rad_s, wheel_rad_s)
         if abs(lean_rad) > limit:
-            return ("fell", "fell: lean %.1f deg at %.0f deg/s, wheel %.0f rad/s is outside the capture region "
-                            "(limit %.1f deg at this rate and wheel speed)"
+            return ("fell",
+                    "fell: lean %.1f deg at %.0f deg/s, wheel %.0f rad/s is outside the capture region "
+                    "(limit %.1f deg at this rate and wheel speed)"
                     % (math.degrees(lean_rad), math.degrees(rate_rad_s), wheel_rad_s, math.degrees(limit)))
         return None
 

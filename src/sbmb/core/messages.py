@@ -54,7 +54,8 @@ class Measured:
 
     __slots__ = ("lean_rad", "lean_rate_rad_s", "wheel_speed_rad_s", "speed_m_s", "yaw_rate_rad_s")
 
-    def __init__(self, lean_rad=0.0, lean_rate_rad_s=0.0, wheel_speed_rad_s=None, speed_m_s=None, yaw_rate_rad_s=0.0):
+    def __init__(self, lean_rad=0.0, lean_rate_rad_s=0.0, wheel_speed_rad_s=None, speed_m_s=None,
+                 yaw_rate_rad_s=0.0):
         self.lean_rad = lean_rad
         self.lean_rate_rad_s = lean_rate_rad_s
         self.wheel_speed_rad_s = wheel_speed_rad_s

@@ -19,9 +19,9 @@ The balancing loop (sbmb.core.balance) uses only LOOP_INTERFACE, each period in 
 `begin_period`, `imu_failed` or `check_sample`, `check_calibrated`, `calibration_done`, `check_values`,
 `needs_fresh_estimate`, `serve` (the period's requests), `update`, `check_setpoint`, `check_output`,
 `check_step`, `set_failsafe`, `describe`; `latch` (the gyro calibration moved), `stop`; it reads
-`state`, `calibrated`, `motor_enabled` and `armed_at_us`. Time is integer microseconds from the release (t_us, dt_us: negative
-while calibrating); seconds are derived for messages only, so that a single-precision float (the Pico's)
-never holds a time.
+`state`, `calibrated`, `motor_enabled` and `armed_at_us`. Time is integer microseconds from the release (t_us,
+dt_us: negative while calibrating); seconds are derived for messages only, so that a single-precision float
+(the Pico's) never holds a time.
 
 Every change goes to Python `logging` (logger "sbmb.supervisor"; absent under MicroPython) and to the
 `events` list (t_us, state, message) that the telemetry row reads.
@@ -57,21 +57,26 @@ SETTINGS = {
     "arm_max_lean_deg": (3.0, (0.0, 45.0, "open"), "deg - arm and reset only this close to the target lean"),
     "arm_max_rate_deg_s": (5.0, (0.0, 90.0, "open"), "deg/s - still: lean rate below this ..."),
     "arm_still_s": (0.5, (0.0, 10.0), "s - ... for this long"),
-    "arm_agree_deg": (5.0, (0.0, 45.0, "open"), "deg - estimator and accelerometer tilt agree within this to arm"),
+    "arm_agree_deg": (5.0, (0.0, 45.0, "open"),
+                      "deg - estimator and accelerometer tilt agree within this to arm"),
     "fall_lean_deg": (25.0, (0.0, 90.0, "open"),
                       "deg - backstop: motor off beyond this lean whatever the capture region says"),
-    "capture_margin_deg": (1.5, (0.0, 45.0), "deg - cut-off this far outside the capture region (estimate errors)"),
+    "capture_margin_deg": (1.5, (0.0, 45.0),
+                           "deg - cut-off this far outside the capture region (estimate errors)"),
     "capture_max_speed_m_s": (0.2, (0.0, 100.0),
                               "m/s - the capture cut-off applies up to this forward speed (standing)"),
-    "healthy_s": (1.0, (0.0, 10.0), "s - IMU and loop timing without a problem this long before arming or a reset"),
+    "healthy_s": (1.0, (0.0, 10.0),
+                  "s - IMU and loop timing without a problem this long before arming or a reset"),
     "stall_s": (0.2, (0.0, 5.0, "open"),
                 "s - a loop period longer than this is a fault (the output watchdog's deadline)"),
     "imu_stuck_samples": (30, (0, 10000),
-                          "samples - identical samples in a row that make a stuck IMU (0: off, for a noise-free IMU)"),
+                          "samples - identical samples in a row that make a stuck IMU (0: off, for a "
+                          "noise-free IMU)"),
     "imu_max_age_s": (0.05, (0.0, 5.0, "open"), "s - samples older than this are late"),
     "wheel_max_fraction": (0.9, (0.0, 1.0, "open"),
                            "1 - wheel speed beyond this fraction of the no-load speed is a fault"),
-    "battery_min_v": (5.4, (0.0, 100.0), "V - arming needs at least this supply voltage (boards that measure it)"),
+    "battery_min_v": (5.4, (0.0, 100.0),
+                      "V - arming needs at least this supply voltage (boards that measure it)"),
     "battery_cutoff_v": (4.8, (0.0, 100.0), "V - supply below this ..."),
     "battery_cutoff_s": (1.0, (0.0, 60.0), "s - ... for this long is a fault"),
 }
@@ -81,8 +86,8 @@ def settings_refusal(s, prefix=""):
     """Why the settings `s` (every SETTINGS name) cannot work together, or ""; `prefix` goes before each
     name in the answer (the configuration's "supervisor.")."""
     if not s["arm_max_lean_deg"] < s["fall_lean_deg"]:
-        return "%sarm_max_lean_deg = %r must be below %sfall_lean_deg = %r (arming where the motor is cut)" % (
-            prefix, s["arm_max_lean_deg"], prefix, s["fall_lean_deg"])
+        return ("%sarm_max_lean_deg = %r must be below %sfall_lean_deg = %r (arming where the motor is cut)"
+                % (prefix, s["arm_max_lean_deg"], prefix, s["fall_lean_deg"]))
     if not s["battery_cutoff_v"] <= s["battery_min_v"]:
         return "%sbattery_cutoff_v = %r must not exceed %sbattery_min_v = %r" % (
             prefix, s["battery_cutoff_v"], prefix, s["battery_min_v"])
@@ -135,12 +140,13 @@ class Supervisor:
         self._stall_us, self._overrun_us = us(s["stall_s"]), us(1.5 * loop_period_s)
         self._healthy_us, self._still_us = us(s["healthy_s"]), us(s["arm_still_s"])
         self._battery_cutoff_us = us(s["battery_cutoff_s"])
-        self.wheel_limit_rad_s = (s["wheel_max_fraction"] * wheel_no_load_rad_s) if wheel_no_load_rad_s else None
+        self.wheel_limit_rad_s = ((s["wheel_max_fraction"] * wheel_no_load_rad_s) if wheel_no_load_rad_s
+                                  else None)
         self.capture = capture
         if capture is not None:
             capture.margin_rad = rad(s["capture_margin_deg"])
-        self.imu = ImuMonitor(rad(gyro_range_dps), accel_range_g * G_M_S2, loop_period_s, s["imu_stuck_samples"],
-                              s["imu_max_age_s"])
+        self.imu = ImuMonitor(rad(gyro_range_dps), accel_range_g * G_M_S2, loop_period_s,
+                              s["imu_stuck_samples"], s["imu_max_age_s"])
         self._calibrated_gyr_max = 2.0 * (self.imu.gyro_sat / 0.98)  # twice the ranges (check_calibrated)
         self._calibrated_acc_max = 2.0 * (self.imu.acc_sat / 0.98)
         self.state = CALIBRATING
@@ -206,7 +212,8 @@ class Supervisor:
         g2, a2 = self._calibrated_gyr_max, self._calibrated_acc_max
         for i in range(3):
             if abs(gyr[i]) > g2 or abs(acc[i]) > a2:
-                self._report("imu_calibrated_range", "calibrated IMU sample beyond twice the sensor's range: gyr %r, "
+                self._report("imu_calibrated_range",
+                             "calibrated IMU sample beyond twice the sensor's range: gyr %r, "
                              "acc %r (check the calibration file)" % (sample.gyr, sample.acc))
                 return False
         return True
@@ -240,8 +247,9 @@ class Supervisor:
     def needs_fresh_estimate(self, rate_rad_s, lean_rad, acc_lean_rad):
         """True when the motor is off, the frame still and the estimate far from the accelerometer's tilt
         (a fall, a pick-up): the estimator should start again from the accelerometer."""
-        return acc_lean_rad is not None and self.state != ARMED and abs(rate_rad_s) <= self.arm_max_rate_rad_s \
-            and abs(acc_lean_rad - lean_rad) > self.arm_agree_rad
+        return (acc_lean_rad is not None and self.state != ARMED
+                and abs(rate_rad_s) <= self.arm_max_rate_rad_s
+                and abs(acc_lean_rad - lean_rad) > self.arm_agree_rad)
 
     def calibration_done(self):
         if not self.calibrated:
@@ -249,8 +257,8 @@ class Supervisor:
             if self.state == CALIBRATING:
                 self._set(DISARMED, "calibrated: disarmed, waiting to be armed")
 
-    def update(self, t_us, lean_rad, lean_rate_rad_s, wheel_speed_rad_s=None, target_rad=0.0, acc_lean_rad=None,
-               battery_v=None, link_ok=None, speed_m_s=None):
+    def update(self, t_us, lean_rad, lean_rate_rad_s, wheel_speed_rad_s=None, target_rad=0.0,
+               acc_lean_rad=None, battery_v=None, link_ok=None, speed_m_s=None):
         """The period's state; returns True while the motor may run. The capture region is the standing
         bike's (the reaction wheel alone): a bike moving faster than `capture_max_speed_m_s` also
         balances by steering and leans into its turns, so then only the backstop lean applies."""
@@ -275,12 +283,14 @@ class Supervisor:
         if self.state == ARMED:
             wheel = wheel_speed_rad_s if wheel_speed_rad_s is not None else 0.0
             if self.wheel_limit_rad_s is not None and abs(wheel) >= self.wheel_limit_rad_s:
-                self._report("wheel_no_load", "wheel at %.0f rad/s, %.0f %% of its no-load speed: no torque left"
+                self._report("wheel_no_load",
+                             "wheel at %.0f rad/s, %.0f %% of its no-load speed: no torque left"
                              % (wheel, 100.0 * abs(wheel) * s["wheel_max_fraction"] / self.wheel_limit_rad_s))
             elif abs(lean_rad) > self.fall_lean_rad:
                 self._report("fell", "fell: lean %.1f deg beyond the %.1f deg limit at t = %.2f s"
                              % (math.degrees(lean_rad), math.degrees(self.fall_lean_rad), t_us * 1e-6))
-            elif self.capture is not None and (speed_m_s is None or abs(speed_m_s) <= s["capture_max_speed_m_s"]):
+            elif (self.capture is not None
+                  and (speed_m_s is None or abs(speed_m_s) <= s["capture_max_speed_m_s"])):
                 problem = self.capture.check(lean_rad, lean_rate_rad_s, wheel)
                 if problem is not None:
                     self._report(problem[0], "%s at t = %.2f s" % (problem[1], t_us * 1e-6))
@@ -290,7 +300,8 @@ class Supervisor:
         """(voltage, steer) of the controller if finite, else (0, None) with an output_nonfinite fault."""
         if is_finite(voltage_v) and (steer_rad is None or is_finite(steer_rad)):
             return voltage_v, steer_rad
-        self._report("output_nonfinite", "controller output is not finite: %r V, steer %r rad" % (voltage_v, steer_rad))
+        self._report("output_nonfinite", "controller output is not finite: %r V, steer %r rad"
+                     % (voltage_v, steer_rad))
         return 0.0, None
 
     # --- requests (sbmb.core.arming), served in the loop's thread ---

@@ -20,9 +20,11 @@ FIELDS = (
     ("lean_deg", "deg", "lean (roll) estimate; > 0 right side down"),
     ("lean_rate_deg_s", "deg/s", "lean rate: bias-corrected roll gyro"),
     ("target_deg", "deg", "target lean"),
-    ("wheel_speed_est_rad_s", "rad/s", "wheel speed the controller used (encoder or its model-based estimate)"),
+    ("wheel_speed_est_rad_s", "rad/s",
+     "wheel speed the controller used (encoder or its model-based estimate)"),
     ("pwm", "-pwm_max..pwm_max", "reaction-wheel PWM written to the board"),
-    ("voltage_v", "V", "reaction-wheel voltage that PWM stands for (what the controller is told was applied)"),
+    ("voltage_v", "V",
+     "reaction-wheel voltage that PWM stands for (what the controller is told was applied)"),
     ("true_lean_deg", "deg", "simulation only: the bike's true lean"),
     ("true_wheel_speed_rad_s", "rad/s", "simulation only: the wheel's true speed relative to the frame"),
     # time and loop timing
@@ -32,11 +34,13 @@ FIELDS = (
     ("overruns", "count", "periods whose step ended after the next deadline, so far"),
     # supervisor
     ("fault", "", "the latched fault's reason (fall, sensor fault...); empty when none"),
-    ("fault_code", "", "the latched fault's code (sbmb.core.failsafe: imu_stuck, fell, loop_stall...); empty when none"),
-    ("failsafe", "", "active failsafes that keep balancing, space-separated (rc_link_lost, speed_implausible); empty when none"),
+    ("fault_code", "",
+     "the latched fault's code (sbmb.core.failsafe: imu_stuck, fell, loop_stall...); empty when none"),
+    ("failsafe", "", "active failsafes that keep balancing, space-separated (rc_link_lost, "
+     "speed_implausible); empty when none"),
     ("event", "", "the supervisor's last change or refusal this period (armed by RC app, arm refused: ...)"),
     ("param_change", "", "parameters swapped in at the start of this period, '; '-separated: NAME=NEW "
-                         "(was OLD, by SOURCE), SOURCE page, line (the RC link's line protocol); empty when none"),
+     "(was OLD, by SOURCE), SOURCE page, line (the RC link's line protocol); empty when none"),
     # raw IMU: body frame as read, before the calibration file
     ("gyr_raw_x_rad_s", "rad/s", "gyro x as read"),
     ("gyr_raw_y_rad_s", "rad/s", "gyro y as read"),
@@ -82,7 +86,7 @@ FIELDS = (
     # outputs
     ("drive_pwm", "-pwm_max..pwm_max", "drive-motor PWM as last written (empty: no drive motor)"),
     ("steer_deg", "deg", "steer angle relative to straight the loop asks of the servo: the controller's, "
-                         "else the rider's command; + = right"),
+     "else the rider's command; + = right"),
     ("drive_voltage_v", "V", "drive-motor voltage its PWM stands for (empty: the loop does not drive)"),
     # simulation only: the riding plant's (sbmb ride) true state
     ("true_steer_deg", "deg", "simulation only: the bars' true steer angle, + = right"),
@@ -91,9 +95,10 @@ FIELDS = (
     ("y_m", "m", "simulation only: the rear contact point east of the start"),
     ("heading_deg", "deg", "simulation only: the heading from north, + = turned right"),
     ("steer_torque_n_m", "N m", "simulation only: the torque about the steer axis the servo supplies to "
-                                "impose the steer (the Whipple steer row), + = turning the bars right"),
+     "impose the steer (the Whipple steer row), + = turning the bars right"),
     # simulation only: what the simulated actuator really did (sbmb.sim.actuators, sbmb.sim.battery)
-    ("wheel_terminal_v", "V", "simulation only: the wheel motor's mean terminal voltage the driver delivered"),
+    ("wheel_terminal_v", "V",
+     "simulation only: the wheel motor's mean terminal voltage the driver delivered"),
     ("wheel_current_a", "A", "simulation only: the wheel motor's current (mean over the PWM period)"),
     ("supply_v", "V", "simulation only: the supply's voltage under the drivers' load (battery sag)"),
 )
@@ -122,8 +127,8 @@ EXACT_FIELDS = (
 
 class CsvLog:
     """A telemetry sink: a header, then one line per `write(row)` (a dict) in `columns` order (default:
-    the first row's keys in FIELDS order), a missing or None value left empty. EXACT_FIELDS are written exactly
-    (repr), the rest with 6 significant digits. Flushes every `flush_every` rows (1: every row)."""
+    the first row's keys in FIELDS order), a missing or None value left empty. EXACT_FIELDS are written
+    exactly (repr), the rest with 6 significant digits. Flushes every `flush_every` rows (1: every row)."""
 
     def __init__(self, path, columns=None, flush_every=1):
         self.path = path

@@ -34,7 +34,8 @@ class Tunable:
             if c not in NAME_CHARS:
                 raise ValueError("tunable name %r: %r is not one of %r" % (name, c, NAME_CHARS))
         # the default is the running controller's value (its gains file's, or the configuration's)
-        checks.number(default, "%s: the controller's value (from its gains or the configuration)" % name, lo, hi)
+        checks.number(default, "%s: the controller's value (from its gains or the configuration)" % name, lo,
+                      hi)
         self.name = name
         self.default = default
         self.unit = unit
@@ -94,7 +95,8 @@ class Tunables:
         t = self.get(name)
         number = checks.number(value, name)
         if not t.lo <= number <= t.hi:
-            raise UserError("%s: %s %s is out of range [%s, %s]" % (name, fmt(number), t.unit, fmt(t.lo), fmt(t.hi)))
+            raise UserError("%s: %s %s is out of range [%s, %s]"
+                            % (name, fmt(number), t.unit, fmt(t.lo), fmt(t.hi)))
         return number
 
     def add_rule(self, names, rule):
@@ -143,10 +145,11 @@ class Tunables:
     def load_overlay(self, data, path):
         """[(tunable, value)] from a parsed overlay, checked; ConfigError naming the file and key."""
         if "controller_name" not in data:
-            raise ConfigError('%s: no controller_name = "..." (the controller this overlay was saved for)' % path)
+            raise ConfigError('%s: no controller_name = "..." (the controller this overlay was saved for)'
+                              % path)
         if data["controller_name"] != self.controller:
-            raise ConfigError("%s: controller_name = %r: the overlay was saved for that controller, this run uses %r: "
-                              "pass another --tunables file or delete this one"
+            raise ConfigError("%s: controller_name = %r: the overlay was saved for that controller, this run "
+                              "uses %r: pass another --tunables file or delete this one"
                               % (path, data.get("controller_name"), self.controller))
         changes = []
         for group, table in data.items():
@@ -157,7 +160,8 @@ class Tunables:
             for key, value in table.items():
                 name = group + "." + key
                 if name not in self._by_name:
-                    raise ConfigError("%s: unknown parameter %s (known: %s)" % (path, name, ", ".join(self.names())))
+                    raise ConfigError("%s: unknown parameter %s (known: %s)"
+                                      % (path, name, ", ".join(self.names())))
                 try:
                     changes.append((self._by_name[name], self.check(name, value)))
                 except UserError as exc:

@@ -66,22 +66,32 @@ class ErrorStateAhrs:
         "mag_dist_std": (1.0, "uT — magnetic disturbance, standard deviation"),
         "mag_dist_tau": (0.05, "s — magnetic disturbance, correlation time"),
         "mag_norm_tol": (0.1, "1 — relative field-norm change treated as a disturbance"),
-        "mag_dip_tol": (0.35, "rad — dip-angle change treated as a disturbance (20 deg; includes tilt error)"),
+        "mag_dip_tol": (0.35,
+                        "rad — dip-angle change treated as a disturbance (20 deg; includes tilt error)"),
         "mag_current_tau": (0.05, "s — low-pass of the field's norm and dip before they are compared"),
-        "mag_min_undisturbed": (0.5, "s — the field must be within the tolerances this long to count as undisturbed again"),
-        "mag_max_reject_time": (60.0, "s — longest full rejection; after it a disturbed field is fused with mag_reject_factor x the noise"),
-        "mag_reject_factor": (2.0, "1 — noise factor after mag_max_reject_time; undisturbed time pays the rejection time back this much faster"),
+        "mag_min_undisturbed": (0.5, "s — the field must be within the tolerances this long to count as "
+                                "undisturbed again"),
+        "mag_max_reject_time": (60.0, "s — longest full rejection; after it a disturbed field is fused with "
+                                "mag_reject_factor x the noise"),
+        "mag_reject_factor": (2.0, "1 — noise factor after mag_max_reject_time; undisturbed time pays the "
+                              "rejection time back this much faster"),
         "mag_new_time": (20.0, "s — a steady new field is accepted after this much turning time in it"),
-        "mag_new_rate": (0.35, "rad/s — ... turning means the low-passed rate (bias removed) above this (20 deg/s)"),
+        "mag_new_rate": (0.35, "rad/s — ... turning means the low-passed rate (bias removed) above this (20 "
+                         "deg/s)"),
         "mag_ref_tau": (30.0, "s — time constant of the reference field's norm/dip tracking"),
         "rest_rate": (0.035, "rad/s — at rest the low-passed rate (bias removed) stays below this (2 deg/s)"),
         "rest_acc": (0.2, "m/s^2 — ... and the accelerometer within this of its low-pass"),
-        "rest_tilt": (0.002, "rad — ... and the low-passed accelerometer (knocks left out) turns less than this from where it was when the timer started (0.11 deg: 7 sigma of the MPU-9250's noise there; less cuts short the rests between knocks)"),
-        "rest_knock": (1.0, "m/s^2 — an accelerometer sample this far from its low-pass is a knock: left out of that low-pass"),
+        "rest_tilt": (0.002,
+                      "rad — ... and the low-passed accelerometer (knocks left out) turns less than this "
+                      "from where it was when the timer started (0.11 deg: 7 sigma of the MPU-9250's noise "
+                      "there; less cuts short the rests between knocks)"),
+        "rest_knock": (1.0, "m/s^2 — an accelerometer sample this far from its low-pass is a knock: left out "
+                       "of that low-pass"),
         "rest_time": (1.5, "s — ... for this long; then the gyro measures its own bias"),
         "rest_tau": (0.5, "s — low-pass time constant of the rest detector"),
         "p0_attitude": (0.01, "rad^2 — initial attitude variance"),
-        "p0_bias": (3e-5, "(rad/s)^2 — initial gyro-bias variance (0.3 deg/s: what is left after the start-up gyro calibration)"),
+        "p0_bias": (3e-5, "(rad/s)^2 — initial gyro-bias variance (0.3 deg/s: what is left after the "
+                    "start-up gyro calibration)"),
         "max_dt": (MAX_DT_DEFAULT, "s — a longer step is a gap: restart from acc/mag"),
     }
 
@@ -160,7 +170,8 @@ class ErrorStateAhrs:
     def _predict(self, gyr, dt):
         s = self.settings
         b = self.gyro_bias
-        self.quaternion = quat.integrate_gyro(self.quaternion, gyr[0] - b[0], gyr[1] - b[1], gyr[2] - b[2], dt)
+        self.quaternion = quat.integrate_gyro(self.quaternion, gyr[0] - b[0], gyr[1] - b[1], gyr[2] - b[2],
+                                              dt)
         rot = quat.to_matrix(self.quaternion)
         g_mat = mat3.scaled(rot, -dt)  # d(dtheta)/d(db) over the step
         cross = self._cov_att_bias
@@ -247,7 +258,8 @@ class ErrorStateAhrs:
         self._mag_lp = lp
         ref_h, ref_v = self._mag_ref
         ref_norm = math.sqrt(ref_h * ref_h + ref_v * ref_v)
-        if abs(lp[0] - ref_norm) < s["mag_norm_tol"] * ref_norm and abs(lp[1] - math.atan2(ref_v, ref_h)) < s["mag_dip_tol"]:
+        if (abs(lp[0] - ref_norm) < s["mag_norm_tol"] * ref_norm
+            and abs(lp[1] - math.atan2(ref_v, ref_h)) < s["mag_dip_tol"]):
             self._undisturbed_time += dt
             if self._undisturbed_time >= s["mag_min_undisturbed"]:
                 self.mag_disturbed = False
@@ -341,13 +353,16 @@ class ErrorStateAhrs:
         anything that happens to be steady)."""
         s = self.settings
         cand = self._candidate
-        if cand is None or abs(lp[0] - cand[0]) > s["mag_norm_tol"] * cand[0] or abs(lp[1] - cand[1]) > s["mag_dip_tol"]:
+        if (cand is None or abs(lp[0] - cand[0]) > s["mag_norm_tol"] * cand[0]
+            or abs(lp[1] - cand[1]) > s["mag_dip_tol"]):
             self._candidate = (lp[0], lp[1], 0.0)
             return
         g, b = self._rest_gyr, self.gyro_bias
-        turning = g is not None and (g[0] - b[0]) ** 2 + (g[1] - b[1]) ** 2 + (g[2] - b[2]) ** 2 >= s["mag_new_rate"] ** 2
+        turning = (g is not None
+                   and (g[0] - b[0]) ** 2 + (g[1] - b[1]) ** 2 + (g[2] - b[2]) ** 2 >= s["mag_new_rate"] ** 2)
         k = dt / s["mag_ref_tau"]
-        cand = (cand[0] + k * (lp[0] - cand[0]), cand[1] + k * (lp[1] - cand[1]), cand[2] + (dt if turning else 0.0))
+        cand = (cand[0] + k * (lp[0] - cand[0]), cand[1] + k * (lp[1] - cand[1]),
+                cand[2] + (dt if turning else 0.0))
         self._candidate = cand
         if self.mag_disturbed and cand[2] >= s["mag_new_time"]:
             self._mag_ref = (cand[0] * math.cos(cand[1]), cand[0] * math.sin(cand[1]))

@@ -33,12 +33,15 @@ class BikeAhrs(ErrorStateAhrs):
         "acc_noise": (0.2, ErrorStateAhrs.SETTINGS["acc_noise"][1]),
         "acc_lowpass_tau": (0.0, ErrorStateAhrs.SETTINGS["acc_lowpass_tau"][1]),
         "acc_reject": (1.0, ErrorStateAhrs.SETTINGS["acc_reject"][1]),
-        "p0_bias": (3e-4, "(rad/s)^2 — initial gyro-bias variance (1 deg/s; the clean gravity reference learns it)"),
-        "imu_height": (0.07, "m — height of the IMU above the wheels' contact line (bike.toml [imu] height_m)"),
+        "p0_bias": (3e-4, "(rad/s)^2 — initial gyro-bias variance (1 deg/s; the clean gravity reference "
+                    "learns it)"),
+        "imu_height": (0.07,
+                       "m — height of the IMU above the wheels' contact line (bike.toml [imu] height_m)"),
         "rate_tau": (0.02, "s — low-pass time constant of the gyro-rate derivative"),
         "speed_tau": (0.1, "s — low-pass time constant of the speed derivative"),
         "rest_time": (10.0, "s — ... for this long (a parked bike); then the gyro measures its own bias"),
-        "rest_tilt": (0.0015, "rad — ... and the low-passed accelerometer turns less than this from where it was when the timer started (0.086 deg: 5 sigma of the MPU-9250's noise there)"),
+        "rest_tilt": (0.0015, "rad — ... and the low-passed accelerometer turns less than this from where it "
+                      "was when the timer started (0.086 deg: 5 sigma of the MPU-9250's noise there)"),
     })
 
     def reset(self):
@@ -72,7 +75,8 @@ class BikeAhrs(ErrorStateAhrs):
                            d[2] + k * ((wz - last[2]) / dt - d[2]))
         ax_, ay_, az_ = self._drate
         h = s["imu_height"]
-        # lever arm p = (0, 0, -h):  dw/dt x p = (-h ay, h ax, 0);  w x (w x p) = (-h wx wz, -h wy wz, h (wx^2 + wy^2))
+        # lever arm p = (0, 0, -h):  dw/dt x p = (-h ay, h ax, 0);  w x (w x p) = (-h wx wz, -h wy wz, h (wx^2
+        # + wy^2))
         lever = (-h * (ay_ + wx * wz), h * (ax_ - wy * wz), h * (wx * wx + wy * wy))
         # contact point, world frame: dv/dt ahead + v r right; r = vertical component of R w
         fx, fy = rot[0], rot[3]  # body x in the world, horizontal part
@@ -85,4 +89,5 @@ class BikeAhrs(ErrorStateAhrs):
         cy = self._dspeed * fy + v * yaw_rate * fx
         # world -> body: R^T c  (c has no vertical part)
         contact = (rot[0] * cx + rot[3] * cy, rot[1] * cx + rot[4] * cy, rot[2] * cx + rot[5] * cy)
-        return (acc[0] - contact[0] - lever[0], acc[1] - contact[1] - lever[1], acc[2] - contact[2] - lever[2])
+        return (acc[0] - contact[0] - lever[0], acc[1] - contact[1] - lever[1],
+                acc[2] - contact[2] - lever[2])

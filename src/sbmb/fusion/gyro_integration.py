@@ -41,5 +41,6 @@ class GyroIntegration:
                 self.roll, self.pitch, self.yaw = quat.to_euler(self.quaternion)
             return
         b = self.gyro_bias
-        self.quaternion = quat.integrate_gyro(self.quaternion, gyr[0] - b[0], gyr[1] - b[1], gyr[2] - b[2], dt)
+        self.quaternion = quat.integrate_gyro(self.quaternion, gyr[0] - b[0], gyr[1] - b[1], gyr[2] - b[2],
+                                              dt)
         self.roll, self.pitch, self.yaw = quat.to_euler(self.quaternion)

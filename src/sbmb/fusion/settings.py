@@ -20,5 +20,6 @@ def resolve_settings(cls, given):
             raise ConfigError(
                 "%s: unknown setting %r (known: %s)" % (cls.__name__, name, ", ".join(sorted(known)))
             )
-        values[name] = typed_like(given[name], known[name][0], "%s: setting %r (%s)" % (cls.__name__, name, known[name][1]))
+        values[name] = typed_like(given[name], known[name][0], "%s: setting %r (%s)"
+                                  % (cls.__name__, name, known[name][1]))
     return values

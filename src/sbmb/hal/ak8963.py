@@ -46,7 +46,8 @@ class AK8963:
             raise SensorFault("no AK8963 magnetometer answers at 0x0C through the MPU-9250 bypass (%s); "
                               "if this part has none, set mag = false in the board file" % exc, ABSENT)
         if wia != WIA_VALUE:
-            raise SensorFault("AK8963 WIA (0x00) reads 0x%02X, expected 0x48: not an AK8963" % wia, WRONG_PART)
+            raise SensorFault("AK8963 WIA (0x00) reads 0x%02X, expected 0x48: not an AK8963" % wia,
+                              WRONG_PART)
         self.device.write_byte(CNTL2, 0x01)  # soft reset
         self._pause_us(1000)
         self._set_mode(MODE_FUSE_ROM)
@@ -57,7 +58,8 @@ class AK8963:
         self._set_mode(MODE_CONTINUOUS_100HZ_16BIT)
         mode = self.device.read_byte(CNTL1)
         if mode != MODE_CONTINUOUS_100HZ_16BIT:
-            raise SensorFault("AK8963 CNTL1 (0x0A) reads 0x%02X after writing 0x16 (16-bit, 100 Hz)" % mode, MAG)
+            raise SensorFault("AK8963 CNTL1 (0x0A) reads 0x%02X after writing 0x16 (16-bit, 100 Hz)" % mode,
+                              MAG)
         self._stale = 0
         self._overflowing = 0
 
@@ -67,7 +69,8 @@ class AK8963:
         if not buf[0] & 0x01:
             self._stale += 1
             if self._stale > self.stale_limit:
-                raise SensorFault("AK8963 data-ready (ST1 bit 0) has stayed clear for %d reads" % self._stale, MAG)
+                raise SensorFault("AK8963 data-ready (ST1 bit 0) has stayed clear for %d reads" % self._stale,
+                                  MAG)
             return None
         self._stale = 0
         if buf[0] & 0x02:

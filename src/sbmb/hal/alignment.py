@@ -22,12 +22,14 @@ def parse_alignment(spec, name="alignment"):
             sign = -1 if text[0] == "-" else 1
             text = text[1:]
         if len(text) != 1 or text not in _AXES:
-            raise ConfigError("%s: body %s = %r is not one of +x, -x, +y, -y, +z, -z" % (name, body_axis, entry))
+            raise ConfigError("%s: body %s = %r is not one of +x, -x, +y, -y, +z, -z"
+                              % (name, body_axis, entry))
         result.append((_AXES.index(text), sign))
     if sorted(i for i, _ in result) != [0, 1, 2]:
         raise ConfigError("%s: %r uses a chip axis twice; each of x, y, z must appear once" % (name, spec))
     if _determinant(result) != 1:
-        raise ConfigError("%s: %r is a mirror image, not a rotation; flip the sign of one axis" % (name, spec))
+        raise ConfigError("%s: %r is a mirror image, not a rotation; flip the sign of one axis"
+                          % (name, spec))
     return tuple(result)
 
 

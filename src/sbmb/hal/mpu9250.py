@@ -10,8 +10,9 @@ Handed its bus (MicroPython shape: `readfrom_mem_into`, `writeto_mem`) and a clo
   last read (FIFO_COUNT, then one burst of FIFO_R_W) and returns their mean in the body frame FRD, SI
   units, as an `ImuSample` (the loop's rate, whatever it is, gets all the data). `read = "newest"`:
   INT_STATUS (RAW_DATA_RDY clear: no new sample, stale), the AK8963, then one 14-byte burst of the
-  output registers (ACCEL_XOUT_H ... GYRO_ZOUT_L), the newest sample, so that the least time passes between it and the PWM write; with `dlpf_hz = 250` the
-  chip samples at 8 kHz (`sample_rate_hz = 8000`: SMPLRT_DIV has no effect, the FIFO is off);
+  output registers (ACCEL_XOUT_H ... GYRO_ZOUT_L), the newest sample, so that the least time passes between it
+  and the PWM write; with `dlpf_hz = 250` the chip samples at 8 kHz (`sample_rate_hz = 8000`: SMPLRT_DIV has
+  no effect, the FIFO is off);
 - every read re-checks the full-scale registers (GYRO_CONFIG, ACCEL_CONFIG: one 2-byte burst, after
   the FIFO burst, so a changed scale discards the data read with it) and one more entry of the table
   in turn; any anomaly (empty, overflowing or misaligned FIFO, a failed transfer) checks the whole
@@ -109,14 +110,17 @@ SETTINGS = {
     "accel_range_g": (4, "g - accelerometer full scale: 2, 4, 8 or 16"),
     "gyro_range_dps": (500, "deg/s - gyroscope full scale: 250, 500, 1000 or 2000"),
     "dlpf_hz": (184, "Hz - digital low-pass bandwidth (gyro; accel alike): 250, 184, 92, 41, 20, 10 or 5"),
-    "sample_rate_hz": (200, "Hz - output data rate 1000 / (1 + SMPLRT_DIV), 4 ... 1000; 8000 with dlpf_hz 250"),
-    "read": ("fifo", "fifo: the mean of the FIFO's samples since the last read; newest: the output registers"),
+    "sample_rate_hz": (200,
+                       "Hz - output data rate 1000 / (1 + SMPLRT_DIV), 4 ... 1000; 8000 with dlpf_hz 250"),
+    "read": ("fifo",
+             "fifo: the mean of the FIFO's samples since the last read; newest: the output registers"),
     "mag": (True, "use the AK8963 magnetometer"),
     "alignment": (("+x", "-y", "-z"), "chip axis along body x, y, z (FRD); chip face up, x forward"),
     "retries": (3, "retries of a failed I2C transfer"),
     "stale_limit": (5, "reads in a row without fresh data before a sensor fault"),
     "repair_limit": (3, "register repairs tolerated within one second"),
-    "accel_saturation_limit": (ACCEL_LIMIT, "reads in a row with a clipped accelerometer axis before a sensor fault"),
+    "accel_saturation_limit": (ACCEL_LIMIT,
+                               "reads in a row with a clipped accelerometer axis before a sensor fault"),
     "gyro_saturation_limit": (GYRO_LIMIT, "reads in a row with a clipped gyro axis before a sensor fault"),
     "stuck_samples": (50, "bit-identical FIFO samples in a row before a sensor fault (0: off)"),
     "mag_stale_limit": (50, "reads in a row without a magnetometer sample before a sensor fault"),
@@ -132,7 +136,8 @@ def check_settings(settings):
             raise ConfigError("imu: unknown setting %r; known: %s" % (key, ", ".join(sorted(SETTINGS))))
     for key in SETTINGS:
         default = SETTINGS[key][0]
-        merged[key] = checks.typed_like(settings[key], default, "imu: %s" % key) if key in settings else default
+        merged[key] = (checks.typed_like(settings[key], default, "imu: %s"
+                                         % key) if key in settings else default)
     for key, table in (("accel_range_g", ACCEL_LSB_PER_G), ("gyro_range_dps", GYRO_LSB_PER_DPS),
                        ("dlpf_hz", DLPF_CODE)):
         if merged[key] not in table:
@@ -142,10 +147,11 @@ def check_settings(settings):
         raise ConfigError("imu: read = %r is not one of %s" % (merged["read"], ", ".join(READS)))
     if merged["dlpf_hz"] == 250:
         if rate != UNDIVIDED_RATE_HZ:
-            raise ConfigError("imu: sample_rate_hz = %r must be %d with dlpf_hz = 250 (the chip's undivided rate)"
-                              % (rate, UNDIVIDED_RATE_HZ))
+            raise ConfigError("imu: sample_rate_hz = %r must be %d with dlpf_hz = 250 (the chip's undivided "
+                              "rate)" % (rate, UNDIVIDED_RATE_HZ))
         if merged["read"] != "newest":
-            raise ConfigError("imu: dlpf_hz = 250 needs read = \"newest\" (8 kHz samples overflow the FIFO in 4.5 ms)")
+            raise ConfigError("imu: dlpf_hz = 250 needs read = \"newest\" (8 kHz samples overflow the FIFO "
+                              "in 4.5 ms)")
     else:
         divider = 1000.0 / rate - 1 if rate else -1
         if divider != int(divider) or not 0 <= divider <= 255:
@@ -182,8 +188,8 @@ class MPU9250:
         self.settings = s
         self.clock = clock
         self.counters = new_counters(("samples", "fifo_samples", "stale_samples", "fifo_overflows",
-                                      "fifo_resets", "register_checks", "register_repairs", "garbage_samples", "mag_samples", "mag_overruns",
-                                      "mag_overflows", "faults"))
+                                      "fifo_resets", "register_checks", "register_repairs", "garbage_samples",
+                                      "mag_samples", "mag_overruns", "mag_overflows", "faults"))
         self.device = I2CDevice(bus, s["address"], "MPU-9250", self.counters, s["retries"])
         self.magnetometer = AK8963(bus, clock, self.counters, s["retries"], s["mag_stale_limit"],
                                    s["mag_overflow_limit"]) if s["mag"] else None
@@ -294,7 +300,8 @@ class MPU9250:
         """The mean of the samples since the last read, in the body frame: gyr [rad/s], acc [m/s^2],
         mag [uT] or None; flags ACC_CLIPPED / GYR_CLIPPED / STALE."""
         if self.state != "run":
-            raise SensorFault("MPU-9250 is not running (state %r): call start() first" % self.state, NOT_RUNNING)
+            raise SensorFault("MPU-9250 is not running (state %r): call start() first" % self.state,
+                              NOT_RUNNING)
         try:
             return self._read()
         except SensorFault as exc:
@@ -333,8 +340,8 @@ class MPU9250:
         self._bad_reads += 1
         self.counters["stale_samples"] += 1
         if self._bad_reads > self.settings["stale_limit"]:
-            raise SensorFault("MPU-9250: no fresh data for %d reads in a row (last: %s)" % (self._bad_reads, cause),
-                              reason)
+            raise SensorFault("MPU-9250: no fresh data for %d reads in a row (last: %s)"
+                              % (self._bad_reads, cause), reason)
         held = self._held
         if held is None:
             return None
@@ -409,7 +416,8 @@ class MPU9250:
         flags = self.saturation.check(acc_clip, gyr_clip)
         ka, kg, a = self._acc_scale / n, self._gyr_scale / n, self._align
         acc = (a[0][1] * ka * sums[a[0][0]], a[1][1] * ka * sums[a[1][0]], a[2][1] * ka * sums[a[2][0]])
-        gyr = (a[0][1] * kg * sums[4 + a[0][0]], a[1][1] * kg * sums[4 + a[1][0]], a[2][1] * kg * sums[4 + a[2][0]])
+        gyr = (a[0][1] * kg * sums[4 + a[0][0]], a[1][1] * kg * sums[4 + a[1][0]],
+               a[2][1] * kg * sums[4 + a[2][0]])
         return ImuSample(None, gyr, acc, self._read_mag() if mag is False else mag, flags, t), None
 
     def _read_mag(self):

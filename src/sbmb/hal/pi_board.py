@@ -42,10 +42,12 @@ RANGES = dict(
     [((m, k), _PIN) for m in ("wheel_motor", "drive_motor") for k in ("enable_pin", "in1_pin", "in2_pin")]
     + [((m, "pwm_hz"), (1, 1e6)) for m in ("wheel_motor", "drive_motor")]
     + [((m, "dead_time_us"), (0, 1e5)) for m in ("wheel_motor", "drive_motor")]
-    + [((m, k), (0, 16)) for m in ("wheel_motor", "drive_motor", "steer_servo") for k in ("pwm_chip", "pwm_channel")]
+    + [((m, k), (0, 16)) for m in ("wheel_motor", "drive_motor",
+                                   "steer_servo") for k in ("pwm_chip", "pwm_channel")]
     + [(("steer_servo", k), (0.0, 180.0)) for k in ("min_deg", "max_deg", "centre_deg")]
     + [(("steer_servo", "pin"), _PIN), (("steer_servo", "rate_deg_s"), (0.0, 1e4)),
-       (("drive_motor", "max_pwm"), (0, 255)), (("i2c", "bus"), (0, 255)), (("i2c", "timeout_ms"), (1, 10000)),
+       (("drive_motor", "max_pwm"), (0, 255)), (("i2c", "bus"), (0, 255)),
+       (("i2c", "timeout_ms"), (1, 10000)),
        (("bluetooth", "baud"), (300, 4000000)), (("bluetooth", "link_timeout_s"), (0.05, 60.0)),
        (("bluetooth", "step_deg"), (0.0, 90.0)), (("bluetooth", "speed"), (0.0, 1.0)),
        (("speed_sensor", "pin"), _PIN), (("speed_sensor", "pulses_per_rev"), (1, 1000)),
@@ -76,13 +78,13 @@ def load_pin_factory(name):
             try:
                 factory_class = entry.load()
             except ImportError as exc:
-                raise ConfigError("pi board: [gpio] pin_factory = %r needs %s: on Pi OS apt install python3-lgpio "
-                                  "(tools/install-pi.sh)" % (name, exc.name))
+                raise ConfigError("pi board: [gpio] pin_factory = %r needs %s: on Pi OS apt install "
+                                  "python3-lgpio (tools/install-pi.sh)" % (name, exc.name))
             try:
                 return factory_class()
             except Exception as exc:  # each backend raises its own error type
-                raise ConfigError("pi board: [gpio] pin_factory = %r cannot start (%s): not a Raspberry Pi, or no "
-                                  "access to /dev/gpiochip* (join the gpio group)" % (name, exc))
+                raise ConfigError("pi board: [gpio] pin_factory = %r cannot start (%s): not a Raspberry Pi, "
+                                  "or no access to /dev/gpiochip* (join the gpio group)" % (name, exc))
     raise ConfigError("pi board: [gpio] pin_factory = %r is not installed; install the pi extra "
                       "(pip install 'sbmb[pi]') or pick one of lgpio, pigpio, rpigpio" % name)
 
@@ -162,7 +164,8 @@ def open_outputs(sections, pin_factory, clock, pwm_root=SYSFS_PWM):
         pulses = sections["speed_sensor"]
         if pulses is not None:
             if pulses["pulses_per_rev"] < 1:
-                raise ConfigError("pi board: [speed_sensor] pulses_per_rev = %r must be >= 1" % pulses["pulses_per_rev"])
+                raise ConfigError("pi board: [speed_sensor] pulses_per_rev = %r must be >= 1"
+                                  % pulses["pulses_per_rev"])
             sensor = PulseSpeed(clock, pulses["pulses_per_rev"], pulses["timeout_s"])
             edge = output(DigitalInputDevice, pulses["pin"], pull_up=pulses["pull_up"])
             edge.when_activated = lambda: sensor.pulse()

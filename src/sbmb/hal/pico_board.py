@@ -32,13 +32,17 @@ OPTIONAL = ("drive_motor", "steer_servo", "bluetooth", "speed_sensor")
 
 _GPIO = (0, 29)  # GP0 ... GP28 on the Pico's header (GP29 reads VSYS)
 RANGES = (
-    ("i2c", "bus", (0, 1)), ("i2c", "sda_pin", _GPIO), ("i2c", "scl_pin", _GPIO), ("i2c", "freq_hz", (10000, 1000000)),
-    ("wheel_motor", "enable_pin", _GPIO), ("wheel_motor", "in1_pin", _GPIO), ("wheel_motor", "in2_pin", _GPIO),
+    ("i2c", "bus", (0, 1)), ("i2c", "sda_pin", _GPIO), ("i2c", "scl_pin", _GPIO),
+    ("i2c", "freq_hz", (10000, 1000000)),
+    ("wheel_motor", "enable_pin", _GPIO), ("wheel_motor", "in1_pin", _GPIO),
+    ("wheel_motor", "in2_pin", _GPIO),
     ("wheel_motor", "pwm_hz", (8, 100000)), ("wheel_motor", "dead_time_us", (0, 100000)),
-    ("drive_motor", "enable_pin", _GPIO), ("drive_motor", "in1_pin", _GPIO), ("drive_motor", "in2_pin", _GPIO),
+    ("drive_motor", "enable_pin", _GPIO), ("drive_motor", "in1_pin", _GPIO),
+    ("drive_motor", "in2_pin", _GPIO),
     ("drive_motor", "pwm_hz", (8, 100000)), ("drive_motor", "dead_time_us", (0, 100000)),
     ("drive_motor", "max_pwm", (0, 255)),
-    ("steer_servo", "pin", _GPIO), ("steer_servo", "min_deg", (0.0, 180.0)), ("steer_servo", "max_deg", (0.0, 180.0)),
+    ("steer_servo", "pin", _GPIO), ("steer_servo", "min_deg", (0.0, 180.0)),
+    ("steer_servo", "max_deg", (0.0, 180.0)),
     ("steer_servo", "centre_deg", (0.0, 180.0)), ("steer_servo", "rate_deg_s", (0.0, 1e4)),
     ("bluetooth", "uart", (0, 1)), ("bluetooth", "tx_pin", _GPIO), ("bluetooth", "rx_pin", _GPIO),
     ("bluetooth", "baud", (300, 921600)), ("bluetooth", "link_timeout_s", (0.05, 60.0)),
@@ -65,7 +69,8 @@ def read_sections(board_config):
     for section, key in _pins(s):
         pin = s[section][key]
         if pin in used:
-            raise ConfigError("%s: [%s] %s = %d is already [%s] %s" % ((where, section, key, pin) + used[pin]))
+            raise ConfigError("%s: [%s] %s = %d is already [%s] %s"
+                              % ((where, section, key, pin) + used[pin]))
         used[pin] = (section, key)
     return s
 
@@ -117,8 +122,8 @@ def open_pico_board(board_config, clock=None, port=None, imu_only=False):
     try:
         import machine
     except ImportError:
-        raise ConfigError("the pico board runs on a Raspberry Pi Pico under MicroPython: build its files with "
-                          "sbmb pico bundle, copy them with sbmb pico deploy (docs/pico.md)")
+        raise ConfigError("the pico board runs on a Raspberry Pi Pico under MicroPython: build its files "
+                          "with sbmb pico bundle, copy them with sbmb pico deploy (docs/pico.md)")
     from sbmb.core.clock import MonotonicClock
     from sbmb.hal.mpu9250 import MPU9250
 
@@ -152,8 +157,10 @@ def _open_outputs(board, s, machine):
         return o
 
     def motor(cfg):
-        return L293DChannel(output(PwmOutput(cfg["enable_pin"], cfg["pwm_hz"])), output(PinOutput(cfg["in1_pin"])),
-                            output(PinOutput(cfg["in2_pin"])), board.clock, cfg["dead_time_us"], cfg["reverse"])
+        return L293DChannel(output(PwmOutput(cfg["enable_pin"], cfg["pwm_hz"])),
+                            output(PinOutput(cfg["in1_pin"])),
+                            output(PinOutput(cfg["in2_pin"])), board.clock, cfg["dead_time_us"],
+                            cfg["reverse"])
 
     board.wheel_motor = motor(s["wheel_motor"])
     if s["drive_motor"] is not None:
@@ -165,8 +172,8 @@ def _open_outputs(board, s, machine):
                                   servo["max_deg"], servo["centre_deg"], servo["rate_deg_s"])
     bt = s["bluetooth"]
     if bt is not None and bt["enabled"]:
-        uart = machine.UART(bt["uart"], bt["baud"], tx=machine.Pin(bt["tx_pin"]), rx=machine.Pin(bt["rx_pin"]),
-                            timeout=0)
+        uart = machine.UART(bt["uart"], bt["baud"], tx=machine.Pin(bt["tx_pin"]),
+                            rx=machine.Pin(bt["rx_pin"]), timeout=0)
         limits = servo or SECTIONS["steer_servo"]
         protocol = RcProtocol(limits["min_deg"], limits["max_deg"], limits["centre_deg"], bt["step_deg"],
                               bt["speed"], bt["link_timeout_s"])
@@ -175,5 +182,6 @@ def _open_outputs(board, s, machine):
     if pulses is not None:
         sensor = PulseSpeed(board.clock, pulses["pulses_per_rev"], pulses["timeout_s"])
         pin = machine.Pin(pulses["pin"], machine.Pin.IN, machine.Pin.PULL_UP if pulses["pull_up"] else None)
-        pin.irq(lambda _pin: sensor.pulse(), machine.Pin.IRQ_FALLING if pulses["pull_up"] else machine.Pin.IRQ_RISING)
+        pin.irq(lambda _pin: sensor.pulse(),
+                machine.Pin.IRQ_FALLING if pulses["pull_up"] else machine.Pin.IRQ_RISING)
         board.speed_sensor = sensor

@@ -47,7 +47,8 @@ def loop_at_realtime(priority, above=()):
     except PermissionError:
         _restore(changed)
         raise UserError("real-time priority %d: not permitted (run as root, or give the service "
-                        "LimitRTPRIO=%d, as tools/systemd/sbmb.service does)" % (priority, priority + 1)) from None
+                        "LimitRTPRIO=%d, as tools/systemd/sbmb.service does)"
+                        % (priority, priority + 1)) from None
     interval = sys.getswitchinterval()
     sys.setswitchinterval(SWITCH_INTERVAL_S)
 

@@ -15,7 +15,8 @@ GYRO_LIMIT = 0  # a clipped rate corrupts the integrated lean at once
 
 
 class SaturationWatch:
-    def __init__(self, name, accel_range_g, gyro_range_dps, counters, accel_limit=ACCEL_LIMIT, gyro_limit=GYRO_LIMIT):
+    def __init__(self, name, accel_range_g, gyro_range_dps, counters, accel_limit=ACCEL_LIMIT,
+                 gyro_limit=GYRO_LIMIT):
         self.name = name
         self.accel_range_g = accel_range_g
         self.gyro_range_dps = gyro_range_dps

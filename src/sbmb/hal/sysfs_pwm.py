@@ -21,8 +21,9 @@ class SysfsPWM:
         self.channel = channel
         self.dir = os.path.join(self.chip_dir, "pwm%d" % channel)
         if not os.path.isdir(self.chip_dir):
-            raise ConfigError("hardware PWM: %s does not exist; add dtoverlay=pwm-2chan,pin=12,func=4,pin2=13,func2=4 "
-                              "to config.txt (tools/install-pi.sh) or set hardware_pwm = false" % self.chip_dir)
+            raise ConfigError("hardware PWM: %s does not exist; add "
+                              "dtoverlay=pwm-2chan,pin=12,func=4,pin2=13,func2=4 to config.txt "
+                              "(tools/install-pi.sh) or set hardware_pwm = false" % self.chip_dir)
         self._exported = False
         if not os.path.isdir(self.dir):
             self._write(os.path.join(self.chip_dir, "export"), channel)
@@ -59,7 +60,8 @@ class SysfsPWM:
         deadline = time.monotonic() + EXPORT_WAIT_S
         while not os.access(os.path.join(self.dir, "enable"), os.W_OK):
             if time.monotonic() > deadline:
-                raise ConfigError("hardware PWM: %s did not appear (or is not writable: join the gpio group)" % self.dir)
+                raise ConfigError("hardware PWM: %s did not appear (or is not writable: join the gpio group)"
+                                  % self.dir)
             time.sleep(0.01)
 
     @staticmethod

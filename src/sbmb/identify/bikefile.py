@@ -46,8 +46,8 @@ def identified_values(params, groups):
     if viscous < 0.0:
         r_ohm = damping / (gain * gain * i2)
         viscous = 0.0
-        notes.append("the damping is below the believed winding's back-EMF braking: resistance_ohm lowered to %.5g "
-                     "ohm, no viscous friction" % r_ohm)
+        notes.append("the damping is below the believed winding's back-EMF braking: resistance_ohm lowered "
+                     "to %.5g ohm, no viscous friction" % r_ohm)
     k = gain * r_ohm * i2
     static = groups["static_friction_rad_s2"] * i2
     values = {}
@@ -72,9 +72,11 @@ def _bike_values(b, torque_n_m, j, notes):
         l1 = (-qb + math.sqrt(max(qb * qb - 4.0 * total * qc, 0.0))) / (2.0 * total)
         scale = moment / (total * l1 + mu * l2)
         rest = 0.0
-        notes.append("no centre-of-mass height matches with the believed masses: masses scaled by %.4g" % scale)
+        notes.append("no centre-of-mass height matches with the believed masses: masses scaled by %.4g"
+                     % scale)
     share = b.i1_kg_m2 / (b.i1_kg_m2 + b.i3_kg_m2) if b.i1_kg_m2 + b.i3_kg_m2 > 0.0 else 1.0
-    values = {("bike", "l1_m"): l1, ("bike", "i1_kg_m2"): rest * share, ("bike", "i3_kg_m2"): rest * (1.0 - share)}
+    values = {("bike", "l1_m"): l1, ("bike", "i1_kg_m2"): rest * share,
+              ("bike", "i3_kg_m2"): rest * (1.0 - share)}
     if scale != 1.0:
         for key in ("m1_kg", "m2_kg", "m3_kg"):
             values[("bike", key)] = getattr(b, key) * scale
@@ -84,7 +86,8 @@ def _bike_values(b, torque_n_m, j, notes):
 def _motor_values(m, r_ohm, k, viscous, static):
     """The motor's figures that give back R, k (k_t = k_e) and the friction."""
     u = m.nominal_voltage_v
-    free_speed = (u - r_ohm * static / k) / (k + r_ohm * viscous / k)  # where k i = b w + tau_d, U = R i + k w
+    # where k i = b w + tau_d, U = R i + k w
+    free_speed = (u - r_ohm * static / k) / (k + r_ohm * viscous / k)
     free_current = (viscous * free_speed + static) / k
     return {
         ("motor", "resistance_ohm"): r_ohm,
@@ -100,9 +103,12 @@ def _motor_values(m, r_ohm, k, viscous, static):
 def _geometry_values(gm, moment_kg_m, j, notes):
     """The rear frame's height and roll inertia that make the locked riding model's gravity torque and
     roll inertia the identified ones (sbmb.control.riding_model.standing_consistency)."""
-    m_r, m_b, m_h, m_f = gm.rear_wheel_mass_kg, gm.rear_frame_mass_kg, gm.front_frame_mass_kg, gm.front_wheel_mass_kg
-    z_b = (-moment_kg_m + gm.rear_wheel_radius_m * m_r - gm.front_frame_z_m * m_h + gm.front_wheel_radius_m * m_f) / m_b
-    others = (gm.rear_wheel_ixx_kg_m2 + gm.front_frame_ixx_kg_m2 + gm.front_wheel_ixx_kg_m2 + m_r * gm.rear_wheel_radius_m ** 2
+    m_r, m_b, m_h, m_f = (gm.rear_wheel_mass_kg, gm.rear_frame_mass_kg, gm.front_frame_mass_kg,
+                          gm.front_wheel_mass_kg)
+    z_b = ((-moment_kg_m + gm.rear_wheel_radius_m * m_r - gm.front_frame_z_m * m_h
+            + gm.front_wheel_radius_m * m_f) / m_b)
+    others = (gm.rear_wheel_ixx_kg_m2 + gm.front_frame_ixx_kg_m2 + gm.front_wheel_ixx_kg_m2
+              + m_r * gm.rear_wheel_radius_m ** 2
               + m_h * gm.front_frame_z_m ** 2 + m_f * gm.front_wheel_radius_m ** 2)
     ixx_b = j - others - m_b * z_b ** 2
     if z_b >= 0.0 or ixx_b < 0.0:
@@ -201,7 +207,8 @@ def write_identified(path, params, groups, header_lines):
         text = f.read()
     data = params.as_dict()
     believed = {(s, k): data.get(s, {}).get(k) for s, k in values}
-    text = render(text, values, data, [HEADER_BEGIN] + header_lines + notes_lines(notes) + [HEADER_END], believed)
+    text = render(text, values, data, [HEADER_BEGIN] + header_lines + notes_lines(notes) + [HEADER_END],
+                  believed)
 
     def round_trip(tmp):
         back = groups_from_constants(PlantConstants(load_params(tmp)))

@@ -50,7 +50,8 @@ ARMED_BY = "sbmb identify"
 DROP_MAX_LEAN_DEG = 10.0        # a drop ends when the lean moved this far from where the bike was let go ...
 DROP_WAIT_S = 15.0              # ... or, without a fall, this long after the calibration
 DROP_ONSET_DEG_S = 2.0          # the fall starts at the first roll rate beyond this (the hand let go)
-COMPLETE, CAUGHT = "experiment complete", "fell %.0f deg: caught" % DROP_MAX_LEAN_DEG  # a full record's stop reasons
+# a full record's stop reasons
+COMPLETE, CAUGHT = "experiment complete", "fell %.0f deg: caught" % DROP_MAX_LEAN_DEG
 
 FIT, VALIDATION, UNUSED = "fit", "validation", "unused"
 DROP_KINDS = ("drop", "locked-drop")
@@ -119,8 +120,10 @@ def wheel_experiment(fraction=0.5, spin_s=15.0, coast_s=25.0, validation_fractio
         Phase("coast", coast_s, Steps([(0.0, coast_s)]), FIT, hold + "coasts down"),
         Phase("spin-up -", spin_s, Steps([(-fraction, spin_s)]), FIT, hold + "spins up the other way"),
         Phase("coast", coast_s, Steps([(0.0, coast_s)]), FIT, hold + "coasts down"),
-        Phase("validation spin-up", spin_s, Steps([(validation_fraction, spin_s)]), VALIDATION, hold + "spins up (validation)"),
-        Phase("validation coast", coast_s, Steps([(0.0, coast_s)]), VALIDATION, hold + "coasts down (validation)"),
+        Phase("validation spin-up", spin_s, Steps([(validation_fraction, spin_s)]), VALIDATION,
+              hold + "spins up (validation)"),
+        Phase("validation coast", coast_s, Steps([(0.0, coast_s)]), VALIDATION,
+              hold + "coasts down (validation)"),
     ]
     return Experiment("wheel", phases, "Hold the frame upright and still (or clamp it on a stand) with the "
                       "reaction wheel free to turn; keep holding until the experiment ends.")
@@ -137,17 +140,20 @@ def balance_experiment(amplitude_deg=0.5, fit_s=30.0, validation_s=15.0, settle_
     a = math.radians(amplitude_deg)
     phases = [
         Phase("settle", settle_s, Steps([(0.0, settle_s)]), UNUSED, "balancing: hands off"),
-        Phase("prbs", fit_s, Prbs(a, bit_s, seed), FIT, "balancing with a PRBS on the target lean: hands off"),
+        Phase("prbs", fit_s, Prbs(a, bit_s, seed), FIT,
+              "balancing with a PRBS on the target lean: hands off"),
     ]
     if sweep_s > 0.0:
-        lean, t = math.radians(sweep_deg), sweep_s / 20.0  # the lean's integral over it zero: the wheel ends at rest
+        # the lean's integral over it zero: the wheel ends at rest
+        lean, t = math.radians(sweep_deg), sweep_s / 20.0
         trapezoid = Ramps([(0.0, 0.0), (t, lean), (4.25 * t, lean), (6.25 * t, -lean), (13.75 * t, -lean),
                            (15.75 * t, lean), (19 * t, lean), (20 * t, 0.0)])
         phases.append(Phase("sweep", sweep_s, trapezoid, FIT,
                             "balancing off upright to spin the wheel up and back: hands off"))
     phases.append(Phase("chirp", validation_s, Chirp(a, 0.1, 2.0, validation_s), VALIDATION,
                         "balancing with a chirp on the target lean (validation): hands off"))
-    return Experiment("balance", phases, "Hold the bike upright and still for the calibration, then let go: it "
+    return Experiment("balance", phases,
+                      "Hold the bike upright and still for the calibration, then let go: it "
                       "balances by itself. Be ready to catch it.")
 
 
@@ -155,18 +161,20 @@ def drop_experiment(locked=False, wait_s=DROP_WAIT_S):
     """The bike let go from still, the motor off: a free fall of DROP_MAX_LEAN_DEG (the wheel free, or
     `locked` to the frame)."""
     if locked:
-        kind, wheel = "locked-drop", ("Tie the reaction wheel to the frame (a cable tie through it and the frame: it "
-                                      "must not turn). ")
+        kind, wheel = "locked-drop", ("Tie the reaction wheel to the frame (a cable tie through it and the "
+                                      "frame: it must not turn). ")
     else:
         kind, wheel = "drop", "The reaction wheel free (nothing tied to it); the motor stays off. "
     advice = "let go now; catch the bike once it has fallen %.0f deg" % DROP_MAX_LEAN_DEG
     phases = [Phase("fall", wait_s, Steps([(0.0, wait_s)]), FIT, advice)]
-    return Experiment(kind, phases, wheel + "Hold the bike still about 2 deg off upright, to the side you will catch it "
-                      "on (or over a stand's stop); let go when asked, without a push, and catch it after it has "
-                      "fallen about %.0f deg." % DROP_MAX_LEAN_DEG)
+    return Experiment(kind, phases,
+                      wheel + "Hold the bike still about 2 deg off upright, to the side you will catch it "
+                      "on (or over a stand's stop); let go when asked, without a push, and catch it after it "
+                      "has fallen about %.0f deg." % DROP_MAX_LEAN_DEG)
 
 
-def identify_experiments(amplitude_deg=0.5, balance_s=30.0, sweep_s=SWEEP_S, drops=DROPS, spin_s=15.0, coast_s=25.0):
+def identify_experiments(amplitude_deg=0.5, balance_s=30.0, sweep_s=SWEEP_S, drops=DROPS, spin_s=15.0,
+                         coast_s=25.0):
     """sbmb identify's experiments, in the order they run: the held wheel (boards with an encoder), the
     balancing (PRBS of balance_s, the sweep, a chirp of half balance_s), the drops with the wheel free,
     then with it tied (last: the owner unties it after)."""
@@ -254,9 +262,11 @@ class Record:
         return used
 
     def summary(self):
-        return {"kind": self.kind, "samples": len(self), "duration_s": float(self.t_s[-1]) if len(self) else 0.0,
+        return {"kind": self.kind, "samples": len(self),
+                "duration_s": float(self.t_s[-1]) if len(self) else 0.0,
                 "stop_reason": self.stop_reason, "encoder": self.encoder_rad is not None,
-                "phases": [{"name": p.name, "duration_s": p.duration_s, "use": p.use} for p in self.experiment.phases]}
+                "phases": [{"name": p.name, "duration_s": p.duration_s,
+                            "use": p.use} for p in self.experiment.phases]}
 
 
 class _Rows:
@@ -287,7 +297,8 @@ def terminal_voltage_probe(board):
     return lambda: driver.applied_voltage_v
 
 
-def run_experiment(board, params, gains, experiment, controller="lqr-fast", estimator="kalman2", progress=None):
+def run_experiment(board, params, gains, experiment, controller="lqr-fast", estimator="kalman2",
+                   progress=None):
     """Runs one experiment on `board` (what the user believes: `params`, `gains`) and returns its Record.
     Arming is asked for after the calibration (the supervisor's pre-arm checks apply) and again every
     period while it refuses, for ARM_TIMEOUT_S. Any fault, a refusal to arm or our own limits end the
@@ -295,7 +306,8 @@ def run_experiment(board, params, gains, experiment, controller="lqr-fast", esti
     called every period."""
     c = PlantConstants(params)
     scripted = experiment.frame_held or not experiment.armed
-    ctrl = ScriptedVoltage(experiment, c.voltage_max_v) if scripted else make_controller(controller, params, gains)
+    ctrl = (ScriptedVoltage(experiment,
+                            c.voltage_max_v) if scripted else make_controller(controller, params, gains))
     rows = _Rows()
     runner = assemble(params, board, ctrl, make_bike_estimator(estimator, params), gains, [rows])
     balance, supervisor, period_us = runner.balance, runner.supervisor, runner.period_us
@@ -382,9 +394,11 @@ def run_experiment(board, params, gains, experiment, controller="lqr-fast", esti
     finally:
         runner.finish("loop ended")
     try:
-        return Record(experiment, rows.rows, probe is not None, supervisor.reason, period_us * 1e-6, battery is not None)
+        return Record(experiment, rows.rows, probe is not None, supervisor.reason, period_us * 1e-6,
+                      battery is not None)
     except ValueError as exc:
-        raise ExperimentError("%s experiment: %s" % (experiment.kind, supervisor.reason or str(exc))) from None
+        raise ExperimentError("%s experiment: %s"
+                              % (experiment.kind, supervisor.reason or str(exc))) from None
 
 
 class ExperimentError(Exception):
@@ -414,9 +428,14 @@ class _Guard:
                 self.held_lean_rad = lean
             if abs(lean - self.held_lean_rad) > math.radians(HELD_MAX_LEAN_CHANGE_DEG) or \
                     abs(row["lean_rate_deg_s"]) > HELD_MAX_RATE_DEG_S:
-                return "the frame moved (lean %.1f deg, rate %.0f deg/s): hold it still while the wheel runs" \
-                       % (row["lean_deg"], row["lean_rate_deg_s"])
+                return (
+                    "the frame moved (lean %.1f deg, rate %.0f deg/s): hold it still while the wheel runs"
+                    % (row["lean_deg"], row["lean_rate_deg_s"])
+                )
             return None
         if abs(lean - math.radians(row["target_deg"])) > self.band_rad:
-            return "lean %.1f deg left the safe band (%.1f deg around the target)" % (row["lean_deg"], math.degrees(self.band_rad))
+            return "lean %.1f deg left the safe band (%.1f deg around the target)" % (
+                row["lean_deg"],
+                math.degrees(self.band_rad),
+            )
         return None

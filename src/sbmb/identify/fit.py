@@ -39,7 +39,8 @@ CONTINUITY_SIGMA = {"lean": 2e-4, "rate": 2e-3, "w": 2e-3}
 FIRST_SIGMA = {"gyro": 2e-3, "encoder": 5e-3}  # first pass's noise guesses [rad/s], [rad]
 MIN_SIGMA = {"gyro": 1e-5, "encoder": 1e-4}
 STATE_STEP = {"lean": 1e-7, "rate": 1e-6, "w": 1e-5}  # finite-difference steps of the segments' states
-SLOTS = {"held": ("w",), "free": ("lean", "rate", "w"), "open": ("lean", "rate", "w"), "locked": ("lean", "rate")}
+SLOTS = {"held": ("w",), "free": ("lean", "rate", "w"), "open": ("lean", "rate", "w"),
+         "locked": ("lean", "rate")}
 DELAYS = ("input_delay_s", "imu_delay_s")
 CLUSTER_S = 5.0                                # the covariance's clusters: stretches of this length [s]
 HORIZONS_S = (15.0, 40.0)                      # the fit's first stages: the records' first seconds
@@ -89,7 +90,8 @@ class Segments:
         self._lean0, self._rate0 = record.lean_rad[first], record.rate_rad_s[first]
         self._rate = record.rate_rad_s
         self._encoder = record.encoder_rad
-        self._encoder_speed = None if record.encoder_rad is None else np.gradient(record.encoder_rad, record.period_s)
+        self._encoder_speed = (None if record.encoder_rad is None
+                               else np.gradient(record.encoder_rad, record.period_s))
         self.continuity_sigma = np.array([CONTINUITY_SIGMA[slot] for slot in self.slots])
         self.state_step = [STATE_STEP[slot] for slot in self.slots]
 
@@ -168,7 +170,8 @@ class Segments:
         """(u_before, u_after, switch_s): each period's input until the switch and after it."""
         m = int(math.floor(delay_s / self.period_s + 1e-12))
         k = self.index[:, :-1]
-        return self.u[np.clip(k - m - 1, 0, None)], self.u[np.clip(k - m, 0, None)], delay_s - m * self.period_s
+        return (self.u[np.clip(k - m - 1, 0, None)], self.u[np.clip(k - m, 0, None)],
+                delay_s - m * self.period_s)
 
     def input_delay_s(self, delays):
         """The input's delay on this record's timeline: the loop's tick on a held wheel (the encoder is
@@ -203,7 +206,8 @@ class Segments:
         blocks = []
         if self.gyro is not None:
             if self.gyro_boxcar:  # the mean rate over the period before each sample
-                blocks.append((np.diff(lean, axis=1) / self.period_s - np.tile(self.gyro[:, 1:], (len(copies), 1)))
+                blocks.append((np.diff(lean,
+                                       axis=1) / self.period_s - np.tile(self.gyro[:, 1:], (len(copies), 1)))
                               / sigma["gyro"])
             else:
                 blocks.append((rate - np.tile(self.gyro, (len(copies), 1))) / sigma["gyro"])
@@ -536,7 +540,8 @@ def fit(segments, start_groups, free, fixed_delays=None, prior_spread=None):
         parts = [(i, part) for i, part in parts if part is not None]
         if not parts or sum(part.count for _, part in parts) == sum(s.count for s in segments):
             break
-        problem = Problem([part for _, part in parts], groups, free, fixed_delays, prior_spread, start_groups, delays)
+        problem = Problem([part for _, part in parts], groups, free, fixed_delays, prior_spread, start_groups,
+                          delays)
         indices = [i for i, _ in parts]
         sol = _solve(problem, problem.start_vector(_renumbered(fitted, indices)), False)
         groups, delays = problem.unpack(sol.x)

@@ -32,7 +32,8 @@ from sbmb.control.model import W_STICTION_RAD_S
 GROUPS = {
     "lean_a_per_s2": ("1/s^2", "a = M g l / J: the lean's gravity term"),
     "wheel_to_lean_inertia": ("1", "r = I2 / J: the wheel's spin inertia over the lean inertia"),
-    "wheel_gain_rad_s2_per_v": ("rad/s^2/V", "g = k_t / (R I2): the wheel's acceleration per volt at standstill"),
+    "wheel_gain_rad_s2_per_v": ("rad/s^2/V",
+                                "g = k_t / (R I2): the wheel's acceleration per volt at standstill"),
     "wheel_damping_per_s": ("1/s", "D = (k_t k_e / R + b) / I2: back-EMF braking and viscous friction"),
     "static_friction_rad_s2": ("rad/s^2", "s = tau_d / I2: static friction over the wheel's inertia"),
 }
@@ -46,7 +47,8 @@ def groups_from_constants(c):
         "lean_a_per_s2": c.gravity_torque_n_m / j,
         "wheel_to_lean_inertia": i2 / j,
         "wheel_gain_rad_s2_per_v": c.k_t_n_m_a / (c.resistance_ohm * i2),
-        "wheel_damping_per_s": (c.k_t_n_m_a * c.k_e_v_s / c.resistance_ohm + (c.viscous_friction_n_m_s or 0.0)) / i2,
+        "wheel_damping_per_s": (c.k_t_n_m_a * c.k_e_v_s / c.resistance_ohm
+                                + (c.viscous_friction_n_m_s or 0.0)) / i2,
         "static_friction_rad_s2": (c.static_friction_n_m or 0.0) / i2,
     }
 
@@ -55,7 +57,8 @@ def letters(g):
     """The thesis's a..f (A = [[0,1,0],[a,0,b],[c,0,d]], B = [0,e,f]) of the groups `g`, viscous friction
     in the wheel's damping (b, d); static friction is no part of a linear model."""
     a, r, gain, damping = (g[k] for k in GROUP_NAMES[:4])
-    return {"a": a, "b": r * damping, "c": -a, "d": -(1.0 + r) * damping, "e": -r * gain, "f": (1.0 + r) * gain}
+    return {"a": a, "b": r * damping, "c": -a, "d": -(1.0 + r) * damping, "e": -r * gain,
+            "f": (1.0 + r) * gain}
 
 
 def matrices(g):
@@ -133,6 +136,7 @@ def simulate(g, x0, u_before, u_after, switch_s, period_s, mode="free"):
 
 
 def time_constant_s(g):
-    """The held wheel's time constant [s] with the motor's terminals driven (back-EMF and viscous friction)."""
+    """The held wheel's time constant [s] with the motor's terminals driven (back-EMF and viscous
+    friction)."""
     damping = g["wheel_damping_per_s"]
     return 1.0 / damping if damping > 0 else math.inf

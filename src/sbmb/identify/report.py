@@ -13,13 +13,13 @@ from sbmb.plots import save_png
 NOT_SEPARABLE = (
     "each mass, length and inertia: only a = M g l / J and r = I2 / J (the scale: I2 kept as believed)",
     "the motor's constant k (k_t = k_e) and R apart: only g = k / (R I2) (R kept as believed, k = g R I2)",
-    "the back-EMF's braking k^2 / R and the viscous friction b apart: they brake the wheel alike, only their sum "
-    "shows in D (b = D I2 - k^2 / R with the kept R)",
+    "the back-EMF's braking k^2 / R and the viscous friction b apart: they brake the wheel alike, only their "
+    "sum shows in D (b = D I2 - k^2 / R with the kept R)",
     "the winding's inductance: its L/R of about 0.3 ms is far below the 10 ms loop period (the fitted input "
     "delay takes it in)",
 )
-DELAY_MEANING = {"input_delay_s": "the input's effect after the loop's tick (actuation latency, the current's lag)",
-                 "imu_delay_s": "the gyro's lag behind the encoder (the IMU's filter)"}
+DELAY_MEANING = {"input_delay_s": "the input's effect after the loop's tick (actuation latency, the "
+                 "current's lag)", "imu_delay_s": "the gyro's lag behind the encoder (the IMU's filter)"}
 SIGNAL_UNITS = {"gyro": "gyro_rad_s", "encoder": "encoder_rad"}
 
 
@@ -43,10 +43,11 @@ def document(ident, believed, runs, files, notes):
                             "unit": unit, "meaning": meaning}
     for name, value in ident.delays.items():
         if name in ident.delay_std:
-            parameters[name] = {"value": value, "std": ident.delay_std[name], "believed": None, "identified": True,
-                                "unit": "s", "meaning": DELAY_MEANING[name]}
+            parameters[name] = {"value": value, "std": ident.delay_std[name], "believed": None,
+                                "identified": True, "unit": "s", "meaning": DELAY_MEANING[name]}
     parameters["wheel_time_constant_s"] = {"value": time_constant_s(ident.groups), "std": None,
-                                           "believed": time_constant_s(ident.believed_groups), "identified": True,
+                                           "believed": time_constant_s(ident.believed_groups),
+                                           "identified": True,
                                            "unit": "s", "meaning": "1 / D: the held wheel's time constant"}
     fit = {
         "input_voltage": ident.input_source,
@@ -55,7 +56,8 @@ def document(ident, believed, runs, files, notes):
         "residual_rms": _rms(ident.fit_rms),
         "samples": {SIGNAL_UNITS.get(k, k): v for k, v in ident.result.samples.items()},
         "cross_validation": None if ident.validation is None else {
-            "identified": _rms(ident.validation["identified"]), "believed": _rms(ident.validation["believed"])},
+            "identified": _rms(ident.validation["identified"]),
+            "believed": _rms(ident.validation["believed"])},
         "solver": ident.result.solver,
         "identified": ident.identified,
         "not_identified": ident.not_identified,
@@ -87,36 +89,43 @@ def _pm(value, std, fmt="%.5g"):
 def gyro_model(ident):
     n = ident.imu_samples_per_read
     if n > 1:
-        return "the lean rate's mean over the loop period (the configuration's IMU averages %d FIFO samples a read)" % n
+        return ("the lean rate's mean over the loop period (the configuration's IMU averages %d FIFO samples "
+                "a read)" % n)
     return "the lean rate at its sample (the configuration's IMU reads one sample at a time)"
 
 
 def header_lines(ident, believed, board, date, gains_path):
     """The comment block on top of IDENTIFIED.toml."""
-    lines = ["# Identified by `sbmb identify --board %s` on %s from the believed %s;" % (board, date, believed.source),
+    lines = ["# Identified by `sbmb identify --board %s` on %s from the believed %s;"
+             % (board, date, believed.source),
              "# input: %s; gyro: %s." % (INPUTS[ident.input_source], gyro_model(ident)),
              "# What the lean and wheel signals separate (value +- standard deviation, believed):"]
     for name in GROUP_NAMES:
         unit, meaning = GROUPS[name]
-        shown = _pm(ident.groups[name], ident.std[name]) + ("" if name in ident.identified else " (not identified)")
-        lines.append("#   %-24s %s %s (believed %.5g): %s" % (name, shown, unit, ident.believed_groups[name], meaning))
+        shown = (_pm(ident.groups[name],
+                     ident.std[name]) + ("" if name in ident.identified else " (not identified)"))
+        lines.append("#   %-24s %s %s (believed %.5g): %s"
+                     % (name, shown, unit, ident.believed_groups[name], meaning))
     scale = scale_kept(believed)
-    lines.append("# Kept as believed, the scale no signal fixes: I2 = %.6g kg m^2, R = %.5g ohm (k_t = k_e = g R I2)."
-                 % (scale["i2_kg_m2"], scale["resistance_ohm"]))
-    lines.append("# The values marked \"identified\" below reproduce the groups with them; every other line is the believed file's.")
+    lines.append("# Kept as believed, the scale no signal fixes: I2 = %.6g kg m^2, R = %.5g ohm (k_t = k_e = "
+                 "g R I2)." % (scale["i2_kg_m2"], scale["resistance_ohm"]))
+    lines.append("# The values marked \"identified\" below reproduce the groups with them; every other line "
+                 "is the believed file's.")
     lines.append("# Gains designed for this file: %s" % gains_path)
     return lines
 
 
 def summary_lines(ident, believed, runs, files, notes, board, plant_source):
     deg = math.degrees
-    lines = ["sbmb identify: board %s%s; believed %s" % (board, " (the simulated bike: %s)" % plant_source if plant_source else "",
-                                                         believed.source)]
+    lines = ["sbmb identify: board %s%s; believed %s"
+             % (board, " (the simulated bike: %s)" % plant_source if plant_source else "",
+                believed.source)]
     for experiment, record, note in runs:
         if record is None:
             lines.append("  %-8s %s" % (experiment.kind, note))
         else:
-            lines.append("  %-8s %.1f s, %d samples (%s)" % (experiment.kind, record.t_s[-1], len(record), note))
+            lines.append("  %-8s %.1f s, %d samples (%s)"
+                         % (experiment.kind, record.t_s[-1], len(record), note))
     lines.append("  input: %s" % INPUTS[ident.input_source])
     lines.append("  gyro: %s" % gyro_model(ident))
     not_identified = "not identified: std above %.0f %% of the value" % (100 * NOT_IDENTIFIED_FRACTION)
@@ -135,7 +144,8 @@ def summary_lines(ident, believed, runs, files, notes, board, plant_source):
     for entry, k in ENTRIES.items():
         low, high = interval(ident.letters[k], ident.std_letters[k])
         lines.append("    %-4s %-3s %11.5g  [%.5g, %.5g]%s" % (entry, "(%s)" % k, ident.letters[k], low, high,
-                                                          "" if ident.letter_identified[k] else "  " + not_identified))
+                                                          "" if ident.letter_identified[k] else "  "
+                                                               + not_identified))
     rms = ident.fit_rms
     parts = []
     if "gyro" in rms:
@@ -148,12 +158,14 @@ def summary_lines(ident, believed, runs, files, notes, board, plant_source):
         for key, unit, scale in (("gyro", "deg/s", deg), ("encoder", "deg", deg)):
             if key in ident.validation["identified"]:
                 mine, theirs = ident.validation["identified"][key], ident.validation["believed"][key]
-                cv.append("%s %.4f %s (believed model %.4f: %.1fx)" % (key, scale(mine), unit, scale(theirs), theirs / mine))
+                cv.append("%s %.4f %s (believed model %.4f: %.1fx)"
+                          % (key, scale(mine), unit, scale(theirs), theirs / mine))
         lines.append("  cross-validation on data not fitted: " + ", ".join(cv))
     lines.append("  not separable by these signals:")
     lines += ["    - " + text for text in NOT_SEPARABLE]
     lines += ["  note: " + n for n in notes]
-    lines.append("  wrote %s (a complete bike file: --config %s) and its gains %s" % (files["config"], files["config"], files["gains"]))
+    lines.append("  wrote %s (a complete bike file: --config %s) and its gains %s"
+                 % (files["config"], files["config"], files["gains"]))
     return lines
 
 
@@ -203,6 +215,7 @@ def _segments_plot(ax, t, values, label):
 def _simulations(ident, fitting):
     out = [("fit", ident.fit_segments, ident.result.problem, ident.result.p)]
     if ident.validation_segments:
-        problem, p = fitting.fit_states(ident.validation_segments, ident.groups, ident.delays, ident.result.problem.sigma)
+        problem, p = fitting.fit_states(ident.validation_segments, ident.groups, ident.delays,
+                                        ident.result.problem.sigma)
         out.append(("cross-validation", ident.validation_segments, problem, p))
     return out

@@ -38,18 +38,20 @@ ENTRIES = {"A21": "a", "A23": "b", "A31": "c", "A33": "d", "B2": "e", "B3": "f"}
 def interval(value, std):
     """(low, high): value +- INTERVAL_SIGMAS x std."""
     return (value - INTERVAL_SIGMAS * std, value + INTERVAL_SIGMAS * std)
-NO_ENCODER_NOTE = ("no wheel encoder: the wheel's groups come from the lean: r = I2 / J from the drops with the wheel "
-                   "free and tied, the damping D from the sweep off upright (the back-EMF's braking), then g from the "
-                   "lean's input gain e = -r g")
+NO_ENCODER_NOTE = ("no wheel encoder: the wheel's groups come from the lean: r = I2 / J from the drops with "
+                   "the wheel free and tied, the damping D from the sweep off upright (the back-EMF's "
+                   "braking), then g from the lean's input gain e = -r g")
 # Without an encoder, what only an experiment shows: a balancing record alone leaves it to the slow wheel's
 # faint trace in the lean, where errors of the model the covariance cannot see bias it (D 20 % off while
 # its standard deviation says 4 %). Without the experiment such a group is not identified: its standard
 # deviation is at least the prior's.
-NEEDS = {"wheel_to_lean_inertia": ("drops with the wheel free and tied", lambda kinds: {"drop", "locked-drop"} <= kinds),
+NEEDS = {"wheel_to_lean_inertia": ("drops with the wheel free and tied",
+                                   lambda kinds: {"drop", "locked-drop"} <= kinds),
          "wheel_damping_per_s": ("the sweep off upright", lambda kinds: "sweep" in kinds)}
 INPUTS = {"measured": "the motor's terminal voltage the board measured (its driver's applied voltage)",
-          "model": "the commanded PWM through the driver model the configuration describes (its supply at the "
-                   "battery voltage the board measured, when it measures one)"}
+          "model": "the commanded PWM through the driver model the configuration describes (its supply at "
+          "the "
+          "battery voltage the board measured, when it measures one)"}
 
 
 def is_sim_board(board):
@@ -76,9 +78,10 @@ def run_experiments(board, experiments, believed, gains, plant_params=None, enco
             b = open_board(board)
         try:
             if experiment.frame_held and b.wheel_encoder is None:
-                out.append((experiment, None, "skipped: the board has no wheel encoder (the held wheel's speed is "
-                                              "invisible to the IMU); the balance experiment identifies the wheel "
-                                              "through the lean alone, less precisely"))
+                out.append((experiment, None,
+                            "skipped: the board has no wheel encoder (the held wheel's speed is "
+                            "invisible to the IMU); the balance experiment identifies the wheel "
+                            "through the lean alone, less precisely"))
                 continue
             if prompt is not None and not sim:
                 prompt(experiment.prepare)
@@ -129,8 +132,8 @@ def input_voltage(record, params, source):
     """The fit's input per period for `source` ("measured" or "model")."""
     if source == "measured":
         if record.terminal_v is None:
-            raise UserError("this board does not report the voltage its driver applied: use --input-voltage model "
-                            "(the commanded PWM through the configured driver model)")
+            raise UserError("this board does not report the voltage its driver applied: use --input-voltage "
+                            "model (the commanded PWM through the configured driver model)")
         return record.terminal_v
     return driver_model_voltage(params, record)
 
@@ -142,7 +145,8 @@ class Identification:
     delays, delay_std; letters, A, B and their std; fit_rms, validation (identified vs believed
     residual RMS); input source; how many IMU samples a read averages (the gyro's model)."""
 
-    def __init__(self, believed, result, fit_segments, validation_segments, input_source, imu_samples, unseen=()):
+    def __init__(self, believed, result, fit_segments, validation_segments, input_source, imu_samples,
+                 unseen=()):
         self.believed_groups = groups_from_constants(PlantConstants(believed))
         self.result = result
         self.groups = dict(result.groups)
@@ -150,7 +154,8 @@ class Identification:
         if self.unseen:
             _widen(result, {g: PRIOR_SPREAD * abs(self.believed_groups[g]) for g in self.unseen})
         self.std = {g: result.std[g] for g in GROUP_NAMES}
-        self.not_identified = [g for g in GROUP_NAMES if self.std[g] > NOT_IDENTIFIED_FRACTION * abs(self.groups[g])]
+        self.not_identified = [g for g in GROUP_NAMES
+                               if self.std[g] > NOT_IDENTIFIED_FRACTION * abs(self.groups[g])]
         self.identified = [g for g in GROUP_NAMES if g not in self.not_identified]
         self.delays = result.delays
         self.delay_std = {k: result.std[k] for k in result.delays if k in result.std}
@@ -158,7 +163,8 @@ class Identification:
         self.A, self.B = matrices(self.groups)
         self.std_letters = {k: max(v, MODEL_ERROR_FRACTION * abs(self.letters[k]))
                             for k, v in _letters_std(self.groups, list(GROUP_NAMES), result).items()}
-        self.letter_identified = {k: self.std_letters[k] <= NOT_IDENTIFIED_FRACTION * abs(v) for k, v in self.letters.items()}
+        self.letter_identified = {k: self.std_letters[k] <= NOT_IDENTIFIED_FRACTION * abs(v)
+                                  for k, v in self.letters.items()}
         s = self.std_letters
         self.std_A = [[0.0, 0.0, 0.0], [s["a"], 0.0, s["b"]], [s["c"], 0.0, s["d"]]]
         self.std_B = [0.0, s["e"], s["f"]]
@@ -168,8 +174,10 @@ class Identification:
         self.validation = None
         if validation_segments:
             self.validation = {
-                "identified": fitting.residual_rms(validation_segments, self.groups, self.delays, result.problem.sigma),
-                "believed": fitting.residual_rms(validation_segments, self.believed_groups, {}, result.problem.sigma),
+                "identified": fitting.residual_rms(validation_segments, self.groups, self.delays,
+                                                   result.problem.sigma),
+                "believed": fitting.residual_rms(validation_segments, self.believed_groups, {},
+                                                 result.problem.sigma),
             }
         self.input_source = input_source
         self.imu_samples_per_read = imu_samples
@@ -207,7 +215,8 @@ def _letters_std(groups, free, result):
 def _phases_fitted(record, segments):
     """The names of the record's phases at least half of which the segments cover."""
     covered = np.bincount(record.phase[np.unique(segments.index)], minlength=len(record.experiment.phases))
-    return {p.name for p, n in zip(record.experiment.phases, covered) if n * record.period_s >= 0.5 * p.duration_s}
+    return {p.name for p, n in zip(record.experiment.phases,
+                                   covered) if n * record.period_s >= 0.5 * p.duration_s}
 
 
 def imu_samples_per_read(params):
@@ -242,7 +251,8 @@ def identify(records, believed, input_source="measured"):
         for group, (experiment, ran) in NEEDS.items():
             if not ran(fitted):
                 unseen.append(group)
-                notes.append("%s: not identified without %s (balancing alone cannot tell it)" % (group, experiment))
+                notes.append("%s: not identified without %s (balancing alone cannot tell it)"
+                             % (group, experiment))
     ident = Identification(believed, result, fit_segments, validation_segments, input_source,
                            imu_samples_per_read(believed), unseen)
     ident.notes += notes

@@ -100,13 +100,14 @@ def refusal(request, token, names, open_paths):
             return HttpError(400, "malformed Host header")
         if not host_allowed(host, names):
             return HttpError(403, "Host %r is not this machine: use its IP address, localhost or %s"
-                             % (host[:64], " / ".join(sorted(n for n in names if n != "localhost")) or "its name"))
+                             % (host[:64], " / ".join(sorted(n for n in names if n != "localhost"))
+                                or "its name"))
     origin = request.header("origin")
     if origin is not None and not (host_header is not None and same_origin(origin, host_header)):
         return HttpError(403, "cross-origin request refused (Origin %r is not this server)" % origin[:80])
     if open_paths(request.path):
         return None
     if not matches(token, given_token(request)):
-        return HttpError(401, "this needs the live view's token: open the URL sbmb printed (http://HOST:PORT/?token=...)",
-                         [("WWW-Authenticate", 'Bearer realm="sbmb live"')])
+        return HttpError(401, "this needs the live view's token: open the URL sbmb printed "
+                         "(http://HOST:PORT/?token=...)", [("WWW-Authenticate", 'Bearer realm="sbmb live"')])
     return None

@@ -36,8 +36,8 @@ class Arming:
         req = self.submit(Request(action, BY, on_answer=answered))
         if not done.wait(ANSWER_TIMEOUT_S):
             if req.cancel():
-                return False, self.supervisor.state, ("the loop did not take it within %.0f s: cancelled, it will "
-                                                      "not happen" % ANSWER_TIMEOUT_S)
+                return False, self.supervisor.state, ("the loop did not take it within %.0f s: cancelled, it "
+                                                      "will not happen" % ANSWER_TIMEOUT_S)
             if not done.wait(ANSWER_TIMEOUT_S):  # taken just now: its answer follows
                 return False, self.supervisor.state, "the loop took it but gave no answer"
         return not req.answer, after["state"], req.answer or DONE[action]

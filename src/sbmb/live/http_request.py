@@ -31,7 +31,8 @@ SINGLE = ("host", "content-length", "content-type", "authorization", "origin", "
 _TCHAR = frozenset(b"!#$%&'*+-.^_`|~0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz")
 REASONS = {101: "Switching Protocols", 200: "OK", 400: "Bad Request", 401: "Unauthorized", 403: "Forbidden",
            404: "Not Found", 405: "Method Not Allowed", 408: "Request Timeout", 409: "Conflict",
-           413: "Content Too Large", 414: "URI Too Long", 415: "Unsupported Media Type", 426: "Upgrade Required",
+           413: "Content Too Large", 414: "URI Too Long", 415: "Unsupported Media Type",
+           426: "Upgrade Required",
            431: "Request Header Fields Too Large", 500: "Internal Server Error", 501: "Not Implemented",
            503: "Service Unavailable", 505: "HTTP Version Not Supported"}
 
@@ -121,7 +122,8 @@ class Connection:
         while len(self._buffer) < n:
             data = self._recv(deadline, True)
             if data is None:
-                raise HttpError(400, "the connection ended after %d of the %d body bytes" % (len(self._buffer), n))
+                raise HttpError(400, "the connection ended after %d of the %d body bytes"
+                                % (len(self._buffer), n))
             self._buffer += data
         body = bytes(self._buffer[:n])
         del self._buffer[:n]
@@ -155,8 +157,8 @@ class Connection:
         """Writes a whole response (a client that does not read it within SEND_TIMEOUT_S loses it)."""
         lines = ["HTTP/1.1 %d %s" % (code, REASONS.get(code, "Error"))]
         if code != 101:
-            lines += ["Content-Type: " + content_type, "Content-Length: %d" % len(body), "Cache-Control: no-store",
-                      "X-Content-Type-Options: nosniff"]
+            lines += ["Content-Type: " + content_type, "Content-Length: %d" % len(body),
+                      "Cache-Control: no-store", "X-Content-Type-Options: nosniff"]
         lines += ["%s: %s" % kv for kv in headers]
         if close:
             lines.append("Connection: close")

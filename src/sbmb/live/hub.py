@@ -6,7 +6,8 @@ framed once, whatever the number of clients, and kept with the last `feed.keep` 
 first gets those). Sockets are non-blocking: a client gets what its socket takes now, and is handed
 further frames only as its queue empties below `QUEUE_BYTES`; one that falls so far behind that the
 frames it still needs are gone skips to the oldest kept (a new client catching up on the buffered
-rows loses the oldest of them), and one that takes nothing for `STUCK_S` is dropped. What clients send is read in the same pass (sbmb.live.websocket.FrameReader):
+rows loses the oldest of them), and one that takes nothing for `STUCK_S` is dropped. What clients send is read
+in the same pass (sbmb.live.websocket.FrameReader):
 pings are answered, a close is answered and ends the connection, a protocol error closes it with its
 code. The hub holds at most `max_clients` (the server answers the next upgrade 503).
 """

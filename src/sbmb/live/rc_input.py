@@ -52,21 +52,23 @@ class PagePort:
 
     def write(self, text):
         if not isinstance(text, str) or not text:
-            return self._refuse("chars: expected a string of 1 ... %d RC-app characters, got %r" % (MAX_CHARS, text))
+            return self._refuse("chars: expected a string of 1 ... %d RC-app characters, got %r"
+                                % (MAX_CHARS, text))
         if len(text) > MAX_CHARS:
             return self._refuse("chars: %d characters in one request, at most %d" % (len(text), MAX_CHARS))
         for i, ch in enumerate(text):
             if ch not in PAGE_CHARS:
-                return self._refuse("chars[%d] = %r is not one of the page's RC-app characters %s (arming is the "
-                                    "Arm button, parameters the panel)" % (i, ch[:1], PAGE_CHARS))
+                return self._refuse("chars[%d] = %r is not one of the page's RC-app characters %s (arming is "
+                                    "the Arm button, parameters the panel)" % (i, ch[:1], PAGE_CHARS))
         with self._lock:
             now = self.now_s()
-            self._budget = min(float(self.burst), self._budget + (now - self._budget_at_s) * self.rate_bytes_s)
+            self._budget = min(float(self.burst),
+                               self._budget + (now - self._budget_at_s) * self.rate_bytes_s)
             self._budget_at_s = now
             if len(text) > self._budget or len(self._pending) + len(text) > self.burst:
                 self.refused += 1
-                return 429, "over the link's rate (%.0f characters/s, bursts of %d): dropped" % (self.rate_bytes_s,
-                                                                                          self.burst)
+                return 429, ("over the link's rate (%.0f characters/s, bursts of %d): dropped"
+                             % (self.rate_bytes_s, self.burst))
             self._budget -= len(text)
             self._pending.extend(text.encode("ascii"))
             self.received += len(text)

@@ -24,9 +24,9 @@ from sbmb.core.tunables import Tunable, Tunables
 
 LQR_WEIGHTS = ("lqr.q_lean", "lqr.q_rate", "lqr.q_wheel")
 TARGET_HELP = ("target lean: the lean the IMU reads when the bike balances (a trim for an IMU or centre of "
-               "mass off the wheel plane). It does not hold the bike leaned: with wheel-speed feedback the lean "
-               "returns to the balance point and the wheel settles at a speed instead (k_lean target / (k_e + "
-               "k_wheel)); the right trim is the target at which the wheel stops drifting")
+               "mass off the wheel plane). It does not hold the bike leaned: with wheel-speed feedback the "
+               "lean returns to the balance point and the wheel settles at a speed instead (k_lean target / "
+               "(k_e + k_wheel)); the right trim is the target at which the wheel stops drifting")
 GAINS = ("controller.k_lean", "controller.k_rate", "controller.k_wheel")
 
 
@@ -70,7 +70,8 @@ def balance_rule(params):
 def _lqr_weights(reg, name, params):
     q = params.controller.lqr_q if name == "lqr" else params.controller.fast_lqr_q
     for key, value, unit in zip(LQR_WEIGHTS, q, ("1/rad^2", "s^2/rad^2", "s^2/rad^2")):
-        reg.add(Tunable(key, value, unit, 1e-6, 1e9, _ignore, "LQR weight (Q diagonal): redesigns K", redesign=True))
+        reg.add(Tunable(key, value, unit, 1e-6, 1e9, _ignore, "LQR weight (Q diagonal): redesigns K",
+                        redesign=True))
     reg.add(Tunable("lqr.r", params.controller.lqr_r, "1/V^2", 1e-4, 1e4, _ignore,
                     "LQR weight on the voltage (R): redesigns K", redesign=True))
     return lqr_redesign(params)
@@ -91,9 +92,11 @@ def lqr_redesign(params):
 
 
 def _pid(reg, c):
-    for key, unit, limit, what in (("kp", "PWM/deg", 1e3, "proportional"), ("ki", "PWM/(deg s)", 1e2, "integral"),
+    for key, unit, limit, what in (("kp", "PWM/deg", 1e3, "proportional"),
+                                   ("ki", "PWM/(deg s)", 1e2, "integral"),
                                    ("kd", "PWM s/deg", 1e2, "derivative")):
-        reg.add(Tunable("controller." + key, getattr(c, key), unit, 0.0, limit, _setter(c, key), "PID %s gain" % what))
+        reg.add(Tunable("controller." + key, getattr(c, key), unit, 0.0, limit, _setter(c, key), "PID %s gain"
+                        % what))
 
 
 def _setter(obj, attribute):

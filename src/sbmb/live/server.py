@@ -62,7 +62,8 @@ PAGE_HEADERS = HEADERS + [("Content-Security-Policy", "default-src 'self'; img-s
 class LiveServer:
     """Serves `feed` (sbmb.live.feed.TelemetryFeed); `tuner` (sbmb.live.tuning.Tuner) and `arming`
     (sbmb.live.arming.Arming) are None for a replay, so is `rc` (sbmb.live.rc_input.PagePort). `token`:
-    what requests must carry (None: a fresh random one, known only to this process). `port` 0 picks a free port (see `.url`)."""
+    what requests must carry (None: a fresh random one, known only to this process). `port` 0 picks a free
+    port (see `.url`)."""
 
     def __init__(self, host, port, feed, info=None, tuner=None, arming=None, token=None,
                  max_clients=DEFAULT_CLIENTS, rc=None):
@@ -153,7 +154,8 @@ class LiveServer:
                 self.refused_connections += 1
                 _refuse(conn)
                 continue
-            threading.Thread(target=self._connection, args=(conn, peer), name="sbmb-live-http", daemon=True).start()
+            threading.Thread(target=self._connection, args=(conn, peer), name="sbmb-live-http",
+                             daemon=True).start()
         self.add_cpu(time.thread_time() - mark)
 
     def _connection(self, sock, peer):
@@ -176,7 +178,8 @@ class LiveServer:
                     # a request this server did not foresee: answered, logged in one line, connection ended
                     log.error("live view: %s: internal error answering a request: %s: %s", name,
                               type(exc).__name__, exc)
-                    self._error(connection, HttpError(500, "internal error: %s" % type(exc).__name__), close=True)
+                    self._error(connection, HttpError(500, "internal error: %s" % type(exc).__name__),
+                                close=True)
                     break
                 if outcome == "upgraded":
                     upgraded = True
@@ -195,7 +198,8 @@ class LiveServer:
     # --- requests ---
     def _handle(self, connection, request, name):
         """Answers one request; returns "keep", "close" or "upgraded"."""
-        log.debug("live view: %s %s %s", name, request.method, request.path)  # the path: never the query's token
+        # the path: never the query's token
+        log.debug("live view: %s %s %s", name, request.method, request.path)
         refused = access.refusal(request, self.token, self.names, self._open_path)
         if refused is not None:
             raise refused
@@ -240,7 +244,8 @@ class LiveServer:
             if path == "/params/revert":
                 return self._json(connection, 200, {"reverted": self.tuner.revert()})
             if not isinstance(body, dict) or "name" not in body or "value" not in body:
-                raise UserError('expected a JSON object {"name": ..., "value": ...}, got %s' % json.dumps(body)[:200])
+                raise UserError('expected a JSON object {"name": ..., "value": ...}, got %s'
+                                % json.dumps(body)[:200])
             if not isinstance(body["name"], str):
                 raise UserError("name: expected a string, got %s" % json.dumps(body["name"])[:100])
             change = self.tuner.set(body["name"], body["value"])
@@ -253,7 +258,8 @@ class LiveServer:
 
     def _rc(self, connection, body):
         if self.rc is None:
-            return self._json(connection, 409, {"error": "no RC link to drive (%s)" % self.info.get("source", "?")})
+            return self._json(connection, 409,
+                              {"error": "no RC link to drive (%s)" % self.info.get("source", "?")})
         if not isinstance(body, dict) or "chars" not in body:
             return self._json(connection, 400, {"error": 'expected a JSON object {"chars": ...}, got %s'
                                                          % json.dumps(body)[:200]})
@@ -265,7 +271,8 @@ class LiveServer:
     def _websocket(self, connection, request, name):
         accept = accept_key(request)
         if not self.hub.reserve():
-            raise HttpError(503, "the live view has its %d WebSocket clients (--live-clients)" % self.hub.max_clients)
+            raise HttpError(503, "the live view has its %d WebSocket clients (--live-clients)"
+                            % self.hub.max_clients)
         try:
             connection.send(101, headers=[("Upgrade", "websocket"), ("Connection", "Upgrade"),
                                           ("Sec-WebSocket-Accept", accept)])
@@ -347,8 +354,8 @@ def _refuse(sock):
     body = b'{"error": "too many connections to the live view"}'
     try:
         sock.setblocking(False)
-        sock.send(b"HTTP/1.1 503 Service Unavailable\r\nContent-Type: application/json\r\nContent-Length: %d\r\n"
-                  b"Connection: close\r\n\r\n%s" % (len(body), body))
+        sock.send(b"HTTP/1.1 503 Service Unavailable\r\nContent-Type: application/json\r\nContent-Length: "
+                  b"%d\r\nConnection: close\r\n\r\n%s" % (len(body), body))
     except OSError:
         pass
     sock.close()

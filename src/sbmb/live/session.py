@@ -44,11 +44,13 @@ DEFAULT_CLIENTS = 4
 def add_live_arguments(parser):
     """--live-token and --live-clients, for every command with --live."""
     parser.add_argument("--live-token", choices=("keep", "new"), default="keep",
-                        help="the live view's token: keep the one saved in ~/.config/sbmb/live-token (made when "
-                             "absent; a bookmark of the page keeps working) or make a new one (default keep)")
+                        help="the live view's token: keep the one saved in ~/.config/sbmb/live-token (made "
+                        "when "
+                        "absent; a bookmark of the page keeps working) or make a new one (default keep)")
     parser.add_argument("--live-clients", type=_clients, default=DEFAULT_CLIENTS, metavar="N",
-                        help="WebSocket clients the live view streams to at once; the next gets 503 (default %d)"
-                             % DEFAULT_CLIENTS)
+                        help="WebSocket clients the live view streams to at once; the next gets 503 (default "
+                        "%d)"
+                        % DEFAULT_CLIENTS)
 
 
 def _clients(text):
@@ -59,8 +61,8 @@ def _clients(text):
     return int(text)
 
 
-def start_server(host, port, feed, info, tuner=None, arming=None, new_token=False, max_clients=DEFAULT_CLIENTS,
-                 what="live view", announce=None, rc=None):
+def start_server(host, port, feed, info, tuner=None, arming=None, new_token=False,
+                 max_clients=DEFAULT_CLIENTS, what="live view", announce=None, rc=None):
     """The LiveServer, started, with the owner's token; prints the page's URL (the one line that shows
     the token) and, for an address other machines can reach, who can (`announce(line)`: default stdout)."""
     announce = announce or (lambda line: print(line, flush=True))
@@ -72,8 +74,8 @@ def start_server(host, port, feed, info, tuner=None, arming=None, new_token=Fals
     if not is_loopback(host):
         bound, port = server.address
         name = sorted(n for n in server.names if n.endswith(".local"))[:1]
-        announce("%s: WARNING: listening on %s port %d: anyone on this machine's networks can reach it; the token "
-                 "(kept in %s) is what keeps them from tuning and arming: share it only with who may%s"
+        announce("%s: WARNING: listening on %s port %d: anyone on this machine's networks can reach it; the "
+                 "token (kept in %s) is what keeps them from tuning and arming: share it only with who may%s"
                  % (what, bound or "every interface", port, token_path(),
                     "; from a phone: http://%s:%d/?token=..." % (name[0], port) if name else ""))
     return server
@@ -85,7 +87,8 @@ def parse_address(text):
     try:
         number = int(port)
     except ValueError:
-        raise UserError("--live %s: expected HOST:PORT (e.g. %s), the port a number" % (text, DEFAULT_LIVE)) from None
+        raise UserError("--live %s: expected HOST:PORT (e.g. %s), the port a number"
+                        % (text, DEFAULT_LIVE)) from None
     if not 0 <= number <= 65535:
         raise UserError("--live %s: port %d is not 0...65535" % (text, number))
     return host.strip("[]") or "127.0.0.1", number
@@ -139,9 +142,10 @@ class RunSession:
 
             feed = TelemetryFeed()
             balance.sinks.append(feed)
-            self.server = start_server(self.live[0], self.live[1], feed, dict(self.info, source="live"), self.tuner,
-                                       Arming(balance.request, balance.supervisor), self.new_token, self.max_clients,
-                                       announce=self.announce, rc=self.rc)
+            self.server = start_server(self.live[0], self.live[1], feed, dict(self.info, source="live"),
+                                       self.tuner,
+                                       Arming(balance.request, balance.supervisor), self.new_token,
+                                       self.max_clients, announce=self.announce, rc=self.rc)
 
     def _load_overlay(self):
         """Applies the overlay when it exists and prints its path and every value it changed."""
@@ -184,7 +188,8 @@ class RunSession:
 
     def on_line(self, text, reply):
         """A text line from the RC link; reply None: the answers go to the log."""
-        line_commands.execute(self.tuner, text, reply or (lambda answer: log.info("line %r: %s", text, answer)))
+        line_commands.execute(self.tuner, text, reply
+                              or (lambda answer: log.info("line %r: %s", text, answer)))
 
     def close(self):
         if self.server is not None:

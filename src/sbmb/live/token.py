@@ -55,8 +55,8 @@ def _read(path):
         raise UserError("%s: cannot read the live view's token (%s)" % (path, exc.strerror or exc)) from None
     text = data.decode("ascii", "replace").strip()
     if not _TOKEN.match(text):
-        raise UserError("%s: not a live view token (expected 22-128 URL-safe characters): make a new one with "
-                        "--live-token new" % path)
+        raise UserError("%s: not a live view token (expected 22-128 URL-safe characters): make a new one "
+                        "with --live-token new" % path)
     return text
 
 

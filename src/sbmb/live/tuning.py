@@ -2,11 +2,11 @@
 
 `Tuner.set`, `revert` and `save` may be called from any thread (the web server's handlers, the loop
 itself for the RC link's line protocol). A change is checked at once (unknown name, wrong type, out of
-range, gains that together cannot balance the believed model: `UserError` with the reason), marked pending, and handed to the loop with `post(fn)`
-(`BalanceLoop.post`): the loop swaps it in at the start of its next period and marks it applied. A
-change of an LQR weight first redesigns the gains in the tuner's worker thread (pure-Python DARE,
-about a millisecond on a laptop), then posts weights and gains together; a gain typed while a redesign
-runs wins over it. Every change swapped in is handed to `record(text)` (`BalanceLoop.note_change`:
+range, gains that together cannot balance the believed model: `UserError` with the reason), marked pending,
+and handed to the loop with `post(fn)` (`BalanceLoop.post`): the loop swaps it in at the start of its next
+period and marks it applied. A change of an LQR weight first redesigns the gains in the tuner's worker thread
+(pure-Python DARE, about a millisecond on a laptop), then posts weights and gains together; a gain typed while
+a redesign runs wins over it. Every change swapped in is handed to `record(text)` (`BalanceLoop.note_change`:
 the telemetry row's `param_change`, old and new value and where it came from), so that `sbmb replay`
 applies it at the same period. `save` writes the overlay TOML atomically; `load_overlay` applies one
 before the loop starts.
@@ -105,7 +105,8 @@ class Tuner:
         while any(t.state() == PENDING for t in self.tunables):
             if time.monotonic() > deadline:
                 raise UserError("not saved: %s still pending after %.0f s (is the loop running?)"
-                                % (", ".join(t.name for t in self.tunables if t.state() == PENDING), settle_s))
+                                % (", ".join(t.name for t in self.tunables if t.state() == PENDING),
+                                   settle_s))
             time.sleep(0.005)
         with self._lock:
             text = self.tunables.overlay_text()
@@ -145,13 +146,15 @@ class Tuner:
             try:
                 gains = self._checked_gains({t.name: t.value for t in self._weights})
             except (UserError, ValueError) as exc:
-                raise ConfigError("%s: its LQR weights give gains the loop refuses: %s" % (path, exc)) from None
+                raise ConfigError("%s: its LQR weights give gains the loop refuses: %s"
+                                  % (path, exc)) from None
             given = set(t.name for t, _ in changes)
             for name, value in gains.items():
                 if name not in given:
                     self.tunables.get(name).value = value
         try:
-            self.tunables.check_together({t.name: t.value for t in self.tunables if not same(t.value, t.applied)})
+            self.tunables.check_together({t.name: t.value for t in self.tunables
+                                          if not same(t.value, t.applied)})
         except UserError as exc:
             for t in self.tunables:
                 t.value = t.applied  # nothing of the overlay is taken

@@ -35,8 +35,8 @@ _VECTOR3 = {"type": "object", "properties": {k: {"type": "number"} for k in "xyz
 _QUATERNION = {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}}
 FRAME_TRANSFORM_SCHEMA = {
     "title": "foxglove.FrameTransform", "type": "object",
-    "properties": {"timestamp": _TIME, "parent_frame_id": {"type": "string"}, "child_frame_id": {"type": "string"},
-                   "translation": _VECTOR3, "rotation": _QUATERNION},
+    "properties": {"timestamp": _TIME, "parent_frame_id": {"type": "string"},
+                   "child_frame_id": {"type": "string"}, "translation": _VECTOR3, "rotation": _QUATERNION},
 }
 LOG_SCHEMA = {
     "title": "foxglove.Log", "type": "object",
@@ -111,7 +111,8 @@ class McapLog:
         fields = {k: v for k, v in row.items() if v is not None}
         self._writer.add_message(self._telemetry, t_ns, _dumps(fields), t_ns, self._sequence)
         if row.get("qw") is not None:
-            self._transform(t_ns, "ned", "bike_frd", {"x": row["qx"], "y": row["qy"], "z": row["qz"], "w": row["qw"]})
+            self._transform(t_ns, "ned", "bike_frd",
+                            {"x": row["qx"], "y": row["qy"], "z": row["qz"], "w": row["qw"]})
         state, fault = row.get("state"), row.get("fault") or ""
         if state != self._state or fault != self._fault:
             text = "state %s" % state + (": %s" % fault if fault else "")

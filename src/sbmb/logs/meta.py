@@ -61,9 +61,10 @@ def read_meta(log_path):
 
 
 # key -> the kinds its value may be (None: may be absent or null)
-_KINDS = {"sbmb_version": (str,), "start_utc": (str,), "source": (str,), "board": (str,), "controller": (str,),
-          "filter": (str,), "filter_settings": (dict,), "config_path": (str,), "config": (dict,), "gains": (dict,),
-          "controller_settings": (dict,), "calibration": (str,)}
+_KINDS = {"sbmb_version": (str,), "start_utc": (str,), "source": (str,), "board": (str,),
+          "controller": (str,),
+          "filter": (str,), "filter_settings": (dict,), "config_path": (str,), "config": (dict,),
+          "gains": (dict,), "controller_settings": (dict,), "calibration": (str,)}
 
 
 def check_metadata(data, where):
@@ -78,5 +79,6 @@ def check_metadata(data, where):
                                                        "an object" if kinds == (dict,) else "text"))
     for key, value in (data.get("controller_settings") or {}).items():
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise UserError("%s: controller_settings.%s = %s is not a number" % (where, key, json.dumps(value)[:60]))
+            raise UserError("%s: controller_settings.%s = %s is not a number"
+                            % (where, key, json.dumps(value)[:60]))
     return data

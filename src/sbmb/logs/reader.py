@@ -69,7 +69,8 @@ def _read_csv(path):
     except OSError as exc:
         raise UserError("%s: cannot read the log (%s)" % (path, exc.strerror or exc)) from None
     except UnicodeDecodeError as exc:
-        raise UserError("%s: byte %d is not UTF-8: neither a CSV nor an MCAP file" % (path, exc.start)) from None
+        raise UserError("%s: byte %d is not UTF-8: neither a CSV nor an MCAP file"
+                        % (path, exc.start)) from None
     rows = []
     cut = ""
     try:
@@ -121,7 +122,8 @@ def _number(text, path, line, column):
     try:
         return float(text)  # nan and inf too: what the loop saw (a sensor's NaN) is kept as it was
     except ValueError:
-        raise UserError("%s line %d, column %s: %r is not a number" % (path, line, column, text[:40])) from None
+        raise UserError("%s line %d, column %s: %r is not a number"
+                        % (path, line, column, text[:40])) from None
 
 
 def _integer(text, path, line, column):
@@ -147,7 +149,8 @@ def _check_clock(row, columns, where):
             value = row.get(name)
             if value is None or isinstance(value, bool) or not isinstance(value, (int, float)) \
                     or not math.isfinite(value):
-                raise UserError("%s, column %s: %r is not a time (every row needs one)" % (where, name, value))
+                raise UserError("%s, column %s: %r is not a time (every row needs one)"
+                                % (where, name, value))
 
 
 def _read_mcap(path):
@@ -177,11 +180,13 @@ def _read_mcap(path):
             if not rows:
                 raise UserError("%s: not a readable MCAP log (cut short before any telemetry: %s)"
                                 % (path, exc or "end of file")) from None
-            cut = "cut short after telemetry message %d" % len(rows)  # killed while writing: keep what was complete
+            # killed while writing: keep what was complete
+            cut = "cut short after telemetry message %d" % len(rows)
         except UserError:
             raise
         except Exception as exc:  # a damaged record: mcap's and its decompressors' errors are of many kinds
-            raise UserError("%s: damaged MCAP log, not read (%s: %s)" % (path, type(exc).__name__, str(exc)[:120])) \
+            raise UserError("%s: damaged MCAP log, not read (%s: %s)"
+                            % (path, type(exc).__name__, str(exc)[:120])) \
                 from None
     if channel_id is None:
         raise UserError("%s: an MCAP file without the %s channel: not an sbmb log" % (path, TELEMETRY_TOPIC))

@@ -64,7 +64,8 @@ class _Encoder:
     def read_rad_s(self):
         value = self.board.row.get("wheel_speed_enc_rad_s")
         if value is None:
-            raise UserError("row at t = %.3f s has no encoder reading (the controller needs one)" % self.board.row["t_s"])
+            raise UserError("row at t = %.3f s has no encoder reading (the controller needs one)"
+                            % self.board.row["t_s"])
         return value
 
 

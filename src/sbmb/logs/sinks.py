@@ -71,7 +71,8 @@ def _cells(values, exact):
     if "," not in text and '"' not in text and "\n" not in text:
         return values
     f = _exact if exact else _short
-    return ["" if v is None else (repr(v) if exact else "%.6g" % v) if type(v) is float else f(v) for v in values]
+    return ["" if v is None else (repr(v) if exact else "%.6g"
+                                  % v) if type(v) is float else f(v) for v in values]
 
 
 _FLOAT, _NONE, _INT, _STR = {float}, {type(None)}, {int}, {str}
@@ -98,7 +99,8 @@ class ImuLog:
         if not all(math.isfinite(v) for v in gyr + acc):
             return
         mx = row["mag_raw_x_ut"]
-        self._writer.write(row["t_s"], gyr, acc, None if mx is None else (mx, row["mag_raw_y_ut"], row["mag_raw_z_ut"]),
+        self._writer.write(row["t_s"], gyr, acc,
+                           None if mx is None else (mx, row["mag_raw_y_ut"], row["mag_raw_z_ut"]),
                            row.get("speed_m_s"))
 
     def close(self):

@@ -104,7 +104,8 @@ def write_bundle(out_dir, controller="lqr-fast", estimator="kalman2", config=Non
     gains_data = gains_for_run(params, gains)
     board_config = load_board_config(board)
     if board_config.get("factory") != "sbmb.hal.pico_board:open_pico_board":
-        raise UserError("%s is not a pico board file (factory = %r)" % (board_config["_path"], board_config.get("factory")))
+        raise UserError("%s is not a pico board file (factory = %r)"
+                        % (board_config["_path"], board_config.get("factory")))
     read_sections(board_config)
     run = {"controller": controller, "filter": estimator, "duration_s": duration_s}
     if calibration:

@@ -32,7 +32,8 @@ from sbmb.hal.pico_board import open_pico_board
 from sbmb.pico.config import Config
 
 RING = 1000  # periods kept for the statistics of a run without an end
-# The emulated Pico of `sbmb pico sim` holds this in WATCHDOG SCRATCH0/1 from power-on (firmware/pico/harness.js);
+# The emulated Pico of `sbmb pico sim` holds this in WATCHDOG SCRATCH0/1 from power-on
+# (firmware/pico/harness.js);
 # a real Pico powers up with them zero. Only there may a bundle's scripted test stand arm.
 SCRATCH0 = 0x4005800C
 EMULATED_MARK = (0x53424D42, 0x53494D21)
@@ -240,8 +241,9 @@ def _balance(run, params, gains, calibration, board):
     ticks_us, ticks_diff, mem_alloc = time.ticks_us, time.ticks_diff, gc.mem_alloc
     gc.collect()
     heap_bytes = gc.mem_free() + gc.mem_alloc()
-    report("start", {"heap_free_bytes": gc.mem_free(), "heap_alloc_bytes": gc.mem_alloc(), "firmware": firmware(),
-                     "controller": run["controller"], "filter": run["filter"], "period_us": period_us})
+    report("start",
+           {"heap_free_bytes": gc.mem_free(), "heap_alloc_bytes": gc.mem_alloc(), "firmware": firmware(),
+            "controller": run["controller"], "filter": run["filter"], "period_us": period_us})
 
     events = supervisor.events
 
@@ -266,7 +268,8 @@ def _balance(run, params, gains, calibration, board):
     runner.finish("duration reached")
     summary = record.summary()
     summary.update({"state": supervisor.state, "fault": supervisor.fault, "fault_code": supervisor.fault_code,
-                    "reason": supervisor.reason, "overruns": runner.stats.overruns, "heap_free_bytes": gc.mem_free(),
+                    "reason": supervisor.reason, "overruns": runner.stats.overruns,
+                    "heap_free_bytes": gc.mem_free(),
                     "heap_free_min_bytes": heap_bytes - record.heap_used_max,
                     "firmware": firmware()})
     report("end", summary)

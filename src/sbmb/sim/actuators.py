@@ -155,7 +155,8 @@ class L293DChip(L293DBridge):
             power += ch.power_w
         power = self.quiescent_w + power
         steady = self.ambient_temp_c + self.thermal_resistance_c_per_w * power
-        self.temperature_c = steady + (self.temperature_c - steady) * math.exp(-dt_s / self.thermal_time_constant_s)
+        self.temperature_c = (steady + (self.temperature_c
+                                        - steady) * math.exp(-dt_s / self.thermal_time_constant_s))
         self.max_temperature_c = max(self.max_temperature_c, self.temperature_c)
         if not self.shut_down and self.temperature_c >= self.shutdown_temp_c:
             self.shut_down = True
@@ -218,7 +219,8 @@ class L293DChannel(ScheduledOutput):
         self._schedule(t, (direction, duty))
 
     def output(self, current_a, supply_v, back_emf_v=None):
-        """(source_v, series_ohm) held over the next step, given the motor current [A] and back-EMF [V] now."""
+        """(source_v, series_ohm) held over the next step, given the motor current [A] and back-EMF [V]
+        now."""
         pending = self._pending
         if pending and pending[0][0] <= self.t_s + 1e-9:
             self.direction, self.duty = self._due()
@@ -229,15 +231,18 @@ class L293DChannel(ScheduledOutput):
         back_emf = self._source_v - (r_m + self._series_ohm) * current_a if back_emf_v is None else back_emf_v
         d = self.direction if not chip.shut_down else 0
         duty = self.duty if d else 0.0
-        on_q, off_q, peak, series, off_v = chip.period_mean(duty, self.generator.period_s, d * back_emf, supply_v, r_m,
+        on_q, off_q, peak, series, off_v = chip.period_mean(duty, self.generator.period_s, d * back_emf,
+                                                            supply_v, r_m,
                                                             self.motor_inductance_h, self.decay)
         mean = on_q + off_q
         source = back_emf + (r_m + series) * d * mean
         self._source_v, self._series_ohm = source, series
         self.current_a = d * mean
-        self.applied_voltage_v = back_emf + r_m * self.current_a  # mean terminal voltage (L di/dt averages out)
+        # mean terminal voltage (L di/dt averages out)
+        self.applied_voltage_v = back_emf + r_m * self.current_a
         self.supply_current_a = on_q - (off_q if self.decay == "fast" else 0.0)
-        self.power_w = self._dissipation_w(duty, on_q, off_q, off_v - (supply_v if self.decay == "fast" else 0.0))
+        self.power_w = self._dissipation_w(duty, on_q, off_q,
+                                           off_v - (supply_v if self.decay == "fast" else 0.0))
         self.peak_current_a = max(self.peak_current_a, peak)
         return source, series
 
@@ -277,8 +282,8 @@ def motor_drivers(params):
 
     c = PlantConstants(params)
     chip = L293DChip(
-        l293d_drops(params), a.thermal_resistance_c_per_w, a.thermal_time_constant_s, a.shutdown_temp_c, a.recovery_temp_c,
-        a.ambient_temp_c, a.quiescent_w, a.continuous_current_a, a.peak_current_a)
+        l293d_drops(params), a.thermal_resistance_c_per_w, a.thermal_time_constant_s, a.shutdown_temp_c,
+        a.recovery_temp_c, a.ambient_temp_c, a.quiescent_w, a.continuous_current_a, a.peak_current_a)
     dead_s = a.dead_time_us * 1e-6
     wheel = chip.channel(c.resistance_ohm, c.inductance_h, pwm_generator(params), dead_s, a.decay)
     drive = chip.channel(_drive_resistance_ohm(params), 0.0, pwm_generator(params), dead_s, a.decay)

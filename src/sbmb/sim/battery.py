@@ -26,7 +26,8 @@ class Battery:
     electronics through their regulator, on top of the motor drivers' current).
     """
 
-    current_dependent = False  # the board evaluates it at each step's draw; the draw changes with the commands
+    # the board evaluates it at each step's draw; the draw changes with the commands
+    current_dependent = False
     sags = True
 
     def __init__(self, cells_series=2, cells_parallel=2, cell_capacity_ah=2.0, cell_resistance_ohm=0.1,

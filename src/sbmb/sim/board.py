@@ -46,8 +46,8 @@ class SimImu:
         self.board = board
         self.model = model
         self.counters = {}
-        self.saturation = SaturationWatch("simulated MPU-9250", model.accel_full_scale_g, model.gyro_full_scale_dps,
-                                          self.counters)
+        self.saturation = SaturationWatch("simulated MPU-9250", model.accel_full_scale_g,
+                                          model.gyro_full_scale_dps, self.counters)
 
     def read(self):
         board = self.board
@@ -138,7 +138,8 @@ class SimEncoder:
         t = self.board.clock.now_us()
         speed = 0.0
         if self._last_t_us is not None and t > self._last_t_us:
-            speed = (counts - self._last_counts) * 2 * math.pi / ENCODER_COUNTS_PER_REV / ((t - self._last_t_us) * 1e-6)
+            speed = ((counts - self._last_counts) * 2 * math.pi / ENCODER_COUNTS_PER_REV
+                     / ((t - self._last_t_us) * 1e-6))
         self._last_counts, self._last_t_us = counts, t
         return speed
 
@@ -221,9 +222,11 @@ class SimBoard:
         self.supply = make_supply(params)
         self.wheel_driver, self.drive_driver = motor_drivers(params)
         self.wheel_motor = SimMotor(self, self.wheel_driver, pwm_max, measures_latency=True,
-                                    sign=_sign(wiring and wiring.wheel_motor_reversed, setup and setup.wheel_motor_reverse))
+                                    sign=_sign(wiring and wiring.wheel_motor_reversed, setup
+                                               and setup.wheel_motor_reverse))
         self.drive_motor = SimMotor(self, self.drive_driver, pwm_max,
-                                    sign=_sign(wiring and wiring.drive_motor_reversed, setup and setup.drive_motor_reverse))
+                                    sign=_sign(wiring and wiring.drive_motor_reversed, setup
+                                               and setup.drive_motor_reverse))
         self._drivers = (self.wheel_driver, self.drive_driver)
         self._k_e_v_s = PlantConstants(params).k_e_v_s  # the wheel motor's back-EMF constant
         self._supply_current_a = 0.0  # what the drivers drew over the last step
@@ -242,7 +245,8 @@ class SimBoard:
         if speed_sensor_pulses:
             if not self.has_drive:
                 raise ValueError("a rear-wheel speed sensor needs a plant that rides")
-            self.speed_sensor = SimSpeedSensor(self.clock, speed_sensor_pulses, self.plant.rear_wheel_angle_rad)
+            self.speed_sensor = SimSpeedSensor(self.clock, speed_sensor_pulses,
+                                               self.plant.rear_wheel_angle_rad)
         self.commands = None
         self.wheel_angle_rad = 0.0
         self.hold_until_s = hold_until_s
@@ -343,7 +347,8 @@ class SimBoard:
         self.catch_up()
         t = self.plant.truth()
         row = {"true_lean_deg": math.degrees(t["lean_rad"]), "true_wheel_speed_rad_s": t["wheel_speed_rad_s"],
-               "wheel_terminal_v": self.wheel_driver.applied_voltage_v, "wheel_current_a": self.plant.wheel_current_a(),
+               "wheel_terminal_v": self.wheel_driver.applied_voltage_v,
+               "wheel_current_a": self.plant.wheel_current_a(),
                "supply_v": self.supply.voltage_v(self._supply_current_a)}
         if self.has_drive:
             row.update({"true_steer_deg": math.degrees(t["steer_rad"]), "true_speed_m_s": t["speed_m_s"],
@@ -509,8 +514,8 @@ class SimBoard:
 
 
 # The [sim] table of a sim board file: option -> default (None: not set); and the numbers' ranges.
-SIM_OPTIONS = {"lean_deg": 0.0, "hold_s": 0.0, "encoder": False, "ideal_sensors": False, "seed": 0, "arm_s": None,
-               "wheel_locked": False, "plant": "standing"}
+SIM_OPTIONS = {"lean_deg": 0.0, "hold_s": 0.0, "encoder": False, "ideal_sensors": False, "seed": 0,
+               "arm_s": None, "wheel_locked": False, "plant": "standing"}
 SIM_PLANTS = ("standing", "riding")  # sbmb.sim.plant (the bike on its stand), sbmb.sim.riding_plant
 SIM_RANGES = {"lean_deg": (-45.0, 45.0), "hold_s": (0.0, 1e9), "seed": (0, 2 ** 31), "arm_s": (0.0, 3600.0)}
 
@@ -532,12 +537,14 @@ def read_sim_board(board_config, params, overrides=None):
     options = read["sim"]
     for key, value in (overrides or {}).items():
         if key not in SIM_OPTIONS:
-            raise ConfigError("%s: unknown sim board option %r (known: %s)" % (where, key, ", ".join(SIM_OPTIONS)))
+            raise ConfigError("%s: unknown sim board option %r (known: %s)"
+                              % (where, key, ", ".join(SIM_OPTIONS)))
         options[key] = value
     for key, (lo, hi) in SIM_RANGES.items():
         if options[key] is not None:
             checks.number(options[key], "%s: [sim] %s" % (where, key), lo, hi)
-    return options, wiring_module.check_setup(read, where), wiring_module.read_wiring(wiring_table, params, where)
+    return options, wiring_module.check_setup(read,
+                                              where), wiring_module.read_wiring(wiring_table, params, where)
 
 
 def open_sim_board(board_config, params=None, **overrides):
@@ -550,17 +557,20 @@ def open_sim_board(board_config, params=None, **overrides):
     params = params if params is not None else load_params()
     options, setup, wiring = read_sim_board(board_config, params, overrides)
     if setup.imu_address != wiring.imu_address:
-        raise SensorFault("no MPU-9250 answers at 0x%02X ([imu] address in %s): check the wiring and the address "
-                          "(0x68, or 0x69 with AD0 high)" % (setup.imu_address, board_config.get("_path", "sim board")),
-                          ABSENT)
+        raise SensorFault("no MPU-9250 answers at 0x%02X ([imu] address in %s): check the wiring and the "
+                          "address (0x68, or 0x69 with AD0 high)"
+                          % (setup.imu_address, board_config.get("_path", "sim board")), ABSENT)
     plant = None
     if options["plant"] not in SIM_PLANTS:
-        raise ConfigError("%s: [sim] plant = %r: expected one of %s" % (board_config.get("_path", "sim board"),
-                                                                        options["plant"], ", ".join(SIM_PLANTS)))
+        raise ConfigError("%s: [sim] plant = %r: expected one of %s"
+                          % (board_config.get("_path", "sim board"),
+                             options["plant"], ", ".join(SIM_PLANTS)))
     if options["plant"] == "riding":
         if options["wheel_locked"]:
-            raise ConfigError("%s: [sim] wheel_locked needs the standing plant" % board_config.get("_path", "sim board"))
-        plant = RidingPlant(params, params.sim.ride_physics_rate_hz, lean_rad=math.radians(options["lean_deg"]))
+            raise ConfigError("%s: [sim] wheel_locked needs the standing plant"
+                              % board_config.get("_path", "sim board"))
+        plant = RidingPlant(params, params.sim.ride_physics_rate_hz,
+                            lean_rad=math.radians(options["lean_deg"]))
     board = SimBoard(
         params, seed=options["seed"], lean_deg=options["lean_deg"], ideal_sensors=options["ideal_sensors"],
         encoder=options["encoder"], hold_until_s=options["hold_s"], wheel_locked=options["wheel_locked"],

@@ -7,8 +7,8 @@ the time to motor off is read at the Nano's pins (the harness's pwm and in1/in2 
 L293D channel is on while its enable duty is not 0 and IN1 differs from IN2), and the faults go where
 they happen on this board: IMU faults in the harness's emulated MPU-9250 registers (or its bus:
 off, intermittent NACKs, a brown-out), link faults on the pty (unplugged, every Pi frame's CRC
-broken, garbage bytes between the Pi's frames, bit flips in the Nano's), a stall in the Pi's loop. Rows that need a part the
-bridge board does not have are listed in NOT_ON_BRIDGE with the reason.
+broken, garbage bytes between the Pi's frames, bit flips in the Nano's), a stall in the Pi's loop. Rows that
+need a part the bridge board does not have are listed in NOT_ON_BRIDGE with the reason.
 """
 
 import copy
@@ -40,8 +40,9 @@ ON_BRIDGE = {
     "imu garbage": {"codes": ("imu_garbage", "imu_saturated", "fell"),
                     "expected": "motor off: impossible values (the first garbage rate fakes a fall at once)"},
     "imu intermittent": {"codes": ("imu_link", "imu_slow", "imu_nano"), "deadline_s": 0.55,
-                         "expected": "motor off: 30 % of transfers NACKed fail ~2/3 of the Nano's reads (it does "
-                                     "not retry a transfer): too few fresh samples, or none for 50 ms"},
+                         "expected": "motor off: 30 % of transfers NACKed fail ~2/3 of the Nano's reads (it "
+                         "does "
+                         "not retry a transfer): too few fresh samples, or none for 50 ms"},
     "imu brown-out": {"expected": "the Nano restores its register table and the AK8963; keeps balancing"},
     "loop stall 0.3 s": {"codes": ("loop_stall", "imu_nano"),
                          "expected": "the Nano's link watchdog: motor off 0.2 s after the last frame"},
@@ -89,11 +90,14 @@ BRIDGE_ONLY = (
              ("imu_link", "imu_nano"), _unplug, _plug, boards=("bridge",)),
     fc.Fault("pi frames bad crc", "the Nano takes none of them: its link watchdog cuts the motor", 0.2,
              ("imu_nano",), _break_crc, _link_clean, boards=("bridge",)),
-    fc.Fault("garbage between frames", "the Nano's parser skips the bytes and resynchronises; keeps balancing",
-             None, (), _garbage_bytes, _link_clean, latches=False, boards=("bridge",), evidence=_nano_took_the_rest),
-    fc.Fault("nano frames bit flips", "the Pi drops the frames that fail their CRC (1 byte in %d flipped) and "
-             "resynchronises; keeps balancing on the rest" % FLIP_EVERY, None, (), _flip_nano_bits, _link_clean,
-             latches=False, boards=("bridge",), evidence=_pi_dropped_frames),
+    fc.Fault("garbage between frames",
+             "the Nano's parser skips the bytes and resynchronises; keeps balancing",
+             None, (), _garbage_bytes, _link_clean, latches=False, boards=("bridge",),
+             evidence=_nano_took_the_rest),
+    fc.Fault("nano frames bit flips",
+             "the Pi drops the frames that fail their CRC (1 byte in %d flipped) and "
+             "resynchronises; keeps balancing on the rest" % FLIP_EVERY, None, (), _flip_nano_bits,
+             _link_clean, latches=False, boards=("bridge",), evidence=_pi_dropped_frames),
 )
 
 
@@ -227,7 +231,8 @@ class ChipFault:
         if kind == "garbage":
             r = self.rng.randrange
             return tuple(r(-32768, 32768) for _ in range(3)), tuple(r(-32768, 32768) for _ in range(3))
-        if kind == "wrong":  # as the emulated chip's "wrong": gyro +0.2 rad/s on x, accelerometer at half scale
+        # as the emulated chip's "wrong": gyro +0.2 rad/s on x, accelerometer at half scale
+        if kind == "wrong":
             return (tuple(int(a / 2) for a in acc),
                     (max(-32768, min(32767, gyr[0] + int(round(0.2 * self.k_gyr)))),) + tuple(gyr[1:]))
         if kind == "slow":  # a new sample every 100 ms, the registers hold it in between
@@ -258,7 +263,8 @@ class BridgeRig(fc.Rig):
         self._tmp = tempfile.mkdtemp(prefix="sbmb-faults-")
         self.harness = Harness(self.firmware["harness"], self.firmware["bridge"],
                                link=os.path.join(self._tmp, "nano"))
-        self.sim, self.board, self.coupling = bike_through_firmware(self.harness, params, lean_deg=0.0, seed=seed)
+        self.sim, self.board, self.coupling = bike_through_firmware(self.harness, params, lean_deg=0.0,
+                                                                    seed=seed)
         link = self.board.link
         link.port = CorruptingPort(link.port, self)
         opener = link.opener

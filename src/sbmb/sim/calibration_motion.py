@@ -28,7 +28,8 @@ DEMO_DISTORTION = {
 
 def _rotation_zyx(roll, pitch, yaw):
     """Body-to-world rotation Rz(yaw) Ry(pitch) Rx(roll) [rad]."""
-    cr, sr, cp, sp, cy, sy = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw), math.sin(yaw)
+    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw),
+                              math.sin(yaw))
     rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
     ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
     rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
@@ -55,7 +56,8 @@ def _log(rotation):
         kk = (rotation + np.eye(3)) / 2.0
         column = kk[:, int(np.argmax(np.diag(kk)))]
         return column / np.linalg.norm(column) * angle
-    axis = np.array([rotation[2, 1] - rotation[1, 2], rotation[0, 2] - rotation[2, 0], rotation[1, 0] - rotation[0, 1]])
+    axis = np.array([rotation[2, 1] - rotation[1, 2], rotation[0, 2] - rotation[2, 0],
+                     rotation[1, 0] - rotation[0, 1]])
     return axis / (2.0 * math.sin(angle)) * angle
 
 
@@ -109,7 +111,8 @@ def accel_script(move_s=1.0, hold_s=2.0):
 
 def mag_script(step_s=2.0):
     """Full turns in quarter steps about the vertical at ten tilts, so the field sweeps the sphere."""
-    tilts = [(0, 0), (60, 0), (120, 0), (180, 0), (-120, 0), (-60, 0), (0, 60), (0, -60), (90, 45), (-90, -45)]
+    tilts = [(0, 0), (60, 0), (120, 0), (180, 0), (-120, 0), (-60, 0), (0, 60), (0, -60), (90, 45),
+             (-90, -45)]
     steps = []
     for roll, pitch in tilts:
         for quarter in range(5):

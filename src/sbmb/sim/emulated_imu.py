@@ -48,7 +48,8 @@ def use_emulated_imu(board, dlpf=True, **driver_settings):
     noiseless = model.gyro_noise_rad_s == 0.0 and model.accel_noise_m_s2 == 0.0
     settings = {"accel_range_g": model.accel_full_scale_g, "gyro_range_dps": model.gyro_full_scale_dps,
                 "alignment": SIM_ALIGNMENT if model.alignment is None else format_alignment(model.alignment),
-                "stuck_samples": 0 if noiseless else SETTINGS["stuck_samples"][0]}  # an ideal sensor repeats itself
+                # an ideal sensor repeats itself
+                "stuck_samples": 0 if noiseless else SETTINGS["stuck_samples"][0]}
     settings.update(chip_and_driver)
     imu = MPU9250(chip, boot, **settings)
     imu.start()

@@ -25,8 +25,8 @@ def arm_anywhere(params):
     return params.replace(supervisor__arm_max_lean_deg=0.999 * params.supervisor.fall_lean_deg)
 
 
-def holds(params, controller, lean_deg, hold_s, ideal, seed=0, gains=None, estimator="kalman2", criterion="hold",
-          plant_params=None):
+def holds(params, controller, lean_deg, hold_s, ideal, seed=0, gains=None, estimator="kalman2",
+          criterion="hold", plant_params=None):
     """(recovered?, metrics) for one run from lean_deg at rest, no push."""
     s = Scenario(controller=controller, estimator=estimator, lean_deg=lean_deg, duration_s=hold_s, seed=seed,
                  push_torque_n_m=0.0, ideal_sensors=ideal)
@@ -55,8 +55,8 @@ def max_recoverable_lean_deg(params, controller, hold_s, ideal, tolerance_deg=0.
     return lo
 
 
-def envelope(params, controller, hold_s=60.0, tolerance_deg=0.002, seed=0, estimator="kalman2", plant_params=None,
-             compare_ideal=False, jobs=None):
+def envelope(params, controller, hold_s=60.0, tolerance_deg=0.002, seed=0, estimator="kalman2",
+             plant_params=None, compare_ideal=False, jobs=None):
     """The controller's envelope on the simulated bike (ideal and noisy sensors) beside its physical
     limit, and beside the limit of its idealized twin (sim.hardware.ideal_hardware: lossless driver,
     supply that never sags, no time spent); compare_ideal: the controller's envelope there too. The
@@ -66,9 +66,12 @@ def envelope(params, controller, hold_s=60.0, tolerance_deg=0.002, seed=0, estim
     idealized = ideal_hardware(truth)
     search = (params, controller, hold_s)
     calls = [
-        (max_recoverable_lean_deg, search + (True, tolerance_deg, seed, gains, estimator), {"plant_params": truth}),
-        (max_recoverable_lean_deg, search + (False, tolerance_deg, seed, gains, estimator), {"plant_params": truth}),
-        (holds, (params, controller, 5.0, min(hold_s, 10.0), False, seed, gains, estimator), {"plant_params": truth}),
+        (max_recoverable_lean_deg, search + (True, tolerance_deg, seed, gains, estimator),
+         {"plant_params": truth}),
+        (max_recoverable_lean_deg, search + (False, tolerance_deg, seed, gains, estimator),
+         {"plant_params": truth}),
+        (holds, (params, controller, 5.0, min(hold_s, 10.0), False, seed, gains, estimator),
+         {"plant_params": truth}),
     ]
     if compare_ideal:
         calls.append((max_recoverable_lean_deg, search + (False, tolerance_deg, seed, gains, estimator),

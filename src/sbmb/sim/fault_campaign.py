@@ -36,7 +36,8 @@ from sbmb.sim.rides import ScriptedPort
 
 BALANCE_S = 1.0  # balancing before the injection
 OBSERVE_S = 1.5  # after the injection, before the bike is picked up
-RECOVER_S = 2.5  # held upright after the fault is removed, before the reset (a driver restart: 1 s, then healthy_s)
+# held upright after the fault is removed, before the reset (a driver restart: 1 s, then healthy_s)
+RECOVER_S = 2.5
 AGAIN_S = 1.0  # balancing after the re-arm
 BOARDS = ("sim", "emulated")
 IMU_KINDS = ("off", "stuck", "garbage", "wrong", "slow", "delayed", "intermittent")
@@ -139,14 +140,16 @@ class Fault:
         self.rides = rides  # the rider drives (the RC row), else the bike stands
         self.encoder = encoder  # a wheel encoder fitted (the wheel's speed is measured, not estimated)
         self.refaults = refaults  # the cause is invisible while disarmed: a re-arm faults again at once
-        self.emulated = emulated or {}  # what differs through the real driver: expected, deadline_s, codes, latches
+        # what differs through the real driver: expected, deadline_s, codes, latches
+        self.emulated = emulated or {}
         self.evidence = evidence
 
     def on(self, board_name):
         """The row as it applies to a board (the emulated chip behind the real driver may differ)."""
         if board_name != "emulated" or not self.emulated:
             return self
-        row = Fault(self.name, self.expected, self.deadline_s, self.codes, self.inject, self.clear, self.latches,
+        row = Fault(self.name, self.expected, self.deadline_s, self.codes, self.inject, self.clear,
+                    self.latches,
                     self.boards, self.rides, self.encoder, refaults=self.refaults, evidence=self.evidence)
         for key, value in self.emulated.items():
             setattr(row, key, value)
@@ -213,15 +216,18 @@ def _rc_silent(rig):
 
 IMU_ROWS = (
     _imu("off", ("imu_off", "imu_io", "imu_not_running"), 0.03, "motor off: sensor fault",
-         {"deadline_s": 0.06, "expected": "motor off: sensor fault (the driver's retries, then 5 stale reads)"}),
+         {"deadline_s": 0.06,
+          "expected": "motor off: sensor fault (the driver's retries, then 5 stale reads)"}),
     _imu("stuck", ("imu_stuck",), 0.35, "motor off: the IMU repeats its samples"),
     _imu("garbage", ("imu_garbage", "imu_saturated", "imu_nonfinite", "fell"), 0.3,
          "motor off: impossible values (or the fall the first garbage rate fakes at once)"),
-    _imu("wrong", ("fell", "imu_garbage"), 1.5, "motor off when the wrong values make it fall (capture region)"),
+    _imu("wrong", ("fell", "imu_garbage"), 1.5,
+         "motor off when the wrong values make it fall (capture region)"),
     _imu("slow", ("imu_slow", "imu_stale"), 0.55, "motor off: fresh samples below half the loop rate"),
     _imu("delayed", ("imu_delayed", "fell"), 0.3, "motor off: samples 100 ms late (or the fall they cause)",
-         {"deadline_s": 1.0, "expected": "motor off when the delay makes it fall: the driver stamps samples at "
-                                          "read time, so the delay itself is invisible"}),
+         {"deadline_s": 1.0,
+          "expected": "motor off when the delay makes it fall: the driver stamps samples at "
+          "read time, so the delay itself is invisible"}),
     _imu("intermittent", ("imu_off", "imu_io", "imu_not_running"), 0.1, "motor off at the first failed read",
          {"latches": False, "deadline_s": None, "codes": (),
           "expected": "the driver retries each failed transfer (4 tries): keeps balancing"}),
@@ -230,19 +236,22 @@ IMU_ROWS = (
 FAULTS = IMU_ROWS + (
     Fault("imu brown-out", "the driver restores its configuration; keeps balancing", None, (),
           lambda rig: rig.chip.brown_out(), latches=False, boards=("emulated",)),
-    Fault("imu saturated", "motor off: saturation reported as saturation, not as a fall", 0.03, ("imu_saturated",),
-          _push(10.0, 0.02)),
+    Fault("imu saturated", "motor off: saturation reported as saturation, not as a fall", 0.03,
+          ("imu_saturated",), _push(10.0, 0.02)),
     Fault("non-finite gyro", "motor off: NaN rate never reaches the controller", 0.02, ("imu_nonfinite",),
           _nan_gyro, _gyro_back),
     Fault("non-finite gains", "motor off: NaN controller output never reaches the motor", 0.02,
           ("output_nonfinite",), _nan_gains, _restore_gains, refaults=True),
-    Fault("loop stall 0.3 s", "output watchdog: motor off 0.2 s into the stall", 0.21, ("loop_stall",), _stall),
+    Fault("loop stall 0.3 s", "output watchdog: motor off 0.2 s into the stall", 0.21, ("loop_stall",),
+          _stall),
     Fault("wheel at 95 % no-load", "motor off: no torque left (encoder fitted)", 0.02, ("wheel_no_load",),
           _spin_wheel, _stop_wheel, encoder=True),
-    Fault("battery 4.5 V", "motor off after 1 s below the 4.8 V cut-off", 1.02, ("battery_low",), _low_battery,
-          _battery_back),
-    Fault("push beyond capture", "motor off: the state left the capture region", 0.1, ("fell",), _push(0.6, 0.05)),
-    Fault("rc link lost", "drive off, bars straight, keeps balancing (0.5 s link timeout, then the rider's ramp)",
+    Fault("battery 4.5 V", "motor off after 1 s below the 4.8 V cut-off", 1.02, ("battery_low",),
+          _low_battery, _battery_back),
+    Fault("push beyond capture", "motor off: the state left the capture region", 0.1, ("fell",),
+          _push(0.6, 0.05)),
+    Fault("rc link lost",
+          "drive off, bars straight, keeps balancing (0.5 s link timeout, then the rider's ramp)",
           None, (), _rc_silent, latches=False, rides=True),
 )
 
@@ -277,7 +286,8 @@ def rc_app_keys(params, rides):
     """The RC app's bytes, resent every 0.1 s: [(t_s, bytes)] riding at 30 % for the RC row, else
     standing ("S")."""
     keys = (b"3F", b"3RRRRF") if rides else (b"S", b"S")
-    return [(k * 0.1, keys[0] if k else keys[1]) for k in range(int((params.loop.calibration_s + 10.0) / 0.1))]
+    return [(k * 0.1,
+             keys[0] if k else keys[1]) for k in range(int((params.loop.calibration_s + 10.0) / 0.1))]
 
 
 class Rig:
@@ -298,11 +308,14 @@ class Rig:
         self.runner = assemble(params, self.board, self.controller, make_bike_estimator("kalman2", params),
                                self.gains, ride=self.ride)
         self.runner.request(Request(ARM, "test stand", at_s=0.0))
-        self.balance, self.supervisor, self.watchdog = self.runner.balance, self.runner.supervisor, self.runner.watchdog
-        self.no_load_rad_s = self.supervisor.wheel_limit_rad_s / self.supervisor.settings["wheel_max_fraction"]
+        self.balance, self.supervisor, self.watchdog = (self.runner.balance, self.runner.supervisor,
+                                                        self.runner.watchdog)
+        self.no_load_rad_s = (self.supervisor.wheel_limit_rad_s
+                              / self.supervisor.settings["wheel_max_fraction"])
 
     def _make_board(self, params, board_name, seed, rides, encoder):
-        self.sim = self.board = SimBoard(params, seed=seed, hold_until_s=params.loop.calibration_s, encoder=encoder)
+        self.sim = self.board = SimBoard(params, seed=seed, hold_until_s=params.loop.calibration_s,
+                                         encoder=encoder)
         self.chip = use_emulated_imu(self.board) if board_name == "emulated" else None
         self.faulty = None
         if self.chip is None:
@@ -317,7 +330,8 @@ class Rig:
         self.port = QuietablePort(self.board.clock, rc_app_keys(params, rides))
         servo = params.steer_servo
         self.board.commands = RcLink(self.port, self.board.clock,
-                                     RcProtocol(servo.min_angle_deg, servo.max_angle_deg, servo.centre_angle_deg))
+                                     RcProtocol(servo.min_angle_deg, servo.max_angle_deg,
+                                                servo.centre_angle_deg))
 
     def imu_fault(self, kind):
         if self.chip is not None:
@@ -372,8 +386,8 @@ def run_fault(params, fault, board_name, seed=0, make_rig=Rig):
 def _run_fault(rig, params, fault, board_name):
     sup = rig.supervisor
     rig.run_s(params.loop.calibration_s + BALANCE_S)
-    row = {"fault": fault.name, "board": board_name, "expected": fault.expected, "deadline_s": fault.deadline_s,
-           "armed_before": sup.state == ARMED}
+    row = {"fault": fault.name, "board": board_name, "expected": fault.expected,
+           "deadline_s": fault.deadline_s, "armed_before": sup.state == ARMED}
     t_inject_us = rig.board.clock.now_us()
     drive_before = rig.drive_probe.pwm
     rig.run_s(OBSERVE_S, fault.inject)
@@ -465,6 +479,8 @@ def format_table(rows):
         lines.append("%-22s %-16s %8s %9s %7s %9s %9s %s" % (
             r["fault"], r["reaction"], s(r["deadline_s"], "%.2f s"), s(off, "%.3f s"),
             "yes" if r["latched"] else "no",
-            "-" if refused is None else refused if isinstance(refused, str) else "refused" if refused else "ALLOWED",
-            "re-armed" if r["rearm_after"] == "accepted" else r["rearm_after"][:9], "pass" if r["passed"] else "FAIL"))
+            "-" if refused is None else refused if isinstance(refused,
+                                                              str) else "refused" if refused else "ALLOWED",
+            "re-armed" if r["rearm_after"] == "accepted" else r["rearm_after"][:9],
+            "pass" if r["passed"] else "FAIL"))
     return "\n".join(lines)

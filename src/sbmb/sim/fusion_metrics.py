@@ -23,7 +23,8 @@ def _rms_deg(x):
 
 def error_quaternion(q_est, q_true):
     """q_est * q_true^-1, normalised (rows)."""
-    return quat_np.normalized(quat_np.multiply(quat_np.normalized(q_est), quat_np.conjugate(quat_np.normalized(q_true))))
+    return quat_np.normalized(quat_np.multiply(quat_np.normalized(q_est),
+                                               quat_np.conjugate(quat_np.normalized(q_true))))
 
 
 def errors(q_est, q_true, mask):
@@ -34,7 +35,8 @@ def errors(q_est, q_true, mask):
         heading = 2 * np.arctan(np.abs(q_err[:, 3] / q_err[:, 0]))
     total = 2 * np.arccos(np.clip(np.abs(q_err[:, 0]), 0.0, 1.0))
     inclination = 2 * np.arccos(np.clip(np.sqrt(q_err[:, 0] ** 2 + q_err[:, 3] ** 2), 0.0, 1.0))
-    euler = quat_np.to_euler(quat_np.normalized(q_est[mask])) - quat_np.to_euler(quat_np.normalized(q_true[mask]))
+    euler = (quat_np.to_euler(quat_np.normalized(q_est[mask]))
+             - quat_np.to_euler(quat_np.normalized(q_true[mask])))
     euler = (euler + np.pi) % (2 * np.pi) - np.pi
     return {"roll": _rms_deg(euler[:, 0]), "pitch": _rms_deg(euler[:, 1]),
             "inclination": _rms_deg(inclination), "heading": _rms_deg(heading), "total": _rms_deg(total)}

@@ -25,7 +25,8 @@ STRAIGHT_DEG = 0.5
 SEEN_DEG = 2.0
 END_STOP_MARGIN_DEG = 0.5  # past the travel by this much, the bars bind
 CATCH_DEG = {"stand_hold": 3.0, "stand_arm": 6.0}  # the hand, or the stand, stops a lean beyond this
-RELEASE_LEAN_DEG = 0.5  # held still until the wheel starts, then let go gently: nobody lets go exactly upright
+# held still until the wheel starts, then let go gently: nobody lets go exactly upright
+RELEASE_LEAN_DEG = 0.5
 HELD_S = 1e9
 IDLE_US = 20000
 
@@ -96,7 +97,8 @@ class SimulatedHand:
             self._release_on_wheel = False
             plant.held = False
             board.hold_until_s = plant.t_s
-        if self.catch_deg is not None and board.hand_motion is None and abs(plant.x[0]) > self.catch_deg * DEG:
+        if (self.catch_deg is not None and board.hand_motion is None
+            and abs(plant.x[0]) > self.catch_deg * DEG):
             plant.x = (0.0, 0.0) + tuple(plant.x[2:])  # steadied upright again
 
     def _wait(self, seconds):

@@ -12,7 +12,8 @@ every controller did before sbmb.control.driver_model; the benchmarks' `--no-dri
 """
 
 IDEAL_ACTUATOR = {"actuator__driver": "ideal", "battery__model": "ideal"}
-NO_DRIVER_MODEL = {"actuator__driver": "ideal", "motor__viscous_friction_n_m_s": 0.0, "motor__static_friction_n_m": 0.0}
+NO_DRIVER_MODEL = {"actuator__driver": "ideal", "motor__viscous_friction_n_m_s": 0.0,
+                   "motor__static_friction_n_m": 0.0}
 IDEAL_TIMING = {"timing__i2c_clock_hz": 0.0, "timing__imu_dlpf_hz": 0, "timing__imu_sample_rate_hz": 0.0,
                 "timing__compute_us": 0.0, "timing__bridge_baud": 0}
 

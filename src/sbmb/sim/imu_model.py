@@ -1,9 +1,9 @@
 """MPU-9250 error model: what the chip reports for the true motion of the body.
 
 Chain, per sample:
-  body truth -> chip axes (the 90-degree mounting, `mounting`, then the small misalignment) -> scale, bias (gyro bias with random walk), white
-  noise -> magnetometer hard/soft iron (chip axes) and the AK8963 axis swap -> 16-bit quantization at the
-  configured full scale (saturating) -> counts.
+  body truth -> chip axes (the 90-degree mounting, `mounting`, then the small misalignment) -> scale, bias
+  (gyro bias with random walk), white noise -> magnetometer hard/soft iron (chip axes) and the AK8963 axis
+  swap -> 16-bit quantization at the configured full scale (saturating) -> counts.
 `chip_values` stops before quantization (an emulated chip quantizes itself); `counts` quantizes;
 `sample` converts the counts back to SI in the body frame as a driver would, through the configured
 `alignment` (the board file's [imu] alignment: right when it equals the mounting), and flags clipped
@@ -36,7 +36,8 @@ _TWO_PI = 2.0 * math.pi  # as random.Random.gauss scales its uniform draw
 
 
 def rotation_xyz(angles_rad):
-    """Rotation matrix Rz(c) Ry(b) Rx(a): the chip's axes in the body frame for mounting errors (a, b, c) [rad]."""
+    """Rotation matrix Rz(c) Ry(b) Rx(a): the chip's axes in the body frame for mounting errors (a, b, c)
+    [rad]."""
     a, b, c = angles_rad
     ca, sa, cb, sb, cc, sc = math.cos(a), math.sin(a), math.cos(b), math.sin(b), math.cos(c), math.sin(c)
     return (
@@ -70,8 +71,8 @@ class ImuErrorModel:
         self._gyro_lsb = GYRO_LSB_PER_DPS[imu.gyro_full_scale_dps] / DEG  # counts per rad/s
         self._rng = random.Random(seed)
         k = 0.0 if ideal else 1.0
-        self._densities = (k * m.accel_noise_ug_per_rt_hz * 1e-6 * G_M_S2, k * m.gyro_noise_dps_per_rt_hz * DEG,
-                           k * m.gyro_bias_walk_dps_per_rt_s * DEG)
+        self._densities = (k * m.accel_noise_ug_per_rt_hz * 1e-6 * G_M_S2,
+                           k * m.gyro_noise_dps_per_rt_hz * DEG, k * m.gyro_bias_walk_dps_per_rt_s * DEG)
         self.set_rate_hz(rate_hz)
         self.mag_noise_ut = k * m.mag_noise_ut
         self.gyro_bias_rad_s = [k * b * DEG for b in m.gyro_bias_dps]

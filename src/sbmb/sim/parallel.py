@@ -139,7 +139,8 @@ class Usage:
 
     def __str__(self):
         d = self.as_dict()
-        return "%.1f s wall, %.1f s CPU on %d job%s" % (d["wall_s"], d["cpu_s"], d["jobs"], "" if d["jobs"] == 1 else "s")
+        return ("%.1f s wall, %.1f s CPU on %d job%s"
+                % (d["wall_s"], d["cpu_s"], d["jobs"], "" if d["jobs"] == 1 else "s"))
 
     def report(self, what, stream=None):
         print("%s: %s" % (what, self), file=stream or sys.stderr)

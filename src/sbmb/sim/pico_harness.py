@@ -30,10 +30,11 @@ EVENT_PREFIX = "@sbmb "
 def pico_dir():
     """firmware/pico of the source checkout, with rp2040js installed; UserError saying what is missing."""
     if not os.path.isfile(os.path.join(PICO_DIR, "harness.js")):
-        raise UserError("the Pico emulation is not at %s: it needs a source checkout of sbmb (git clone, then "
-                        "pip install -e '.[pico]')" % PICO_DIR)
+        raise UserError("the Pico emulation is not at %s: it needs a source checkout of sbmb (git clone, "
+                        "then pip install -e '.[pico]')" % PICO_DIR)
     if shutil.which("node") is None:
-        raise UserError("node is not installed: the emulated Pico runs in node (Debian: apt install nodejs npm)")
+        raise UserError("node is not installed: the emulated Pico runs in node (Debian: apt install nodejs "
+                        "npm)")
     if not os.path.isdir(os.path.join(PICO_DIR, "node_modules", "rp2040js")):
         raise UserError("rp2040js is not installed: npm ci --prefix %s (tools/test.sh does it)" % PICO_DIR)
     return PICO_DIR

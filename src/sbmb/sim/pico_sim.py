@@ -45,7 +45,8 @@ class HarnessTime:
 
 class PicoSim:
     """One simulated bike with the Pico's bundle in the loop. `pins`: the pico board's sections (the
-    wiring the coupling reads; default: boards/pico.toml's); `rc_keys`: [(t_s after the start line, bytes)] the RC app sends."""
+    wiring the coupling reads; default: boards/pico.toml's); `rc_keys`: [(t_s after the start line, bytes)]
+    the RC app sends."""
 
     def __init__(self, params, bundle_dir, firmware=None, lean_deg=3.0, seed=0, pins=None, rc_keys=None):
         pico_dir()
@@ -67,8 +68,8 @@ class PicoSim:
             self.watch += [d["enable_pin"], d["in1_pin"], d["in2_pin"]]
         if s is not None:
             self.watch.append(s["pin"])
-        self.harness = PicoHarness(firmware or default_firmware(), image, {self.pins["i2c"]["bus"]: self.chip},
-                                   self.watch, on_time=self._at)
+        self.harness = PicoHarness(firmware or default_firmware(), image,
+                                   {self.pins["i2c"]["bus"]: self.chip}, self.watch, on_time=self._at)
         self.rc_keys = list(rc_keys or [])
         self.rc_silent_after_s = None
         self.start_us = None  # when the Pico's loop started (its "start" line)
@@ -129,7 +130,8 @@ class PicoSim:
         s = self.pins["steer_servo"]
         if s is not None:
             state = pins.get(s["pin"])
-            self.servo_us = state[1] * state[2] if state is not None and state[0] == "pwm" and state[1] else None
+            self.servo_us = (state[1] * state[2] if state is not None and state[0] == "pwm"
+                             and state[1] else None)
 
     def _signed(self, pins, cfg):
         enable = pins.get(cfg["enable_pin"])

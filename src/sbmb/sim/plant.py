@@ -5,15 +5,16 @@ It follows the plant protocol of docs/architecture.md (the riding plant follows 
 the reaction-wheel motor's source with `set_wheel_drive(source_v, series_ohm)` at each physics step and
 reads back `wheel_current_a()`; `imu_motion(height_m)` and `truth()` say what the bike really does.
 The source is held constant over each `advance` call (zero-order hold, as the board holds its drivers'
-output between their evaluations). `push(torque_n_m, duration_s)` adds an external torque on the frame (a hand's push).
+output between their evaluations). `push(torque_n_m, duration_s)` adds an external torque on the frame (a
+hand's push).
 `held`: a hand holds the frame still (the wheel turns); `wheel_locked`: the reaction wheel tied to the
 frame (a cable tie), the bike one rigid body of inertia It about the contact line.
 """
 
 import math
 
-from sbmb.control.model import (W_STICTION_RAD_S, derivatives_3state, derivatives_4state, motor_current_3state,
-                                rk4_step)
+from sbmb.control.model import (W_STICTION_RAD_S, derivatives_3state, derivatives_4state,
+                                motor_current_3state, rk4_step)
 from sbmb.sim.kinematics import lean_frame_motion, lean_quaternion
 
 
@@ -30,14 +31,17 @@ class Plant:
         self.max_dt_s = 1.0 / physics_rate_hz
         c = constants
         if n_states == 3:  # the RK4's constants, looked up once
-            self._rk4, self._k = _rk4_3state, (c.gravity_torque_n_m, c.lean_inertia_kg_m2, c.wheel_inertia_kg_m2,
+            self._rk4, self._k = _rk4_3state, (c.gravity_torque_n_m, c.lean_inertia_kg_m2,
+                                               c.wheel_inertia_kg_m2,
                                                c.k_t_n_m_a, c.resistance_ohm, c.k_e_v_s)
         else:
             from sbmb.sim.winding import split_4state  # not loaded for the 3-state model (MicroPython's heap)
 
-            self._rk4, self._k = split_4state, (c.gravity_torque_n_m, c.lean_inertia_kg_m2, c.wheel_inertia_kg_m2,
+            self._rk4, self._k = split_4state, (c.gravity_torque_n_m, c.lean_inertia_kg_m2,
+                                                c.wheel_inertia_kg_m2,
                                                c.k_t_n_m_a, c.k_e_v_s, c.resistance_ohm, 1.0 / c.inductance_h,
-                                               c.viscous_friction_n_m_s, c.static_friction_n_m, W_STICTION_RAD_S)
+                                                c.viscous_friction_n_m_s, c.static_friction_n_m,
+                                                W_STICTION_RAD_S)
         self.x = tuple(x0) if x0 is not None else (0.0,) * n_states
         self.source_v = 0.0
         self.series_ohm = 0.0
@@ -106,7 +110,8 @@ class Plant:
         steps = max(1, int(math.ceil(duration_s / self.max_dt_s - 1e-9)))
         h = duration_s / steps
         pushing = self.t_s < self.push_until_s
-        if not (self.held or self.wheel_locked) and (not pushing or self.t_s + duration_s <= self.push_until_s):
+        if (not (self.held or self.wheel_locked)
+            and (not pushing or self.t_s + duration_s <= self.push_until_s)):
             extra = self._push_torque_n_m if pushing else 0.0
             self.x = self._rk4(self._k, self.x, self.source_v, self.series_ohm, extra, h, steps)
             self.t_s += duration_s

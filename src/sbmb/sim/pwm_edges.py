@@ -7,8 +7,8 @@ pulses the clamp path of the decay mode; the current stops at zero where only di
 """
 
 
-def edge_mean_current(chip, duty, frequency_hz, back_emf_v, supply_v, resistance_ohm, inductance_h, decay="fast",
-                      periods=30, steps=400):
+def edge_mean_current(chip, duty, frequency_hz, back_emf_v, supply_v, resistance_ohm, inductance_h,
+                      decay="fast", periods=30, steps=400):
     """Mean motor current [A] over the last 10 of `periods` PWM periods (midpoint steps, `steps` per
     period) of a channel of `chip` (sbmb.sim.actuators.L293DChip, for its drop functions)."""
     dt = 1.0 / frequency_hz / steps

@@ -49,7 +49,8 @@ def to_euler(q):
 def from_rotvec(r):
     angle = np.linalg.norm(r, axis=-1, keepdims=True)
     safe = np.where(angle > 1e-15, angle, 1.0)
-    return np.concatenate([np.cos(angle / 2), r * np.where(angle > 1e-15, np.sin(angle / 2) / safe, 0.5)], axis=-1)
+    return np.concatenate([np.cos(angle / 2), r * np.where(angle > 1e-15, np.sin(angle / 2) / safe, 0.5)],
+                          axis=-1)
 
 
 def to_rotvec(q):

@@ -85,12 +85,14 @@ def held_bike_fuzz(params, seed=0, random_bytes=20000, gesture_every=10000, sile
     board = SimBoard(params, hold_until_s=1e9)  # held upright and still by hand: nothing refuses an arm
     period_s = 1.0 / params.loop.rate_hz
     start_s = params.loop.calibration_s + SETTLE_S
-    events, second_xs, end_s = timeline(seed, random_bytes, gesture_every, start_s, period_s, silence, burst_max)
+    events, second_xs, end_s = timeline(seed, random_bytes, gesture_every, start_s, period_s, silence,
+                                        burst_max)
     servo = params.steer_servo
     protocol = protocol_class(servo.min_angle_deg, servo.max_angle_deg, servo.centre_angle_deg)
     board.commands = RcLink(ScriptedPort(board.clock, events), board.clock, protocol)
     v_max, pwm_max = params.actuator.supply_voltage_v, params.actuator.pwm_max
-    runner = assemble(params, board, make_controller("lqr-fast", params, gains), make_bike_estimator("kalman2", params),
+    runner = assemble(params, board, make_controller("lqr-fast", params, gains),
+                      make_bike_estimator("kalman2", params),
                       gains, ride=RideControl(board, params, v_max, pwm_max))
     sup = runner.supervisor
     arms, was = [], [sup.state]

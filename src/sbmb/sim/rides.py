@@ -11,8 +11,8 @@ Built-in scenarios (`builtin(name, params, speed_m_s)`), all at the app's 100 % 
 figure8 (two opposite full circles), slalom (steering back and forth), start-stop (full speed, stop,
 half speed, stop), link-loss (in a turn the app falls silent: after the link timeout the drive stops
 and the bars straighten while the bike keeps balancing), tour (turns of half and full steer, a lane
-change at half speed, a stop and a start into a turn: the ride riding-lqr's weights were not tuned on). Turns are sized to a lateral acceleration
-of 0.2 g and at most 20 deg of steer (the model's valid range).
+change at half speed, a stop and a start into a turn: the ride riding-lqr's weights were not tuned on). Turns
+are sized to a lateral acceleration of 0.2 g and at most 20 deg of steer (the model's valid range).
 """
 
 import math
@@ -94,7 +94,8 @@ def turn_servo_steps(params, speed_m_s, step_deg=1.0):
     """RC steering characters (step_deg of servo each) for a turn at 0.2 g, at most 20 deg of steer."""
     gm, servo = params.geometry, SteerServo(params)
     v = max(abs(speed_m_s), 1e-3)
-    tan_steer = gm.wheelbase_m * TURN_LATERAL_ACC_G * params.bike.g_m_s2 / (v * v * math.cos(gm.steer_axis_tilt_rad))
+    tan_steer = (gm.wheelbase_m * TURN_LATERAL_ACC_G * params.bike.g_m_s2
+                 / (v * v * math.cos(gm.steer_axis_tilt_rad)))
     steer_deg = min(math.degrees(math.atan(tan_steer)), TURN_MAX_STEER_DEG)
     return max(1, int(round(steer_deg / servo.linkage_ratio / step_deg)))
 
@@ -111,7 +112,8 @@ def turn_yaw_rate_rad_s(params, speed_m_s, steer_rad):
 def builtin(name, params, speed_m_s):
     """One of BUILTIN at the ride speed (the app's 100 %)."""
     if name not in BUILTIN:
-        raise ConfigError("unknown ride scenario %r (built in: %s; or a scenario file)" % (name, ", ".join(BUILTIN)))
+        raise ConfigError("unknown ride scenario %r (built in: %s; or a scenario file)"
+                          % (name, ", ".join(BUILTIN)))
     servo = SteerServo(params)
     n = turn_servo_steps(params, speed_m_s)
     v = abs(speed_m_s)
@@ -155,8 +157,8 @@ def builtin(name, params, speed_m_s):
         half = max(1, n // 2)
         half_yaw_rate = turn_yaw_rate_rad_s(params, v, servo.steer_rad(servo.centre_deg + half))
         stop_s = abs(speed_m_s) / params.ride.accel_m_s2 + 1.0
-        description = "a quarter turn left at %d deg, half a circle right at %d deg, a lane change at half speed, " \
-                      "a stop and a start into a turn" % (half, n)
+        description = ("a quarter turn left at %d deg, half a circle right at %d deg, a lane change at half "
+                       "speed, a stop and a start into a turn" % (half, n))
         s.hold("G", count=half)
         s.hold("F", max(0.0, 0.5 * math.pi / half_yaw_rate - half * RESEND_S))
         s.hold("I", count=half)
@@ -203,7 +205,8 @@ def load_scenario_file(path):
         where = "%s:%d" % (path, number)
         parts = text.split()
         if len(parts) != 2:
-            raise ConfigError("%s: expected 'TIME CHARACTERS' or 'START..END CHARACTERS', got %r" % (where, text))
+            raise ConfigError("%s: expected 'TIME CHARACTERS' or 'START..END CHARACTERS', got %r"
+                              % (where, text))
         when, chars = parts
         if not all(32 < ord(ch) < 127 for ch in chars):
             raise ConfigError("%s: characters must be printable ASCII, got %r" % (where, chars))
@@ -261,11 +264,14 @@ def simulate_ride(params, scenario, controller="riding-lqr", estimator="bike", g
     recorder = Recorder()
     sinks = [recorder]
     if csv_path:
-        sinks.append(open_log(csv_path, run_metadata("ride", params, controller, estimator, gains, board="sim"),
+        sinks.append(open_log(csv_path,
+                              run_metadata("ride", params, controller, estimator, gains, board="sim"),
                               flush_every=50))
     v_max, pwm_max = params.actuator.supply_voltage_v, params.actuator.pwm_max
-    runner = experiment(params, board, make_controller(controller, params, gains), make_bike_estimator(estimator, params),
-                        gains, sinks, ride=RideControl(board, params, v_max, pwm_max), ideal_sensors=ideal_sensors)
+    runner = experiment(params, board, make_controller(controller, params, gains),
+                        make_bike_estimator(estimator, params),
+                        gains, sinks, ride=RideControl(board, params, v_max, pwm_max),
+                        ideal_sensors=ideal_sensors)
     stats = run_experiment(runner, scenario.duration_s, sinks)
     supervisor = runner.supervisor
     metrics = ride_metrics(truth, recorder, supervisor.reason, params.supervisor.fall_lean_deg)

@@ -78,7 +78,8 @@ class RidingPlant:
         self.wheelbase_m = gm.wheelbase_m
         self.trail_m = gm.trail_m
         self.cos_lambda = math.cos(gm.steer_axis_tilt_rad)
-        self._k_psi = self.cos_lambda / self.wheelbase_m  # yaw rate per (v tan(steer) / cos(lean) + trail steer')
+        # yaw rate per (v tan(steer) / cos(lean) + trail steer')
+        self._k_psi = self.cos_lambda / self.wheelbase_m
         self.four_state = params.sim.plant == "4state"
         self.max_dt_s = 1.0 / physics_rate_hz
         # the 4-state motor's friction; the 3-state motor has none
@@ -87,10 +88,13 @@ class RidingPlant:
         self.x = (lean_rad, 0.0, 0.0, 0.0, speed_m_s, 0.0, 0.0, 0.0, 0.0, 0.0)
         dr, sv = self.drive, self.servo
         self._constants = (  # what _rk4_fast needs of the bike, as it needs it
-            sv.time_constant_s, sv.max_rate_rad_s, self.frame_inertia_kg_m2, self.m12, self.c1_12, self.g_k0_11,
-            self.g_k0_12, self.k2_12, c.k_t_n_m_a, c.resistance_ohm, c.k_e_v_s, self.viscous_n_m_s, self.static_n_m,
+            sv.time_constant_s, sv.max_rate_rad_s, self.frame_inertia_kg_m2, self.m12, self.c1_12,
+            self.g_k0_11,
+            self.g_k0_12, self.k2_12, c.k_t_n_m_a, c.resistance_ohm, c.k_e_v_s, self.viscous_n_m_s,
+            self.static_n_m,
             1.0 / W_STICTION_RAD_S, c.wheel_inertia_kg_m2, 1.0 / c.wheel_inertia_kg_m2, self.trail_m,
-            self.cos_lambda / self.wheelbase_m, dr.k_v_s / dr.wheel_radius_m, dr.resistance_ohm, dr.effective_mass_kg,
+            self.cos_lambda / self.wheelbase_m, dr.k_v_s / dr.wheel_radius_m, dr.resistance_ohm,
+            dr.effective_mass_kg,
             dr.resist_force_n / dr.effective_mass_kg, 1.0 / V_STICTION_M_S, c.inductance_h)
         self.source_v = self.series_ohm = 0.0
         self.drive_source_v = self.drive_series_ohm = 0.0
@@ -134,7 +138,8 @@ class RidingPlant:
         x = self.x
         if x is not self._rate_x or self.steer_cmd_rad != self._rate_cmd or self.held != self._rate_held:
             self._rate_x, self._rate_cmd, self._rate_held = x, self.steer_cmd_rad, self.held
-            self._rate = 0.0 if self.held else (x[1] - self.m12 * self.steer_rate_rad_s(x[3])) / self.frame_inertia_kg_m2
+            self._rate = (0.0 if self.held
+                          else (x[1] - self.m12 * self.steer_rate_rad_s(x[3])) / self.frame_inertia_kg_m2)
         return self._rate
 
     @property
@@ -162,12 +167,14 @@ class RidingPlant:
     def yaw_rate_rad_s(self):
         x = self.x
         steer_rate = self.steer_rate_rad_s(x[3])
-        return (x[4] * math.tan(x[3]) / math.cos(x[0]) + self.trail_m * steer_rate) * self.cos_lambda / self.wheelbase_m
+        return ((x[4] * math.tan(x[3]) / math.cos(x[0])
+                 + self.trail_m * steer_rate) * self.cos_lambda / self.wheelbase_m)
 
     def truth(self):
         """The true state for logs (SI)."""
         x = self.x
-        return {"lean_rad": x[0], "lean_rate_rad_s": self.lean_rate_rad_s(), "wheel_speed_rad_s": self.wheel_speed_rad_s,
+        return {"lean_rad": x[0], "lean_rate_rad_s": self.lean_rate_rad_s(),
+                "wheel_speed_rad_s": self.wheel_speed_rad_s,
                 "steer_rad": x[3], "speed_m_s": x[4], "x_m": x[6], "y_m": x[7], "heading_rad": x[8],
                 "yaw_rate_rad_s": self.yaw_rate_rad_s(),
                 "rear_wheel_angle_rad": self.rear_wheel_angle_rad,
@@ -273,7 +280,8 @@ class RidingPlant:
         else:
             dp = self._lean_momentum_rate(lean, math.sin(lean), steer, steer_rate, tan_steer, v, w)
             dv = self.drive.acceleration(self.drive_source_v, self.drive_series_ohm, v)
-        psi_rate = (v * tan_steer / math.cos(lean) + self.trail_m * steer_rate) * self.cos_lambda / self.wheelbase_m
+        psi_rate = ((v * tan_steer / math.cos(lean)
+                     + self.trail_m * steer_rate) * self.cos_lambda / self.wheelbase_m)
         return (rate, dp, self._wheel_torque_n_m(w) / self.c.wheel_inertia_kg_m2, steer_rate, dv, v,
                 v * math.cos(psi), v * math.sin(psi), psi_rate, 0.0)
 
@@ -386,7 +394,8 @@ class RidingPlant:
             if stat:
                 tau -= stat * tanh(w * inv_ws)
             ts = tan(d)
-            return (rate, push - tau - v * c1 * sr - gk11 * sin(lean) - gk12 * d - k2 * v * v * ts, tau * inv_i2, sr,
+            return (rate, push - tau - v * c1 * sr - gk11 * sin(lean) - gk12 * d - k2 * v * v * ts,
+                    tau * inv_i2, sr,
                     a_u - a_v * v - a_f * tanh(v * inv_vs), (v * ts / cos(lean) + trail * sr) * kpsi)
 
         def wheel_speed(p, w_abs, d):

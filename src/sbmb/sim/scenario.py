@@ -29,8 +29,8 @@ class Scenario:
     imu: "model" (the error model's samples) or "emulated" (the real driver over the emulated chip)."""
 
     def __init__(self, controller="lqr-fast", estimator="kalman2", lean_deg=3.0, duration_s=20.0, seed=0,
-                 push_at_s=DEFAULT_PUSH_AT_S, push_torque_n_m=DEFAULT_PUSH_N_M, push_duration_s=0.05, ideal_sensors=False,
-                 estimator_settings=None, imu="model"):
+                 push_at_s=DEFAULT_PUSH_AT_S, push_torque_n_m=DEFAULT_PUSH_N_M, push_duration_s=0.05,
+                 ideal_sensors=False, estimator_settings=None, imu="model"):
         self.controller = controller
         self.estimator = estimator
         self.estimator_settings = estimator_settings or {}
@@ -65,11 +65,13 @@ def simulate(params, scenario, csv_path=None, gains=None, plant_params=None, log
     `plant_params` (the truth; default: the same configuration)."""
     gains = gains if gains is not None else gains_for(params)
     cal_s = params.loop.calibration_s
-    board = SimBoard(plant_params or params, seed=scenario.seed, lean_deg=scenario.lean_deg, ideal_sensors=scenario.ideal_sensors,
+    board = SimBoard(plant_params or params, seed=scenario.seed, lean_deg=scenario.lean_deg,
+                     ideal_sensors=scenario.ideal_sensors,
                      encoder=scenario.controller in NEEDS_ENCODER, hold_until_s=cal_s)
     if scenario.imu == "emulated":
         use_emulated_imu(board)
-    if scenario.push_torque_n_m and scenario.push_at_s is not None and scenario.push_at_s < scenario.duration_s:
+    if (scenario.push_torque_n_m and scenario.push_at_s is not None
+        and scenario.push_at_s < scenario.duration_s):
         board.schedule_push(cal_s + scenario.push_at_s, scenario.push_torque_n_m, scenario.push_duration_s)
     recorder = Recorder()
     sinks = [recorder]
@@ -94,7 +96,8 @@ def experiment(params, board, controller, estimator, gains, sinks, ride=None, id
     run ends at the first fault (the motor is off, the bike lies on the ground)."""
     # A noise-free IMU repeats its samples while the bike is held: it cannot be told from a stuck one.
     runner = assemble(params, board, controller, estimator, gains, sinks, ride=ride, arming=SIM_TEST_STAND,
-                      stop=FIRST_FAULT, supervisor_overrides={"imu_stuck_samples": 0} if ideal_sensors else None)
+                      stop=FIRST_FAULT,
+                      supervisor_overrides={"imu_stuck_samples": 0} if ideal_sensors else None)
     runner.request(Request(ARM, "test stand", at_s=0.0))
     return runner
 

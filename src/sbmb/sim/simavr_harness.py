@@ -16,7 +16,8 @@ import subprocess
 from sbmb.errors import UserError
 from sbmb.hal.imu_frames import MAG_UT_PER_LSB_16BIT, accel_m_s2_per_count, asa_factor, gyro_rad_s_per_count
 
-FIRMWARE_DIR = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", "..", "firmware", "arduino"))
+FIRMWARE_DIR = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", "..", "firmware",
+                                            "arduino"))
 HARNESS_ASA = (176, 177, 165)  # the emulated AK8963's fuse ROM (sbmb_simavr.c)
 SERVO_US_AT_0, SERVO_SPAN_US = 544.0, 1856.0  # the firmware's servo pulse (outputs.cpp)
 
@@ -36,13 +37,15 @@ def build_firmware(build_dir, jobs=2, defines=""):
                            "DEFINES=%s" % defines, "all", "size"], capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError("firmware build failed:\n%s\n%s" % (proc.stdout[-4000:], proc.stderr[-4000:]))
-    return {"bridge": os.path.join(build_dir, "sbmb_bridge.elf"), "rc": os.path.join(build_dir, "rc_standalone.elf"),
+    return {"bridge": os.path.join(build_dir, "sbmb_bridge.elf"),
+            "rc": os.path.join(build_dir, "rc_standalone.elf"),
             "harness": os.path.join(build_dir, "sbmb_simavr"), "size": proc.stdout,
             "sizes": firmware_sizes(proc.stdout)}
 
 
 def firmware_sizes(report):
-    """{elf name: (flash, static RAM)} from the Makefile's size lines (each ELF once, however often listed)."""
+    """{elf name: (flash, static RAM)} from the Makefile's size lines (each ELF once, however often
+    listed)."""
     sizes = {}
     for name, flash, ram in re.findall(r"(\S+\.elf): flash (\d+) / \d+ B .*static RAM (\d+) / \d+ B", report):
         sizes[name] = (int(flash), int(ram))
@@ -118,7 +121,8 @@ class Harness:
         self.command("chip %s" % ("on" if present else "off"))
 
     def chip_flaky(self, probability, seed=1):
-        """The MPU-9250 NACKs each transfer with `probability` (an intermittent contact); chip(True) ends it."""
+        """The MPU-9250 NACKs each transfer with `probability` (an intermittent contact); chip(True) ends
+        it."""
         self.command("chip flaky %.6f %d" % (probability, seed))
 
     def brown_out(self):
@@ -208,7 +212,8 @@ class PortSession:
             else:
                 time.sleep(0.0005)
         if self.received < self.harness.out_total:
-            raise RuntimeError("harness wrote %d bytes, only %d arrived" % (self.harness.out_total, self.received))
+            raise RuntimeError("harness wrote %d bytes, only %d arrived"
+                               % (self.harness.out_total, self.received))
         return bytes(data)
 
     def close(self):
@@ -257,10 +262,11 @@ class PlantCoupling:
     """Joins a SimBoard's plant and sensor model to the harness, one lockstep interval at a time.
 
     Before each interval: the wheel PWM and direction pins the firmware drives go to the plant's motor
-    (the drive's to the simulated drive motor, the servo's pulse to its horn), the plant's IMU motion (through the MPU-9250 error model, chip axes) becomes the emulated chip's
-    registers at the full scale the firmware configures (the bridge board checks it at the handshake);
-    then the plant advances over the interval. `imu_fault(acc, gyr, t_us)`, when set, turns the chip
-    counts into what the faulty chip shows (None: its registers keep their values)."""
+    (the drive's to the simulated drive motor, the servo's pulse to its horn), the plant's IMU motion (through
+    the MPU-9250 error model, chip axes) becomes the emulated chip's registers at the full scale the firmware
+    configures (the bridge board checks it at the handshake); then the plant advances over the interval.
+    `imu_fault(acc, gyr, t_us)`, when set, turns the chip counts into what the faulty chip shows (None: its
+    registers keep their values)."""
 
     def __init__(self, harness, sim, accel_range_g, gyro_range_dps):
         self.harness = harness
@@ -278,7 +284,8 @@ class PlantCoupling:
         self.pwm_seen.append(pwm)
         drive = 1 if s["in3"] and not s["in4"] else -1 if s["in4"] and not s["in3"] else 0
         self.sim.drive_motor.set_pwm(drive * s["drive"])
-        if s["servo"] > 0:  # pulses on D9: the horn goes where the width says (544 us at 0, 2400 us at 180 deg)
+        # pulses on D9: the horn goes where the width says (544 us at 0, 2400 us at 180 deg)
+        if s["servo"] > 0:
             self.sim.steer_servo.horn_deg = (s["servo"] - SERVO_US_AT_0) * 180.0 / SERVO_SPAN_US
         gyr, acc, mag_ak = self.sim.imu_model.chip_values(*self.sim.true_imu_motion())
         counts = (_counts(acc, self._acc_per_m_s2), _counts(gyr, self._gyr_per_rad_s))
@@ -298,7 +305,8 @@ def coupled_bike(harness, params, lean_deg=3.0, seed=1, wiring=None, hold_until_
     from sbmb.sim.board import SimBoard
 
     sim = SimBoard(params, seed=seed, lean_deg=lean_deg, hold_until_s=hold_until_s, wiring=wiring)
-    coupling = PlantCoupling(harness, sim, SECTIONS["imu"]["accel_range_g"], SECTIONS["imu"]["gyro_range_dps"])
+    coupling = PlantCoupling(harness, sim, SECTIONS["imu"]["accel_range_g"],
+                             SECTIONS["imu"]["gyro_range_dps"])
     clock = HarnessClock(harness, max_step_us=1000)
     clock.add_listener(coupling.advance)
     return sim, coupling, clock
@@ -314,7 +322,8 @@ def bike_through_firmware(harness, params, lean_deg=3.0, seed=1):
     sim, coupling, clock = coupled_bike(harness, params, lean_deg, seed)
     board = open_bridge_board(load_board_config("bridge"), port=harness.port, clock=clock,
                               alignment=("+x", "+y", "+z"))  # the error model's chip axes are the body's
-    clock.written = lambda: board.link.tx_bytes if board.link.connected else 0  # a reopened port counts afresh
+    # a reopened port counts afresh
+    clock.written = lambda: board.link.tx_bytes if board.link.connected else 0
     board.simulated = True  # its Nano is simavr's and its bike the plant: a simulated test stand may arm it
     sim.hold_until_s = clock.now_us() * 1e-6 + params.loop.calibration_s
     return sim, board, coupling

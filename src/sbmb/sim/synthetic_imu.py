@@ -40,7 +40,8 @@ _STEP = 1e-3  # s, central-difference step for the lever-arm acceleration
 def _bike_speed(t):
     """Forward speed [m/s]: speeding up, braking; and its derivative."""
     v = 3.0 + 1.2 * np.sin(2 * np.pi * t / 23.0) + 0.6 * np.sin(2 * np.pi * t / 5.3 + 0.7)
-    dv = 1.2 * 2 * np.pi / 23.0 * np.cos(2 * np.pi * t / 23.0) + 0.6 * 2 * np.pi / 5.3 * np.cos(2 * np.pi * t / 5.3 + 0.7)
+    dv = (1.2 * 2 * np.pi / 23.0 * np.cos(2 * np.pi * t / 23.0)
+          + 0.6 * 2 * np.pi / 5.3 * np.cos(2 * np.pi * t / 5.3 + 0.7))
     return v, dv
 
 
@@ -56,7 +57,8 @@ def _bike_quat(t):
     v, _ = _bike_speed(t)
     yaw, rate = _bike_yaw(t)
     balance = np.arctan(v * rate / GRAVITY)  # the lean that balances the turn
-    wobble = np.radians(3.0) * np.sin(2 * np.pi * 0.8 * t) + np.radians(1.5) * np.sin(2 * np.pi * 2.3 * t + 0.4)
+    wobble = (np.radians(3.0) * np.sin(2 * np.pi * 0.8 * t)
+              + np.radians(1.5) * np.sin(2 * np.pi * 2.3 * t + 0.4))
     pitch = np.radians(1.0) * np.sin(2 * np.pi * 0.31 * t)
     return quat_np.from_euler(balance + wobble, pitch, yaw)
 
@@ -128,7 +130,8 @@ def _break_time(t):
     speed = np.ones_like(t)
     for start, end in BREAKS_S:
         speed *= 1.0 - np.clip((t - start) / 0.5, 0, 1) * (1.0 - np.clip((t - end) / 0.5, 0, 1))
-    return np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(t))]) if len(t) > 1 else t
+    return (np.concatenate([[0.0],
+                            np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(t))]) if len(t) > 1 else t)
 
 
 def _magnet_quat(t):
@@ -165,7 +168,8 @@ def make_dataset(name, rate_hz, noise=True, seed=1, duration_s=None, moving=True
         truth = synthetic_ride.ride(rate_hz, duration)
         t, q, f_body = truth["t"], truth["quat"], truth["f_body"]
         estimates = synthetic_ride.speed_estimates(t, truth["speed"], rate_hz, seed)
-        extra = {"speed_true": truth["speed"], "speed_encoder": estimates["encoder"], "speed_motor": estimates["motor"]}
+        extra = {"speed_true": truth["speed"], "speed_encoder": estimates["encoder"],
+                 "speed_motor": estimates["motor"]}
         speed = estimates["encoder"]
     else:
         quat_fn, acc_fn = PATHS[name]
@@ -189,7 +193,7 @@ def make_dataset(name, rate_hz, noise=True, seed=1, duration_s=None, moving=True
                             1.0 * np.sin(2 * np.pi * 61.0 * t + 2.0)], -1)
             acc = acc + vib
     dip_deg = math.degrees(math.atan2(FIELD_NED[2], math.hypot(FIELD_NED[0], FIELD_NED[1])))
-    data = {"name": name, "rate_hz": float(rate_hz), "dip_deg": dip_deg, "t": t, "gyr": gyr, "acc": acc, "mag": mag,
-            "quat": q, "speed": speed}
+    data = {"name": name, "rate_hz": float(rate_hz), "dip_deg": dip_deg, "t": t, "gyr": gyr, "acc": acc,
+            "mag": mag, "quat": q, "speed": speed}
     data.update(extra)
     return data

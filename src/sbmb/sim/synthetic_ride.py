@@ -105,15 +105,18 @@ def ride(rate_hz, duration_s=120.0):
     distance = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * fine_dt)])
     rear, front = _road(distance), _road(distance + WHEELBASE_M)
     pitch = np.arctan((front - rear) / WHEELBASE_M)  # nose up when the front wheel is higher
-    push = np.where(tf > 40.0, np.radians(4.0) * np.exp(-(tf - 40.0) / 0.6) * np.sin(2 * np.pi * 0.9 * (tf - 40.0)), 0.0)
-    wobble = np.radians(2.0) * np.sin(2 * np.pi * 0.8 * tf) + np.radians(1.0) * np.sin(2 * np.pi * 2.3 * tf + 0.4)
+    push = np.where(tf > 40.0,
+                    np.radians(4.0) * np.exp(-(tf - 40.0) / 0.6) * np.sin(2 * np.pi * 0.9 * (tf - 40.0)), 0.0)
+    wobble = (np.radians(2.0) * np.sin(2 * np.pi * 0.8 * tf)
+              + np.radians(1.0) * np.sin(2 * np.pi * 2.3 * tf + 0.4))
     lean = np.arctan(v * yaw_rate / GRAVITY) + wobble + push
     q_frame = quat_np.from_euler(lean, pitch, yaw)
     shake = np.clip(v / 2.5, 0.0, 1.5)  # the road and motors shake the frame more at speed
     torsion = np.radians(0.15) * shake * np.sin(2 * np.pi * 17.0 * tf + 0.5)
     bending = np.radians(0.10) * shake * np.sin(2 * np.pi * 23.0 * tf + 1.5)
     q_imu = quat_np.multiply(q_frame, quat_np.from_rotvec(np.stack([torsion, bending, 0 * tf], -1)))
-    mount_flex = np.stack([0 * tf, 0 * tf, 0.00008 * shake * np.sin(2 * np.pi * 23.0 * tf + 1.5)], -1)  # m, body
+    # m, body
+    mount_flex = np.stack([0 * tf, 0 * tf, 0.00008 * shake * np.sin(2 * np.pi * 23.0 * tf + 1.5)], -1)
     lever = np.einsum("nij,nj->ni", quat_np.to_matrix(q_frame), IMU_POSITION_M + mount_flex)
     lever[:, 2] -= rear  # the rear contact rides on the road (NED: up is -z)
     ahead = np.stack([np.cos(yaw), np.sin(yaw), 0 * yaw], -1)

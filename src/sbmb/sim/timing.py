@@ -11,8 +11,8 @@ later than the samples it came from, and a step that takes longer than the loop 
   the AK8963 so that only the later transfers stand between it and the PWM (imu_sample_rate_hz = 0:
   the read gets the truth of its own instant).
 - IMU read: the driver's transfers ("fifo": FIFO count, the FIFO's 14-byte samples, the AK8963's
-  ST1..ST2, the full-scale pair, one register of its table check; "newest": INT_STATUS, the AK8963, the 14 output
-  bytes, the full-scale pair, one checked register), each START, address+W, register, repeated START,
+  ST1..ST2, the full-scale pair, one register of its table check; "newest": INT_STATUS, the AK8963, the 14
+  output bytes, the full-scale pair, one checked register), each START, address+W, register, repeated START,
   address+R, the data bytes, STOP, 9 clocks per byte, plus the kernel's overhead.
 - Noise: what one read returns carries the sensor's noise density over its noise band: the DLPF's
   (a first-order low-pass's pi/2 times its bandwidth) or Nyquist of the samples, whichever is narrower,
@@ -79,8 +79,10 @@ class Timing:
         self.actuation_delay_s = t.actuation_delay_us * 1e-6
         self._pi_reads = not t.bridge_baud
         if t.bridge_baud:
-            # The Nano reads the chip (as the Pi would), then the frame travels; the Pi takes it from its buffer.
-            transfer_s = (self._bus_us(max(1, self.samples_per_read(params))) + serial_frame_us(payload_length(IMU), t.bridge_baud)) * 1e-6
+            # The Nano reads the chip (as the Pi would), then the frame travels; the Pi takes it from its
+            # buffer.
+            transfer_s = ((self._bus_us(max(1, self.samples_per_read(params)))
+                           + serial_frame_us(payload_length(IMU), t.bridge_baud)) * 1e-6)
             gyro_delay += transfer_s
             accel_delay += transfer_s
             self.actuation_delay_s += serial_frame_us(payload_length(SET_OUTPUTS), t.bridge_baud) * 1e-6
@@ -131,5 +133,6 @@ class Timing:
         if p == 0.0:
             return [t_read_s]
         last = math.floor(t_read_s / p - 0.5 + 1e-9)
-        first = last if t_prev_read_s is None or self.newest else max(math.floor(t_prev_read_s / p - 0.5 + 1e-9) + 1, last - 40)
+        first = (last if t_prev_read_s is None
+                 or self.newest else max(math.floor(t_prev_read_s / p - 0.5 + 1e-9) + 1, last - 40))
         return [(k + 0.5) * p for k in range(min(first, last), last + 1)]

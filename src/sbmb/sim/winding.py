@@ -40,7 +40,8 @@ def split_step(plant, x, h):
     m = rk4_step(slow, (x[0] + to_rate * d * (tau_e * (h - one) - one * h), x[1] + to_rate * kick,
                         x[2] + to_wheel * kick), h)
     w = m[2] + to_wheel * lag * h
-    return (m[0] + to_rate * 0.5 * lag * h * h, m[1] + to_rate * lag * h, w, (source - ke * w) / r + lag + d * decay)
+    return (m[0] + to_rate * 0.5 * lag * h * h, m[1] + to_rate * lag * h, w,
+            (source - ke * w) / r + lag + d * decay)
 
 
 def split_4state(k, x, voltage, series_ohm, push_torque, h, steps):

@@ -80,7 +80,8 @@ def read_wiring(table, params, where):
             values[key] = checks.typed_like(table[key], default, name)
     for key in table:
         if key not in WIRING:
-            raise ConfigError("%s: [sim.wiring] unknown key %r; known: %s" % (where, key, ", ".join(sorted(WIRING))))
+            raise ConfigError("%s: [sim.wiring] unknown key %r; known: %s"
+                              % (where, key, ", ".join(sorted(WIRING))))
     if values["imu_address"] not in ADDRESSES:
         raise ConfigError("%s: [sim.wiring] imu_address = %r: expected 0x68 (104) or 0x69 (105)"
                           % (where, values["imu_address"]))
@@ -95,7 +96,8 @@ def read_wiring(table, params, where):
 def check_setup(sections, where):
     """ConfigError for a fix key out of range (the servo's angles, the IMU address)."""
     if sections["imu"]["address"] not in ADDRESSES:
-        raise ConfigError("%s: [imu] address = %r: expected 0x68 (104) or 0x69 (105)" % (where, sections["imu"]["address"]))
+        raise ConfigError("%s: [imu] address = %r: expected 0x68 (104) or 0x69 (105)"
+                          % (where, sections["imu"]["address"]))
     servo = sections["steer_servo"]
     for key in ("centre_deg", "min_deg", "max_deg"):
         checks.number(servo[key], "%s: [steer_servo] %s" % (where, key), 0.0, 180.0)

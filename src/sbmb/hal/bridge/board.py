@@ -9,10 +9,11 @@ that the Nano runs the MPU-9250 at the board file's full scale ([imu] accel_rang
 a mismatch is a ConfigError naming both. The actuators share one SET_OUTPUTS frame: it is sent when a
 value changes and at least every `heartbeat_s`, which keeps the Nano's 200 ms link watchdog fed.
 When the Nano disarmed itself (its link watchdog, a lost MPU-9250, or unseen while the port was gone:
-it answers NOT_ARMED) the next read raises SensorFault once, and motor commands stay refused until `arm_outputs()` (the loop calls it when the supervisor
-arms again, after a reset) sends ARM; the Nano must confirm it within `open_timeout_s`. `link_ok()`
-(the supervisor's link check) asks for STATUS every 0.1 s: no answer for 0.3 s is a link down, which
-also shows a Pi -> Nano direction that is broken while the IMU stream still arrives.
+it answers NOT_ARMED) the next read raises SensorFault once, and motor commands stay refused until
+`arm_outputs()` (the loop calls it when the supervisor arms again, after a reset) sends ARM; the Nano must
+confirm it within `open_timeout_s`. `link_ok()` (the supervisor's link check) asks for STATUS every 0.1 s: no
+answer for 0.3 s is a link down, which also shows a Pi -> Nano direction that is broken while the IMU stream
+still arrives.
 `close()` always tries to stop the motors and disarm the Nano, and never raises.
 """
 
@@ -57,12 +58,15 @@ SECTIONS = {
 }
 # (section, key, lowest, highest): numbers checked finite and in range when the file is read.
 RANGES = (
-    ("link", "baud", 1200, 2000000), ("link", "imu_timeout_s", 0.001, 10.0), ("link", "heartbeat_s", 0.001, 0.19),
+    ("link", "baud", 1200, 2000000), ("link", "imu_timeout_s", 0.001, 10.0),
+    ("link", "heartbeat_s", 0.001, 0.19),
     ("link", "reconnect_s", 0.01, 60.0), ("link", "open_timeout_s", 0.1, 60.0),
     ("drive_motor", "max_pwm", 0, P.PWM_MAX),
-    ("steer_servo", "min_deg", 0.0, P.SERVO_CDEG_MAX / 100.0), ("steer_servo", "max_deg", 0.0, P.SERVO_CDEG_MAX / 100.0),
+    ("steer_servo", "min_deg", 0.0, P.SERVO_CDEG_MAX / 100.0),
+    ("steer_servo", "max_deg", 0.0, P.SERVO_CDEG_MAX / 100.0),
     ("steer_servo", "centre_deg", 0.0, P.SERVO_CDEG_MAX / 100.0),
-    ("bluetooth", "link_timeout_s", 0.01, 60.0), ("bluetooth", "step_deg", 0.0, 90.0), ("bluetooth", "speed", 0.0, 1.0),
+    ("bluetooth", "link_timeout_s", 0.01, 60.0), ("bluetooth", "step_deg", 0.0, 90.0),
+    ("bluetooth", "speed", 0.0, 1.0),
 )
 
 
@@ -95,7 +99,8 @@ class BridgeImu:
         self.asa = (1.0, 1.0, 1.0)
         self.samples = 0
         self._counters = {}
-        self.saturation = SaturationWatch("MPU-9250 (on the Nano)", accel_range_g, gyro_range_dps, self._counters)
+        self.saturation = SaturationWatch("MPU-9250 (on the Nano)", accel_range_g, gyro_range_dps,
+                                          self._counters)
         self._ka = accel_m_s2_per_count(accel_range_g)
         self._kg = gyro_rad_s_per_count(gyro_range_dps)
         self._seen = 0
@@ -145,7 +150,8 @@ class BridgeImu:
             now = board.clock.now_us()
             if now >= deadline:
                 raise SensorFault("bridge: no IMU frame from the Nano on %s for %.0f ms (%s)"
-                                  % (link.port_name, board.imu_timeout_us / 1000.0, link.last_error or "no error seen"),
+                                  % (link.port_name, board.imu_timeout_us / 1000.0, link.last_error
+                                     or "no error seen"),
                                   LINK)
             board.clock.sleep_until_us(min(deadline, now + 1000))
 
@@ -202,7 +208,8 @@ class BridgeCommands:
 
 class BridgeBoard:
     def __init__(self, link, clock, alignment, sections):
-        s_link, servo, bt, imu = sections["link"], sections["steer_servo"], sections["bluetooth"], sections["imu"]
+        s_link, servo, bt, imu = (sections["link"], sections["steer_servo"], sections["bluetooth"],
+                                  sections["imu"])
         self.link = link
         self.clock = clock
         self.imu_timeout_us = int(s_link["imu_timeout_s"] * 1e6)
@@ -212,13 +219,15 @@ class BridgeBoard:
         self.wheel_motor = BridgeMotor(self, 0, reverse=sections["wheel_motor"]["reverse"])
         self.max_drive_pwm = sections["drive_motor"]["max_pwm"]
         self.drive_motor = BridgeMotor(self, 1, reverse=sections["drive_motor"]["reverse"])
-        self.steer_servo = BridgeServo(self, servo["min_deg"], servo["max_deg"], servo["centre_deg"], servo["reverse"])
+        self.steer_servo = BridgeServo(self, servo["min_deg"], servo["max_deg"], servo["centre_deg"],
+                                       servo["reverse"])
         self.wheel_encoder = None
         self.speed_sensor = None
         self.commands = None
         if bt["enabled"]:
-            self.commands = BridgeCommands(self, RcProtocol(servo["min_deg"], servo["max_deg"], servo["centre_deg"],
-                                                            bt["step_deg"], bt["speed"], bt["link_timeout_s"]))
+            self.commands = BridgeCommands(self,
+                                           RcProtocol(servo["min_deg"], servo["max_deg"], servo["centre_deg"],
+                                                      bt["step_deg"], bt["speed"], bt["link_timeout_s"]))
         self.outputs = [0, 0, servo["centre_deg"]]  # wheel PWM, drive PWM, servo angle [deg]
         self.nano_repairs = 0
         self._sent = None
@@ -242,9 +251,10 @@ class BridgeBoard:
         while link.status_count == count:
             now = self.clock.now_us()
             if now - start > self.open_timeout_us:
-                raise SensorFault("bridge: no STATUS from the Nano on %s within %.1f s: is the sbmb_bridge firmware "
-                                  "flashed and the baud rate %d? (%s)" % (link.port_name, self.open_timeout_us / 1e6,
-                                                                          link.baud, link.last_error or "no frames"),
+                raise SensorFault("bridge: no STATUS from the Nano on %s within %.1f s: is the sbmb_bridge "
+                                  "firmware flashed and the baud rate %d? (%s)"
+                                  % (link.port_name, self.open_timeout_us / 1e6,
+                                     link.baud, link.last_error or "no frames"),
                                   LINK)
             if now >= next_ask:
                 link.send(P.GET_STATUS)
@@ -257,16 +267,17 @@ class BridgeBoard:
         status = self.wait_status()
         major, minor = self.link.peer_version
         if major != FIRMWARE_MAJOR:
-            raise ConfigError("bridge: firmware %d.%d on %s speaks protocol %d, this sbmb speaks %d: reflash the Nano "
-                              "(firmware/arduino/sbmb_bridge)" % (major, minor, self.link.port_name, major, FIRMWARE_MAJOR))
+            raise ConfigError("bridge: firmware %d.%d on %s speaks protocol %d, this sbmb speaks %d: reflash "
+                              "the Nano (firmware/arduino/sbmb_bridge)"
+                              % (major, minor, self.link.port_name, major, FIRMWARE_MAJOR))
         if not status["flags"] & P.FLAG_IMU_OK:
             raise SensorFault("bridge: the Nano reports no MPU-9250 (WHO_AM_I 0x%02x): check its I2C wiring"
                               % status["who_am_i"], NANO)
         imu = self.imu
         if (status["accel_range_g"], status["gyro_range_dps"]) != (imu.accel_range_g, imu.gyro_range_dps):
-            raise ConfigError("bridge: the Nano on %s runs the MPU-9250 at +-%d g and +-%d deg/s, the board file's [imu] "
-                              "says accel_range_g = %d, gyro_range_dps = %d: make them agree (the firmware's "
-                              "ACCEL_RANGE_G / GYRO_RANGE_DPS, or the board file)"
+            raise ConfigError("bridge: the Nano on %s runs the MPU-9250 at +-%d g and +-%d deg/s, the board "
+                              "file's [imu] says accel_range_g = %d, gyro_range_dps = %d: make them agree "
+                              "(the firmware's ACCEL_RANGE_G / GYRO_RANGE_DPS, or the board file)"
                               % (self.link.port_name, status["accel_range_g"], status["gyro_range_dps"],
                                  imu.accel_range_g, imu.gyro_range_dps))
         imu.asa = tuple(asa_factor(a) for a in (status["asa_x"], status["asa_y"], status["asa_z"]))
@@ -282,8 +293,8 @@ class BridgeBoard:
         start = self.clock.now_us()
         while self.link.status_count == count or not self.link.status["flags"] & P.FLAG_ARMED:
             if self.clock.now_us() - start > self.open_timeout_us:
-                raise SensorFault("bridge: the Nano did not confirm arming (%s)" % (self.link.last_error or "no reply"),
-                                  LINK)
+                raise SensorFault("bridge: the Nano did not confirm arming (%s)"
+                                  % (self.link.last_error or "no reply"), LINK)
             self.clock.sleep_until_us(self.clock.now_us() + 1000)
             self.link.poll()
         self._armed_expected = True
@@ -354,8 +365,10 @@ class BridgeBoard:
         seen = self._stops_seen
         if self._armed_expected and self._rearm_status is None:
             for code, what in (
-                    (P.ERR_LINK_TIMEOUT, "the Nano's 200 ms link watchdog stopped the motors (the Pi was quiet)"),
-                    (P.ERR_IMU_FAULT, "the Nano reports an MPU-9250 fault (Wire status %r)" % (link.last_error,)),
+                    (P.ERR_LINK_TIMEOUT,
+                     "the Nano's 200 ms link watchdog stopped the motors (the Pi was quiet)"),
+                    (P.ERR_IMU_FAULT, "the Nano reports an MPU-9250 fault (Wire status %r)"
+                     % (link.last_error,)),
                     (P.ERR_NOT_ARMED, "the Nano is not armed: it disarmed itself while the link was down")):
                 if codes.get(code, 0) > seen.get(code, 0):
                     self._armed_expected = False
@@ -366,18 +379,19 @@ class BridgeBoard:
             self.nano_repairs += repairs - self._repairs_seen
             self._repairs_seen = repairs
             self._repair_times_us = [t for t in self._repair_times_us if now - t < REPAIR_WINDOW_US] + [now]
-            log.warning("bridge: the Nano found its MPU-9250's configuration changed and restored it (%d so far)",
-                        self.nano_repairs)
+            log.warning("bridge: the Nano found its MPU-9250's configuration changed and restored it (%d so "
+                        "far)", self.nano_repairs)
             if len(self._repair_times_us) > REPAIR_LIMIT:
-                raise SensorFault("bridge: the Nano's MPU-9250 keeps losing its configuration: %d repairs within 1 s"
-                                  % len(self._repair_times_us), REGISTER)
+                raise SensorFault("bridge: the Nano's MPU-9250 keeps losing its configuration: %d repairs "
+                                  "within 1 s" % len(self._repair_times_us), REGISTER)
 
     def close(self):
         """Motors off and the Nano disarmed, as far as the port allows; never raises (it runs on every
         exit path, often while another error is on its way out)."""
         if self.link.connected:
             self.outputs[0] = self.outputs[1] = 0
-            steps = (("stop the motors", lambda: self._send(self.clock.now_us())),) if self._sent is not None else ()
+            steps = ((("stop the motors",
+                       lambda: self._send(self.clock.now_us())),) if self._sent is not None else ())
             for what, action in steps + (("disarm the Nano", lambda: self.link.arm(False)),):
                 try:
                     action()
@@ -396,7 +410,8 @@ def _port_error(name, passed, source, exc):
         from serial.tools import list_ports
 
         ports = sorted(p.device for p in list_ports.comports())
-        there = "serial ports here: %s" % ", ".join(ports) if ports else "no serial ports found (is the Nano plugged in?)"
+        there = ("serial ports here: %s"
+                 % ", ".join(ports) if ports else "no serial ports found (is the Nano plugged in?)")
     except ImportError:
         there = "pyserial's list_ports is not installed"
     return ConfigError("bridge: cannot open serial port %s (%s): %s; %s" % (name, origin, exc, there))

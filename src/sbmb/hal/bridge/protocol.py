@@ -124,7 +124,8 @@ def encode(msg_type, seq, *fields):
     if fmt is None:
         raise ProtocolError("unknown message type 0x%02x" % msg_type)
     if len(fields) != len(fmt[1]):
-        raise ProtocolError("%s needs %d fields %r, got %d" % (NAMES[msg_type], len(fmt[1]), fmt[1], len(fields)))
+        raise ProtocolError("%s needs %d fields %r, got %d"
+                            % (NAMES[msg_type], len(fmt[1]), fmt[1], len(fields)))
     return encode_frame(msg_type, seq, struct.pack(fmt[0], *fields))
 
 
