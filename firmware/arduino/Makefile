@@ -16,7 +16,8 @@ CC := avr-gcc
 CXX := avr-g++
 MCU_FLAGS := -mmcu=atmega328p -DF_CPU=16000000L -DARDUINO=10819 -DARDUINO_AVR_NANO -DARDUINO_ARCH_AVR
 DEFINES ?=
-COMMON := $(MCU_FLAGS) $(DEFINES) -Os -flto -ffunction-sections -fdata-sections -Wall -DDECIMAL_DIG=__DECIMAL_DIG__ \
+COMMON := $(MCU_FLAGS) $(DEFINES) -Os -flto -ffunction-sections -fdata-sections -Wall \
+	-DDECIMAL_DIG=__DECIMAL_DIG__ \
 	-I$(CORE_DIR) -I$(VARIANT_DIR) -I$(LIB_DIR)/Wire/src -I$(LIB_DIR)/Wire/src/utility \
 	-I$(LIB_DIR)/SoftwareSerial/src
 CFLAGS := $(COMMON) -std=gnu11
@@ -28,8 +29,10 @@ LIB_SRC := $(LIB_DIR)/Wire/src/Wire.cpp $(LIB_DIR)/Wire/src/utility/twi.c \
 	$(LIB_DIR)/SoftwareSerial/src/SoftwareSerial.cpp
 objs = $(patsubst /%,$(BUILD)/obj/%.o,$(abspath $(1)))
 
-BRIDGE_SRC := $(HERE)sbmb_bridge/sbmb_bridge.ino $(wildcard $(HERE)sbmb_bridge/*.c $(HERE)sbmb_bridge/*.cpp)
-RC_SRC := $(HERE)rc_standalone/rc_standalone.ino $(wildcard $(HERE)rc_standalone/*.c $(HERE)rc_standalone/*.cpp)
+BRIDGE_SRC := $(HERE)sbmb_bridge/sbmb_bridge.ino \
+	$(wildcard $(HERE)sbmb_bridge/*.c $(HERE)sbmb_bridge/*.cpp)
+RC_SRC := $(HERE)rc_standalone/rc_standalone.ino \
+	$(wildcard $(HERE)rc_standalone/*.c $(HERE)rc_standalone/*.cpp)
 
 .PHONY: all firmware harness size clean
 all: firmware harness
@@ -53,7 +56,8 @@ $(BUILD)/obj/%.S.o: /%.S
 SIZE_CHECK = avr-size -A $(1) | awk -v f=$(FLASH_LIMIT) -v r=$(RAM_LIMIT) -v n=$$(basename $(1)) ' \
 		$$1==".text"{t=$$2} $$1==".data"{d=$$2} $$1==".bss"{b=$$2} $$1==".noinit"{z=$$2} \
 		END{flash=t+d; ram=d+b+z; printf "%s: flash %d / %d B (%.1f%%), static RAM %d / %d B (%.1f%%)\n", \
-		n, flash, f, 100*flash/f, ram, r, 100*ram/r; if (flash>f || ram>r) {print n ": over the limit" > "/dev/stderr"; exit 1}}' \
+		n, flash, f, 100*flash/f, ram, r, 100*ram/r; \
+		if (flash>f || ram>r) {print n ": over the limit" > "/dev/stderr"; exit 1}}' \
 
 define link_and_check
 	$(CC) $(LDFLAGS) $^ -o $@ -lm

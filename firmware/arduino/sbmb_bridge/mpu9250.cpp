@@ -21,7 +21,8 @@
 #define AK_ASAX 0x10
 #define AK_MODE_16BIT_100HZ 0x16
 #define RESET_TIMEOUT_MS 100 /* the datasheet's longest start-up time */
-#define FS_CODE(range, r0, r1, r2) (((range) == (r0) ? 0 : (range) == (r1) ? 1 : (range) == (r2) ? 2 : 3) << 3)
+#define FS_CODE(range, r0, r1, r2) \
+    (((range) == (r0) ? 0 : (range) == (r1) ? 1 : (range) == (r2) ? 2 : 3) << 3)
 #define GYRO_FS FS_CODE(GYRO_RANGE_DPS, 250, 500, 1000)
 #define ACCEL_FS FS_CODE(ACCEL_RANGE_G, 2, 4, 8)
 

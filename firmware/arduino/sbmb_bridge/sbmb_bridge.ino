@@ -55,7 +55,8 @@ static mpu_sample_t sample;
 static volatile uint8_t armed, link_expired;
 static volatile uint32_t link_deadline_us;
 static uint8_t tx_seq, rx_seq_last, rx_seq_seen, imu_failures, imu_suspect, rc_tokens = RC_BURST, rc_muted;
-static uint16_t rx_ok, rx_bad_length, rx_unknown, rx_seq_gaps, link_timeouts, i2c_errors, imu_missed, rc_dropped;
+static uint16_t rx_ok, rx_bad_length, rx_unknown, rx_seq_gaps, link_timeouts, i2c_errors, imu_missed,
+    rc_dropped;
 static uint32_t next_imu_us, last_imu_init_ms, rc_refill_us, rc_listen_try_us;
 
 // The link watchdog: every 128 us (Timer2 overflows at 7.8 kHz, the wheel's PWM), independent of the

@@ -291,8 +291,8 @@ static void on_twi(avr_irq_t *irq, uint32_t value, void *param)
         uint8_t addr7 = v.u.twi.addr >> 1;
         int bypass = mpu_reg[0x37] & 0x02;
         i2c_target = 0;
-        if (chip_present && avr->cycle >= mpu_busy_until && (addr7 == MPU_ADDR || (addr7 == AK_ADDR && bypass))
-            && !chip_flaky_nack()) {
+        if (chip_present && avr->cycle >= mpu_busy_until
+            && (addr7 == MPU_ADDR || (addr7 == AK_ADDR && bypass)) && !chip_flaky_nack()) {
             i2c_target = addr7;
             i2c_first_byte = !(v.u.twi.addr & 1);
             twi_reply(TWI_COND_ACK, v.u.twi.addr, 1);
@@ -446,7 +446,8 @@ static double servo_register_us(void)
 
 static void report_state(void)
 {
-    fprintf(ctl, "state %.4f wheel=%d in1=%d in2=%d drive=%d in3=%d in4=%d servo=%.4f period=%.4f led=%d resets=%d wdtcsr=%d rc_sent=%llu accel_config=%d\n",
+    fprintf(ctl, "state %.4f wheel=%d in1=%d in2=%d drive=%d in3=%d in4=%d servo=%.4f period=%.4f"
+                 " led=%d resets=%d wdtcsr=%d rc_sent=%llu accel_config=%d\n",
             now_us(), wheel_duty, pin_level[P_IN1], pin_level[P_IN2], drive_duty, pin_level[P_IN3],
             pin_level[P_IN4], servo_register_us(), (double)servo_period / CYCLES_PER_US,
             pin_level[P_LED], resets, avr->data[0x60], (unsigned long long)rc_sent, mpu_reg[0x1C]);
@@ -469,7 +470,8 @@ static void connect_all(void)
     flags &= ~(AVR_UART_FLAG_STDIO | AVR_UART_FLAG_POOL_SLEEP);
     avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
     uart_input = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
-    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT), on_uart_out, NULL);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT),
+                            on_uart_out, NULL);
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XON), on_xon, NULL);
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XOFF), on_xoff, NULL);
 
@@ -478,11 +480,14 @@ static void connect_all(void)
     avr_connect_irq(avr_io_getirq(avr, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_OUTPUT), twi_irq + 0);
     avr_connect_irq(twi_irq + 1, avr_io_getirq(avr, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_INPUT));
 
-    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_TIMER_GETIRQ('2'), TIMER_IRQ_OUT_PWM1), on_pwm, (void *)0);
-    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_TIMER_GETIRQ('0'), TIMER_IRQ_OUT_PWM0), on_pwm, (void *)1);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_TIMER_GETIRQ('2'), TIMER_IRQ_OUT_PWM1),
+                            on_pwm, (void *)0);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_TIMER_GETIRQ('0'), TIMER_IRQ_OUT_PWM0),
+                            on_pwm, (void *)1);
     irq = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('B'), 1); /* D9 = PB1 = OC1A */
     avr_irq_register_notify(irq, on_servo_pin, NULL);
-    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_TIMER_GETIRQ('1'), TIMER_IRQ_OUT_PWM0), on_servo_ocr, NULL);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_TIMER_GETIRQ('1'), TIMER_IRQ_OUT_PWM0),
+                            on_servo_ocr, NULL);
     watch_pin('D', 4, P_IN1);
     watch_pin('D', 2, P_IN2);
     watch_pin('D', 7, P_IN3);
@@ -569,7 +574,8 @@ static int handle(char *line, int *running)
     } else if (!strcmp(word, "pause")) {
         *running = 0;
         fprintf(ctl, "at %.4f\n", now_us());
-    } else if (!strcmp(word, "imu") && sscanf(line, "%*s %d %d %d %d %d %d %d", v, v + 1, v + 2, v + 3, v + 4, v + 5, v + 6) == 7) {
+    } else if (!strcmp(word, "imu")
+               && sscanf(line, "%*s %d %d %d %d %d %d %d", v, v + 1, v + 2, v + 3, v + 4, v + 5, v + 6) == 7) {
         int i;
         for (i = 0; i < 3; i++) {
             put_be16(mpu_reg + 0x3B + 2 * i, v[i]);
