@@ -574,8 +574,8 @@ static int handle(char *line, int *running)
     } else if (!strcmp(word, "pause")) {
         *running = 0;
         fprintf(ctl, "at %.4f\n", now_us());
-    } else if (!strcmp(word, "imu")
-               && sscanf(line, "%*s %d %d %d %d %d %d %d", v, v + 1, v + 2, v + 3, v + 4, v + 5, v + 6) == 7) {
+    } else if (!strcmp(word, "imu") && sscanf(line, "%*s %d %d %d %d %d %d %d",
+                                              v, v + 1, v + 2, v + 3, v + 4, v + 5, v + 6) == 7) {
         int i;
         for (i = 0; i < 3; i++) {
             put_be16(mpu_reg + 0x3B + 2 * i, v[i]);
