@@ -13,8 +13,8 @@ if [[ ! -f "$stamp" || "$repo/pyproject.toml" -nt "$stamp" ]]; then
     spec="$repo"
     [[ -n "$extras" ]] && spec="$repo[$extras]"
     echo "setting up $venv (pip install -e '$spec'; log in $venv/setup.log)" >&2
-    if ! { "$venv/bin/python" -m pip install -q --upgrade pip && "$venv/bin/python" -m pip install -q -e "$spec"; } \
-        >"$venv/setup.log" 2>&1; then
+    if ! { "$venv/bin/python" -m pip install -q --upgrade pip &&
+           "$venv/bin/python" -m pip install -q -e "$spec"; } >"$venv/setup.log" 2>&1; then
         tail -n 30 "$venv/setup.log" >&2
         echo "setup failed: see $venv/setup.log" >&2
         exit 1
