@@ -36,7 +36,8 @@
         {key: "voltage_v", label: "voltage", color: "#d35400", axis: "right", dash: [4, 2]},
       ],
       lines: () => both(limits().pwm_max, "left", "#e74c3c"),
-      marks: [{key: "pwm", test: (v) => limits().pwm_max && Math.abs(v) >= limits().pwm_max, color: "#e74c3c", label: "saturated"}],
+      marks: [{key: "pwm", test: (v) => limits().pwm_max && Math.abs(v) >= limits().pwm_max,
+               color: "#e74c3c", label: "saturated"}],
     }),
     new StripChart($("chart-wheel"), data, view, {
       title: "reaction wheel", left: {unit: "rad/s"}, right: null,
@@ -70,7 +71,8 @@
   let pickerKeys = "", pickerAt = -Infinity;
   // The picker lists every field the rows carry whose values are numbers (text fields have no chart).
   function refreshPicker() {
-    const keys = Object.keys(data.columns).filter((k) => k !== "t_s" && data.columns[k].some((v) => typeof v === "number"));
+    const keys = Object.keys(data.columns)
+      .filter((k) => k !== "t_s" && data.columns[k].some((v) => typeof v === "number"));
     const sorted = keys.slice().sort();
     if (sorted.join(",") === pickerKeys) return;
     pickerKeys = sorted.join(",");
@@ -107,21 +109,31 @@
     $("custom-charts").appendChild(box);
     const chart = new StripChart(canvas, data, view, {
       title: key, left: {unit: f && f.unit ? f.unit : ""}, right: null,
-      series: [{key, label: f ? f.meaning.split(/[:;(]/)[0].trim() : key, color: PALETTE[charts.length % PALETTE.length]}],
+      series: [{key, label: f ? f.meaning.split(/[:;(]/)[0].trim() : key,
+                color: PALETTE[charts.length % PALETTE.length]}],
     });
     charts.push(chart);
-    remove.addEventListener("click", () => { charts.splice(charts.indexOf(chart), 1); box.remove(); dirty = urgent = true; });
+    remove.addEventListener("click", () => {
+      charts.splice(charts.indexOf(chart), 1);
+      box.remove();
+      dirty = urgent = true;
+    });
     dirty = urgent = true;
     return chart;
   }
   live.addChart = addChart;
-  $("add-chart").addEventListener("click", () => { if ($("field-picker").value) addChart($("field-picker").value); });
+  $("add-chart").addEventListener("click", () => {
+    if ($("field-picker").value) addChart($("field-picker").value);
+  });
 
   const attitude = new window.SbmbAttitude.AttitudeView($("attitude"));
   const path = new window.SbmbPath.PathView($("path"));
   const drive = live.drive = window.SbmbDrive.install(window.SbmbApi,
     {pad: $("pad"), status: $("drive-status"), release: $("drive-release")});
-  $("follow-yaw").addEventListener("change", (e) => { attitude.followYaw = e.target.checked; dirty = urgent = true; });
+  $("follow-yaw").addEventListener("change", (e) => {
+    attitude.followYaw = e.target.checked;
+    dirty = urgent = true;
+  });
 
   // --- controls ---
   $("pause").addEventListener("click", () => {
@@ -183,8 +195,9 @@
       q = [Math.cos(half), Math.sin(half), 0, 0];
     }
     const angles = attitude.draw(q, typeof row.steer_deg === "number" ? row.steer_deg / deg : 0);
-    $("angles").textContent = q ? "roll " + (angles.roll * deg).toFixed(1) + "°  pitch " + (angles.pitch * deg).toFixed(1) +
-      "°  yaw " + (angles.yaw * deg).toFixed(1) + "°" + (typeof row.qw === "number" ? "" : " (lean only: no quaternion in the rows)") :
+    const leanOnly = typeof row.qw === "number" ? "" : " (lean only: no quaternion in the rows)";
+    $("angles").textContent = q ? "roll " + (angles.roll * deg).toFixed(1) + "°  pitch " +
+      (angles.pitch * deg).toFixed(1) + "°  yaw " + (angles.yaw * deg).toFixed(1) + "°" + leanOnly :
       "no attitude in the telemetry";
   }
 
@@ -223,7 +236,8 @@
         tr.title = p.help + " (range " + p.min + " … " + p.max + " " + p.unit + ")";
         tr.className = "param";
         tr.innerHTML = "<td class='pcell'><span class='pname'></span><span class='unit'></span></td>" +
-          "<td><input type='text' inputmode='decimal'></td><td></td><td class='num'></td><td class='num'></td>";
+          "<td><input type='text' inputmode='decimal'></td><td></td>" +
+          "<td class='num'></td><td class='num'></td>";
         tr.querySelector(".pname").textContent = p.name;
         tr.querySelector(".unit").textContent = p.unit;
         const input = tr.querySelector("input");
@@ -235,7 +249,8 @@
         help.className = "param-help";
         help.dataset.help = p.name;
         help.innerHTML = "<td colspan='5'></td>";
-        help.firstChild.textContent = (p.help || "") + " (" + p.min + " … " + p.max + (p.unit ? " " + p.unit : "") + ")";
+        help.firstChild.textContent =
+          (p.help || "") + " (" + p.min + " … " + p.max + (p.unit ? " " + p.unit : "") + ")";
         body.appendChild(help);
       }
       const input = tr.querySelector("input");
@@ -264,7 +279,9 @@
     }
     const {ok, answer} = await post("/params", {name, value});
     input.classList.toggle("invalid", !ok);
-    message("params-message", ok ? name + " = " + formatParam(answer.value) + " " + answer.unit + " (" + answer.state + ")" : answer.error, !ok);
+    message("params-message", ok ?
+      name + " = " + formatParam(answer.value) + " " + answer.unit + " (" + answer.state + ")" :
+      answer.error, !ok);
     editing.delete(name);
     input.blur();
     refreshParams();
@@ -277,13 +294,15 @@
   });
   $("revert").addEventListener("click", async () => {
     const {ok, answer} = await post("/params/revert");
-    message("params-message", ok ? answer.reverted + " parameter(s) back to their saved values" : answer.error, !ok);
+    message("params-message",
+      ok ? answer.reverted + " parameter(s) back to their saved values" : answer.error, !ok);
     refreshParams();
   });
 
   // --- start ---
   if (!window.SbmbApi.hasToken) {
-    message("arm-message", "this page needs the token: open the address sbmb printed (http://HOST:PORT/?token=...)", true);
+    message("arm-message",
+      "this page needs the token: open the address sbmb printed (http://HOST:PORT/?token=...)", true);
   }
   window.SbmbApi.get("/info").then(({ok, answer}) => {
     if (!ok) { message("arm-message", answer.error || "the server refused /info", true); return; }
@@ -295,7 +314,8 @@
       for (const id of ["save", "revert"]) $(id).hidden = true;
     }
     if (info.board === "sim") timingStep.label = "step (modelled: the sim's [timing], not measured)";
-    $("source").textContent = info.source + (info.board ? " · " + info.board : "") + (info.controller ? " · " + info.controller : "");
+    $("source").textContent = info.source + (info.board ? " · " + info.board : "") +
+      (info.controller ? " · " + info.controller : "");
     dirty = true;
   });
   refreshParams();

@@ -34,7 +34,9 @@ function eulerZYX(m) {
 
 function box(cx, cy, cz, sx, sy, sz, color) {
   const v = [];
-  for (const dx of [-1, 1]) for (const dy of [-1, 1]) for (const dz of [-1, 1]) v.push([cx + dx * sx / 2, cy + dy * sy / 2, cz + dz * sz / 2]);
+  for (const dx of [-1, 1]) for (const dy of [-1, 1]) for (const dz of [-1, 1]) {
+    v.push([cx + dx * sx / 2, cy + dy * sy / 2, cz + dz * sz / 2]);
+  }
   const f = [[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]];
   return f.map((idx) => ({points: idx.map((i) => v[i]), color}));
 }
@@ -76,7 +78,9 @@ class AttitudeView {
     this.followYaw = true;
     this.draws = 0;
     let drag = null;
-    canvas.addEventListener("mousedown", (e) => { drag = {x: e.clientX, y: e.clientY, az: this.azimuth, el: this.elevation}; });
+    canvas.addEventListener("mousedown", (e) => {
+      drag = {x: e.clientX, y: e.clientY, az: this.azimuth, el: this.elevation};
+    });
     window.addEventListener("mouseup", () => { drag = null; });
     window.addEventListener("mousemove", (e) => {
       if (!drag) return;
@@ -90,14 +94,18 @@ class AttitudeView {
     this.last = [q, steerRad];
     const r = window.devicePixelRatio || 1;
     const w = Math.round(this.canvas.clientWidth * r), h = Math.round(this.canvas.clientHeight * r);
-    if (this.canvas.width !== w || this.canvas.height !== h) { this.canvas.width = w; this.canvas.height = h; }
+    if (this.canvas.width !== w || this.canvas.height !== h) {
+      this.canvas.width = w;
+      this.canvas.height = h;
+    }
     const ctx = this.ctx;
     let m = q ? quatToMatrix(q[0], q[1], q[2], q[3]) : quatToMatrix(1, 0, 0, 0);
     const angles = eulerZYX(m);
     if (this.followYaw) {  // turn the world by -yaw so the camera stays behind the bike
       const c = Math.cos(-angles.yaw), s = Math.sin(-angles.yaw);
       const rz = [[c, -s, 0], [s, c, 0], [0, 0, 1]];
-      m = [0, 1, 2].map((i) => [0, 1, 2].map((j) => rz[i][0] * m[0][j] + rz[i][1] * m[1][j] + rz[i][2] * m[2][j]));
+      m = [0, 1, 2].map((i) => [0, 1, 2].map((j) =>
+        rz[i][0] * m[0][j] + rz[i][1] * m[1][j] + rz[i][2] * m[2][j]));
     }
     const target = [0, 0, -0.15];
     const eye = [target[0] + this.distance * Math.cos(this.elevation) * Math.cos(this.azimuth),
@@ -107,7 +115,8 @@ class AttitudeView {
     const focal = 1.2 * Math.min(w, h);
     const project = (p) => {
       const d = sub(p, eye), depth = dot(d, fwd);
-      return depth <= 0.01 ? null : [w / 2 + focal * dot(d, right) / depth, h / 2 - focal * dot(d, up) / depth, depth];
+      if (depth <= 0.01) return null;
+      return [w / 2 + focal * dot(d, right) / depth, h / 2 - focal * dot(d, up) / depth, depth];
     };
     ctx.clearRect(0, 0, w, h);
     // ground grid (NED z = 0), 0.1 m squares
@@ -127,7 +136,8 @@ class AttitudeView {
       const screen = world.map(project);
       if (screen.some((p) => p === null)) continue;
       let normal = unit(cross(sub(world[1], world[0]), sub(world[2], world[0])));
-      const centre = world.reduce((acc, p) => [acc[0] + p[0], acc[1] + p[1], acc[2] + p[2]], [0, 0, 0]).map((v) => v / world.length);
+      const centre = world.reduce((acc, p) => [acc[0] + p[0], acc[1] + p[1], acc[2] + p[2]], [0, 0, 0])
+        .map((v) => v / world.length);
       if (dot(normal, sub(centre, eye)) > 0) normal = normal.map((v) => -v);  // the side facing the camera
       const depth = screen.reduce((acc, p) => acc + p[2], 0) / screen.length;
       faces.push({screen, depth, shade: 0.55 + 0.45 * Math.max(0, -dot(normal, light)), color: face.color});

@@ -106,7 +106,9 @@ class StripChart {
     this.drag = null;
     this.draws = 0;
     canvas.addEventListener("wheel", (e) => this.onWheel(e), {passive: false});
-    canvas.addEventListener("mousedown", (e) => { this.drag = {x: e.clientX, end: this.view.range(this.data)[1]}; });
+    canvas.addEventListener("mousedown", (e) => {
+      this.drag = {x: e.clientX, end: this.view.range(this.data)[1]};
+    });
     window.addEventListener("mouseup", () => { this.drag = null; });
     canvas.addEventListener("mousemove", (e) => this.onMove(e));
     canvas.addEventListener("mouseleave", () => { this.view.hover = null; this.view.changed(); });
@@ -118,7 +120,8 @@ class StripChart {
   }
   plotBox() {
     const w = this.canvas.width, h = this.canvas.height, r = window.devicePixelRatio || 1;
-    return {x0: 52 * r, x1: w - 52 * r, y0: 20 * r, y1: h - 18 * r, r};  // the same on every chart: times line up
+    // the same on every chart: times line up
+    return {x0: 52 * r, x1: w - 52 * r, y0: 20 * r, y1: h - 18 * r, r};
   }
   timeAt(clientX) {
     const rect = this.canvas.getBoundingClientRect();
@@ -160,7 +163,9 @@ class StripChart {
         if (typeof v === "number") { if (v < lo) lo = v; if (v > hi) hi = v; }
       }
     }
-    for (const l of lines) if ((l.axis || "left") === axis) { lo = Math.min(lo, l.value); hi = Math.max(hi, l.value); }
+    for (const l of lines) {
+      if ((l.axis || "left") === axis) { lo = Math.min(lo, l.value); hi = Math.max(hi, l.value); }
+    }
     if (!isFinite(lo)) { lo = -1; hi = 1; }
     if (hi - lo < 1e-9) { lo -= 1; hi += 1; }
     const pad = 0.08 * (hi - lo);
@@ -175,7 +180,10 @@ class StripChart {
     const axes = {left: this.axisRange("left", i0, i1, lines)};
     if (spec.right) axes.right = this.axisRange("right", i0, i1, lines);
     const X = (t) => b.x0 + (t - t0) / (t1 - t0) * (b.x1 - b.x0);
-    const Y = (v, axis) => { const [lo, hi] = axes[axis || "left"]; return b.y1 - (v - lo) / (hi - lo) * (b.y1 - b.y0); };
+    const Y = (v, axis) => {
+      const [lo, hi] = axes[axis || "left"];
+      return b.y1 - (v - lo) / (hi - lo) * (b.y1 - b.y0);
+    };
     ctx.clearRect(0, 0, this.canvas.width, this.canvas.height);
     ctx.font = CHART_FONT.replace("11px", Math.round(11 * b.r) + "px");
     ctx.lineWidth = 1;
@@ -265,10 +273,11 @@ class StripChart {
     ctx.fillText(spec.title, x, 9 * b.r);
     x += ctx.measureText(spec.title).width + 12 * b.r;
     ctx.font = Math.round(11 * b.r) + "px system-ui, sans-serif";
-    const items = spec.series.filter((s) => this.data.columns[s.key]).map((s) => ({
-      color: s.color, text: s.label + " " + formatValue(this.data.valueAt(s.key, time)) +
-        ((s.axis === "right" ? spec.right : spec.left).unit ? " " + (s.axis === "right" ? spec.right : spec.left).unit : ""),
-    }));
+    const items = spec.series.filter((s) => this.data.columns[s.key]).map((s) => {
+      const unit = (s.axis === "right" ? spec.right : spec.left).unit;
+      const value = formatValue(this.data.valueAt(s.key, time));
+      return {color: s.color, text: s.label + " " + value + (unit ? " " + unit : "")};
+    });
     for (const m of spec.marks || []) items.push({color: m.color, text: m.label});
     for (const item of items) {
       ctx.fillStyle = item.color;

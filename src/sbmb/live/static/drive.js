@@ -13,8 +13,8 @@
     ArrowUp: "up", KeyW: "up", ArrowDown: "down", KeyS: "down",
     ArrowLeft: "left", KeyA: "left", ArrowRight: "right", KeyD: "right",
   };
-  const SPEED_KEYS = {Digit1: "1", Digit2: "2", Digit3: "3", Digit4: "4", Digit5: "5", Digit6: "6", Digit7: "7",
-                      Digit8: "8", Digit9: "9", Digit0: "q"};
+  const SPEED_KEYS = {Digit1: "1", Digit2: "2", Digit3: "3", Digit4: "4", Digit5: "5",
+                      Digit6: "6", Digit7: "7", Digit8: "8", Digit9: "9", Digit0: "q"};
   const AXIS_DEAD = 0.25;  // a gamepad stick's rest noise
   const DRIVE_CHARS = {"1": {"-1": "G", "0": "F", "1": "I"}, "0": {"-1": "L", "0": "", "1": "R"},
                        "-1": {"-1": "H", "0": "B", "1": "J"}};
@@ -84,7 +84,8 @@
     // --- sending ---
     engage() {
       if (this.engaged || !this.enabled) return;
-      if (Date.now() - this.lastSendMs > 1000 * this.linkTimeoutS) this.count = 0;  // the link centred the bars
+      // the link centred the bars
+      if (Date.now() - this.lastSendMs > 1000 * this.linkTimeoutS) this.count = 0;
       this.engaged = true;
       this.tick();
       this.timer = setInterval(() => this.tick(), 1000 * this.resendS);
@@ -154,7 +155,8 @@
     touchAt(clientX, clientY) {
       const r = this.el.pad.getBoundingClientRect();
       const x = 2 * (clientX - r.left) / r.width - 1, y = 2 * (clientY - r.top) / r.height - 1;
-      this.touch = {drive: y < -0.2 ? 1 : y > 0.2 ? -1 : 0, steer: Math.abs(x) > 0.15 ? Math.max(-1, Math.min(1, x)) : 0};
+      this.touch = {drive: y < -0.2 ? 1 : y > 0.2 ? -1 : 0,
+                    steer: Math.abs(x) > 0.15 ? Math.max(-1, Math.min(1, x)) : 0};
       this.engage();
       this.show();
     }
@@ -163,14 +165,19 @@
     show() {
       const w = this.wanted();
       const a = this.answer;
-      const parts = [this.engaged ? "driving from this page" : "not sending (arrow keys / WASD, a gamepad or the pad)"];
+      const parts = [this.engaged ? "driving from this page" :
+                     "not sending (arrow keys / WASD, a gamepad or the pad)"];
       if (a && typeof a.drive === "number") {
-        parts.push("RC: drive " + Math.round(100 * a.drive) + " %, bars " + (a.steer_deg - a.centre_deg).toFixed(0) +
-                   "° of servo" + (a.link_up ? "" : " (link down)"));
+        parts.push("RC: drive " + Math.round(100 * a.drive) + " %, bars " +
+                   (a.steer_deg - a.centre_deg).toFixed(0) + "° of servo" +
+                   (a.link_up ? "" : " (link down)"));
       }
-      const held = (w.drive > 0 ? "↑" : w.drive < 0 ? "↓" : "") + (w.steer < 0 ? "←" : w.steer > 0 ? "→" : "");
+      const held = (w.drive > 0 ? "↑" : w.drive < 0 ? "↓" : "") +
+                   (w.steer < 0 ? "←" : w.steer > 0 ? "→" : "");
       if (this.engaged) parts.push("held: " + (held || "nothing"));
-      if (this.engaged && this.state && this.state !== "armed") parts.push(this.state + ": the drive keys move nothing");
+      if (this.engaged && this.state && this.state !== "armed") {
+        parts.push(this.state + ": the drive keys move nothing");
+      }
       if (this.error) parts.push(this.error);
       this.el.status.textContent = parts.join(" · ");
       this.el.status.classList.toggle("error", !!this.error && this.error.indexOf("let go") !== 0);
@@ -179,7 +186,8 @@
   }
 
   function isTyping(target) {
-    return target && (target.tagName === "INPUT" || target.tagName === "SELECT" || target.tagName === "TEXTAREA");
+    return target &&
+      (target.tagName === "INPUT" || target.tagName === "SELECT" || target.tagName === "TEXTAREA");
   }
 
   function install(api, el) {
@@ -187,16 +195,29 @@
     window.addEventListener("keydown", (e) => { if (drive.keyDown(e)) e.preventDefault(); });
     window.addEventListener("keyup", (e) => { if (drive.keyUp(e)) e.preventDefault(); });
     window.addEventListener("blur", () => drive.disengage("the page lost focus: stopped"));
-    document.addEventListener("visibilitychange", () => { if (document.hidden) drive.disengage("the page was hidden: stopped"); });
+    document.addEventListener("visibilitychange", () => {
+      if (document.hidden) drive.disengage("the page was hidden: stopped");
+    });
     el.release.addEventListener("click", () => drive.disengage("let go"));
     const pad = el.pad;
-    const touched = (e) => { e.preventDefault(); const t = e.touches[0]; if (t) drive.touchAt(t.clientX, t.clientY); };
+    const touched = (e) => {
+      e.preventDefault();
+      const t = e.touches[0];
+      if (t) drive.touchAt(t.clientX, t.clientY);
+    };
     pad.addEventListener("touchstart", touched, {passive: false});
     pad.addEventListener("touchmove", touched, {passive: false});
     pad.addEventListener("touchend", (e) => { e.preventDefault(); if (!e.touches.length) drive.touchEnd(); });
     pad.addEventListener("touchcancel", () => drive.touchEnd());
-    pad.addEventListener("pointerdown", (e) => { if (e.pointerType === "mouse") { pad.setPointerCapture(e.pointerId); drive.touchAt(e.clientX, e.clientY); } });
-    pad.addEventListener("pointermove", (e) => { if (e.pointerType === "mouse" && drive.touch) drive.touchAt(e.clientX, e.clientY); });
+    pad.addEventListener("pointerdown", (e) => {
+      if (e.pointerType === "mouse") {
+        pad.setPointerCapture(e.pointerId);
+        drive.touchAt(e.clientX, e.clientY);
+      }
+    });
+    pad.addEventListener("pointermove", (e) => {
+      if (e.pointerType === "mouse" && drive.touch) drive.touchAt(e.clientX, e.clientY);
+    });
     pad.addEventListener("pointerup", (e) => { if (e.pointerType === "mouse") drive.touchEnd(); });
     let gamepads = null;  // polled while not engaged (engaged, every resend polls)
     window.addEventListener("gamepadconnected", () => {

@@ -35,7 +35,10 @@
         return null;
       }
       let n0 = Infinity, n1 = -Infinity, e0 = Infinity, e1 = -Infinity;
-      for (const [n, e] of points) { n0 = Math.min(n0, n); n1 = Math.max(n1, n); e0 = Math.min(e0, e); e1 = Math.max(e1, e); }
+      for (const [n, e] of points) {
+        n0 = Math.min(n0, n); n1 = Math.max(n1, n);
+        e0 = Math.min(e0, e); e1 = Math.max(e1, e);
+      }
       const span = Math.max(MIN_SPAN_M, (n1 - n0) * 1.15, (e1 - e0) * 1.15);
       const scale = Math.min(w, h) / span, cn = (n0 + n1) / 2, ce = (e0 + e1) / 2;
       const px = (n, e) => [w / 2 + (e - ce) * scale, h / 2 - (n - cn) * scale];
