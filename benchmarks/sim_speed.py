@@ -31,8 +31,8 @@ RIDE = ("figure8", 1.0)  # scenario, speed [m/s]
 # part -> source files (under src/sbmb/) whose functions' own time counts for it; the rest is "other"
 PARTS = (
     ("board sub-steps (sim.board, sim.timing)", ("sim/board.py", "sim/timing.py", "core/clock.py")),
-    ("plant RK4 (sim.plant, control.model)", ("sim/plant.py", "control/model.py", "sim/riding_plant.py",
-                                              "control/whipple.py")),
+    ("plant RK4 (sim.plant, sim.winding, control.model)", ("sim/plant.py", "sim/winding.py", "control/model.py",
+                                                           "sim/riding_plant.py", "control/whipple.py")),
     ("actuators: L293D, PWM, battery", ("sim/actuators.py", "sim/battery.py", "control/actuator_model.py")),
     ("controller's driver model", ("control/driver_model.py",)),
     ("controller", ("control/state_feedback.py", "control/pid.py", "control/riding.py", "control/ride.py",

@@ -255,10 +255,12 @@ class L293DChannel(ScheduledOutput):
         return p
 
     def advance(self, dt_s):
-        ScheduledOutput.advance(self, dt_s)
-        if abs(self.current_a) > self.chip.continuous_a:
+        self.t_s += dt_s  # ScheduledOutput.advance
+        chip = self.chip
+        if abs(self.current_a) > chip.continuous_a:
             self.overload_s += dt_s
-        self.chip.heat(self, dt_s)
+        if chip.channels[0] is self:  # the chip's heat is integrated once per step, by its first channel
+            chip.heat(self, dt_s)
 
     def report(self):
         chip = self.chip

@@ -68,7 +68,8 @@ class Battery:
 
     def advance(self, dt_s, current_a):
         """Draws current_a [A] (plus the electronics load) for dt_s [s] from the state of charge."""
-        total_a = current_a + self.load_current_a(self.last_voltage_v)
+        v = self.last_voltage_v
+        total_a = current_a + (self.load_w / v if v > 0.0 else 0.0)  # load_current_a(v)
         drawn_ah = total_a * dt_s / 3600.0
         self.charge_drawn_ah += drawn_ah
         self.state_of_charge = min(1.0, max(0.0, self.state_of_charge - drawn_ah / self.capacity_ah))

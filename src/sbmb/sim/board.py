@@ -205,6 +205,11 @@ class SimBoard:
         self.params = params
         self.wiring, self.setup = wiring, setup
         self.plant = plant if plant is not None else standing_plant(params, lean_deg)
+        self._imu_motion_4state = None  # the standing 4-state plant's imu_motion, written out
+        if type(self.plant) is Plant and self.plant.n_states == 4:
+            from sbmb.sim.winding import imu_motion_4state
+
+            self._imu_motion_4state = imu_motion_4state
         self.clock = VirtualClock()
         self.clock.add_listener(self._advance)
         mounting = None if wiring is None else wiring.imu_alignment
@@ -282,6 +287,8 @@ class SimBoard:
     def _imu_motion(self):
         if self.hand_motion is not None:
             return self.hand_motion.at(self.plant.t_s)
+        if self._imu_motion_4state is not None:
+            return self._imu_motion_4state(self.plant, self.params.imu.height_m)
         return self.plant.imu_motion(self.params.imu.height_m)
 
     def measured_imu_motion(self, t_read_s):
@@ -391,11 +398,13 @@ class SimBoard:
         before_s = int(round(timing.before_sample_us())) * 1e-6
         if t1_s + before_s - min(timing.gyro_delay_s, timing.accel_delay_s) <= t0_s + 1e-9:
             return []  # every instant the read can report is older than this interval
-        instants = set()
+        gyro_s, accel_s = timing.gyro_delay_s, timing.accel_delay_s
+        instants = []
         for t in timing.sample_times_s(self._last_read_s, t1_s + before_s):
-            instants.add(t - timing.gyro_delay_s)
-            instants.add(t - timing.accel_delay_s)
-        return sorted(t for t in instants if t0_s + 1e-9 < t < t1_s - 1e-9)
+            instants.append(t - gyro_s)
+            instants.append(t - accel_s)
+        lo, hi = t0_s + 1e-9, t1_s - 1e-9
+        return sorted(set([t for t in instants if lo < t < hi]))
 
     def _advance_sampling(self, t_s, dt_s, instants):
         """plant.advance(dt_s) from t_s on the plant's own step grid, remembering the motion at the
@@ -428,8 +437,8 @@ class SimBoard:
         if self._step_by_step or t_s - self._driven_at_s >= self._driver_hold_s - 1e-9:
             return True
         for driver in self._drivers:
-            event = driver.next_event_s
-            if event is not None and event <= t_s + 1e-9:
+            pending = driver._pending  # its next_event_s, without the property's call
+            if pending and pending[0][0] <= t_s + 1e-9:
                 return True
         return False
 
@@ -443,38 +452,38 @@ class SimBoard:
         plant, t_end = self.plant, t1_us * 1e-6
         snapshots = self._snapshot_times(plant.t_s, t_end)
         dense = self.timing.dense_samples
+        drivers, pushes, supply = self._drivers, self._pushes, self.supply
+        encoder, sensor = self.wheel_encoder, self.speed_sensor
         while plant.t_s < t_end - 1e-9:
             t = plant.t_s
             if plant.held and t >= self.hold_until_s - 1e-9:
                 plant.held = False
-            if self._pushes and self._pushes[0][0] <= t + 1e-9:
-                _, torque, duration = self._pushes.pop(0)
+            if pushes and pushes[0][0] <= t + 1e-9:
+                _, torque, duration = pushes.pop(0)
                 plant.push(torque, duration)
             if self._drivers_due(t):
                 # first: it applies the drivers' changes due now, so their next ones count below
                 self._drive_actuators()
                 self._driven_at_s = t
             t_next = min(t_end, t + plant.max_dt_s) if self._step_by_step else t_end
-            for driver in self._drivers:
-                event = driver.next_event_s
-                if event is not None and t + 1e-9 < event < t_next:
-                    t_next = event
+            for driver in drivers:
+                pending = driver._pending  # its next_event_s, without the property's call
+                if pending and t + 1e-9 < pending[0][0] < t_next:
+                    t_next = pending[0][0]
             while snapshots and snapshots[0] <= t + 1e-9:
                 snapshots.pop(0)
             if snapshots and snapshots[0] < t_next and not dense:
                 t_next = snapshots[0]
             if plant.held and self.hold_until_s < t_next:
                 t_next = self.hold_until_s
-            if self._pushes and self._pushes[0][0] < t_next:
-                t_next = self._pushes[0][0]
+            if pushes and pushes[0][0] < t_next:
+                t_next = pushes[0][0]
             if t < plant.push_until_s < t_next:
                 t_next = plant.push_until_s
             if t_end - t_next < 1e-9:
                 t_next = t_end
-            encoder = self.wheel_encoder
             if encoder is not None:
                 w0 = plant.wheel_speed_rad_s
-            sensor = self.speed_sensor
             if sensor is not None:
                 a0 = plant.rear_wheel_angle_rad
             dt = t_next - t
@@ -482,8 +491,8 @@ class SimBoard:
                 self._advance_sampling(t, dt, snapshots)
             else:
                 plant.advance(dt)
-            self.supply.advance(dt, self._supply_current_a)
-            for driver in self._drivers:
+            supply.advance(dt, self._supply_current_a)
+            for driver in drivers:
                 driver.advance(dt)
             if encoder is not None:
                 self.wheel_angle_rad += 0.5 * (w0 + plant.wheel_speed_rad_s) * dt

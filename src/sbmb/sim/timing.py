@@ -86,6 +86,7 @@ class Timing:
             self.actuation_delay_s += serial_frame_us(payload_length(SET_OUTPUTS), t.bridge_baud) * 1e-6
         self.gyro_delay_s = gyro_delay
         self.accel_delay_s = accel_delay
+        self._before_us, self._read_us = None, {}  # the bus times, made once (the same every read)
 
     def samples_per_read(self, params):
         """Samples a read at the loop rate averages (1 without a sample rate or for "newest")."""
@@ -102,9 +103,10 @@ class Timing:
 
     def before_sample_us(self):
         """The Pi's read before its sample is taken: "newest" reads INT_STATUS and the AK8963 first."""
-        if not (self.newest and self._pi_reads):
-            return 0.0
-        return sum(i2c_read_us(n, self._clock_hz, self._overhead_us) for n in BEFORE_SAMPLE_BYTES)
+        if self._before_us is None:
+            self._before_us = 0.0 if not (self.newest and self._pi_reads) else sum(
+                i2c_read_us(n, self._clock_hz, self._overhead_us) for n in BEFORE_SAMPLE_BYTES)
+        return self._before_us
 
     def noise_bands_hz(self, params):
         """(gyro, accel) noise bandwidth [Hz] of one read: the DLPF's or the samples' Nyquist, whichever
@@ -117,7 +119,10 @@ class Timing:
 
     def imu_read_us(self, n_samples):
         """The Pi's time [us] reading n FIFO samples and the rest of a read (0 through the bridge)."""
-        return self._bus_us(n_samples) if self._pi_reads else 0.0
+        us = self._read_us.get(n_samples)
+        if us is None:
+            us = self._read_us[n_samples] = self._bus_us(n_samples) if self._pi_reads else 0.0
+        return us
 
     def keeps_history(self):
         """True when a sample reports the past (the board must remember the motion)."""

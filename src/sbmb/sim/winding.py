@@ -11,7 +11,7 @@ diverges beyond 2.8 L / R).
 
 import math
 
-from sbmb.control.model import rk4_step
+from sbmb.control.model import W_STICTION_RAD_S, rk4_step
 
 
 def split_step(plant, x, h):
@@ -92,3 +92,20 @@ def split_4state(k, x, voltage, series_ohm, push_torque, h, steps):
         w += h6 * (w1 + 2.0 * (w2 + w3) + w4) + to_wheel * lag * h
         i = (voltage - ke * w) / r + lag + d * decay
     return (lean, rate, w, i)
+
+
+def imu_motion_4state(plant, height_m):
+    """Plant.imu_motion of the 4-state plant written out (the same arithmetic as its derivatives and
+    sim.kinematics: the board remembers it several times a period)."""
+    if plant.held or plant.wheel_locked or plant.t_s < plant.push_until_s:
+        lean_acc = plant.lean_acceleration()
+    else:
+        c = plant.c
+        w = plant.x[2]
+        friction = c.viscous_friction_n_m_s * w + c.static_friction_n_m * math.tanh(w / W_STICTION_RAD_S)
+        lean_acc = (c.gravity_torque_n_m * math.sin(plant.x[0]) - (c.k_t_n_m_a * plant.x[3] - friction)) \
+            / c.lean_inertia_kg_m2
+    lean, rate = plant.x[0], plant.x[1]
+    g = plant.c.g_m_s2
+    acc = (0.0, height_m * lean_acc - g * math.sin(lean), height_m * rate ** 2 - g * math.cos(lean))
+    return (rate, 0.0, 0.0), acc, (math.cos(0.5 * lean), math.sin(0.5 * lean), 0.0, 0.0)
