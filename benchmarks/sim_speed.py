@@ -8,6 +8,11 @@ calibration, and the speed is the difference of simulated time over the differen
 `--against DIR`: the same measurement of another source tree's sbmb (DIR/src, an older checkout),
 each repeat of the two taken in turn, so that both see the same machine load; printed before -> after.
 `--json`: the figures as one object (keys in docs/simulation.md).
+
+A fourth case, `loop_alone`, is the idealized twin's loop on a board whose plant stands upright and
+whose drivers do nothing (no board, plant or actuator work at all): what the loop itself costs per
+period with its IMU model, estimator, controller, supervisor, telemetry row and CSV, so the ceiling any
+faster simulation can reach.
 """
 
 import cProfile
@@ -19,13 +24,18 @@ import sys
 import tempfile
 import time
 
+from sbmb.control.controllers import make_controller
 from sbmb.control.gain_design import gains_for
+from sbmb.fusion.registry import make_bike_estimator
+from sbmb.logs.meta import run_metadata
+from sbmb.logs.sinks import Recorder, open_log
 from sbmb.params import load_params
+from sbmb.sim.board import SimBoard
 from sbmb.sim.hardware import ideal_hardware
 from sbmb.sim.rides import builtin, simulate_ride
-from sbmb.sim.scenario import Scenario, simulate
+from sbmb.sim.scenario import Scenario, experiment, run_experiment, simulate
 
-TARGETS = {"sim": 200.0, "sim_idealized": 500.0, "ride": 100.0}
+TARGETS = {"sim": 200.0, "sim_idealized": 500.0, "ride": 100.0, "loop_alone": None}
 RIDE = ("figure8", 1.0)  # scenario, speed [m/s]
 
 # part -> source files (under src/sbmb/) whose functions' own time counts for it; the rest is "other"
@@ -84,7 +94,26 @@ def _cases(params, gains, tmp):
         ride.duration_s = d
         return simulate_ride(ride_params, ride, gains=gains, csv_path=csv)
 
-    return {"sim": sim(params), "sim_idealized": sim(idealized), "ride": ride_run}, ride.duration_s
+    def loop_alone(d):
+        board = _StillBoard(idealized, hold_until_s=params.loop.calibration_s)
+        sinks = [Recorder(), open_log(csv, run_metadata("sim", params, "lqr-fast", "kalman2", gains, board="sim"),
+                                      flush_every=50)]
+        runner = experiment(params, board, make_controller("lqr-fast", params, gains),
+                            make_bike_estimator("kalman2", params), gains, sinks)
+        run_experiment(runner, d, sinks)
+        if runner.supervisor.fault:
+            raise RuntimeError("sim_speed: the loop on a still board stopped: %s" % runner.supervisor.reason)
+
+    return {"sim": sim(params), "sim_idealized": sim(idealized), "ride": ride_run,
+            "loop_alone": loop_alone}, ride.duration_s
+
+
+class _StillBoard(SimBoard):
+    """A sim board whose time passes with nothing integrated: the plant stands upright, the drivers and
+    the supply do nothing; the IMU model still reads it (noise, quantization)."""
+
+    def _advance(self, t0_us, t1_us):
+        self.plant.t_s = t1_us * 1e-6
 
 
 def part_shares(run):
@@ -122,7 +151,7 @@ def measure(params, duration_s, short_s, repeat, with_shares=True):
             out["cases"][name] = {"simulated_s": calibration + long_s, "cpu_s": cpu_long,
                                   "startup_cpu_s": cpu_short - short_s * (cpu_long - cpu_short) / (long_s - short_s),
                                   "x_real_time": x, "target": TARGETS[name],
-                                  "met": x is not None and x >= TARGETS[name]}
+                                  "met": None if TARGETS[name] is None else x is not None and x >= TARGETS[name]}
         out["ride"] = {"scenario": RIDE[0], "speed_m_s": RIDE[1], "duration_s": min(duration_s, ride_s)}
         for name in ("sim", "ride") if with_shares else ():
             shares = part_shares(lambda: runs[name](duration_s if name != "ride" else ride_s))
@@ -192,10 +221,11 @@ def _print(m, label):
                                                                    m["supply"], args_repeat, duration, short))
     print("%-34s %12s %12s %12s %8s" % ("case", "CPU [s]", "start-up [s]", "x real time", "target"))
     labels = {"sim": "sbmb sim, configured bike, CSV", "sim_idealized": "sbmb sim, idealized twin, CSV",
-              "ride": "sbmb ride %s %.0f m/s, CSV" % RIDE}
+              "ride": "sbmb ride %s %.0f m/s, CSV" % RIDE, "loop_alone": "the loop alone (still board), CSV"}
     for name, c in m["cases"].items():
-        print("%-34s %12.3f %12.3f %12.0f %7.0fx %s" % (labels[name], c["cpu_s"], c["startup_cpu_s"], c["x_real_time"],
-                                                       c["target"], "met" if c["met"] else "NOT met"))
+        target = "%7.0fx %s" % (c["target"], "met" if c["met"] else "NOT met") if c["target"] else "(ceiling)"
+        print("%-34s %12.3f %12.3f %12.0f %s" % (labels[name], c["cpu_s"], c["startup_cpu_s"], c["x_real_time"],
+                                                target))
     for name in ("sim", "ride"):
         print("\neach part's share of the CPU time (%s, cProfile's own time):" % labels[name])
         for row in m["shares_" + name]:
