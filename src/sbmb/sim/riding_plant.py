@@ -203,11 +203,14 @@ class RidingPlant:
         contact point; attitude quaternion body->NED). Body = heading, then lean (no pitch). Written out
         (the board asks at every remembered instant): the terms of steer_rate_rad_s, lean_rate_rad_s,
         _lean_momentum_rate and the drive's acceleration, in their order."""
+        x = self.x
+        return self._motion(x[0], x[1], x[2], x[3], x[4], x[8], self.t_s, height_m)
+
+    def _motion(self, lean, p, w_abs, steer, v, psi, t_s, height_m):
+        """imu_motion at this state (lean, lean momentum, rotor's rate, steer, speed, heading) and time."""
         sin, cos, tanh = math.sin, math.cos, math.tanh
         (tc, lim, mf, mls, c1, gk11, gk12, k2, k_t, r_w, ke, visc, stat, _, _, _, trail, _, _, _, _, _, _,
          _) = self._constants
-        x = self.x
-        lean, p, steer, v, psi = x[0], x[1], x[3], x[4], x[8]
         steer_rate = (self.steer_cmd_rad - steer) / tc
         if steer_rate > lim:
             steer_rate = lim
@@ -223,11 +226,11 @@ class RidingPlant:
             rate = lean_acc = v_dot = 0.0
         else:
             rate = (p - mls * steer_rate) / mf
-            w = x[2] - rate
+            w = w_abs - rate
             tau = k_t * ((self.source_v - ke * w) / (r_w + self.series_ohm)) - visc * w
             if stat:
                 tau -= stat * tanh(w / W_STICTION_RAD_S)
-            push = self._push_torque_n_m if self.t_s < self.push_until_s else 0.0
+            push = self._push_torque_n_m if t_s < self.push_until_s else 0.0
             dp = push - tau - v * c1 * steer_rate - gk11 * sl - gk12 * steer - k2 * v * v * tan_steer
             lean_acc = (dp - mls * steer_acc) / mf
             dr = self.drive
@@ -308,16 +311,22 @@ class RidingPlant:
                 self._sample_by_side_steps(t_start, k, h, instants, motions, height_m)
                 continue
             x1, x0, f0, f1 = self._rk4_fast(h, 1, ends=True)
+            l0, p0, w0, d0, v0, _, _, _, psi0 = x0
+            dl0, dp0, dw0, dd0, dv0, _, _, _, dpsi0 = f0
+            l1, p1, w1, d1, v1, _, _, _, psi1 = x1[:9]
+            dl1, dp1, dw1, dd1, dv1, _, _, _, dpsi1 = f1
             while instants and instants[0] < t0 + h - 1e-9 and instants[0] < t_end - 1e-9:
                 t = instants.pop(0)
                 s = (t - t0) / h
-                s2, s3 = s * s, s * s * s
+                s2 = s * s
+                s3 = s2 * s
                 a0, a1 = 2.0 * s3 - 3.0 * s2 + 1.0, 3.0 * s2 - 2.0 * s3
                 b0, b1 = h * (s3 - 2.0 * s2 + s), h * (s3 - s2)
-                self.x = tuple(a0 * y0 + b0 * r0 + a1 * y1 + b1 * r1
-                               for y0, r0, y1, r1 in zip(x0, f0, x1, f1)) + (x1[9],)
-                self.t_s = t
-                motions.append((t,) + self.imu_motion(height_m))
+                motions.append((t,) + self._motion(
+                    a0 * l0 + b0 * dl0 + a1 * l1 + b1 * dl1, a0 * p0 + b0 * dp0 + a1 * p1 + b1 * dp1,
+                    a0 * w0 + b0 * dw0 + a1 * w1 + b1 * dw1, a0 * d0 + b0 * dd0 + a1 * d1 + b1 * dd1,
+                    a0 * v0 + b0 * dv0 + a1 * v1 + b1 * dv1, a0 * psi0 + b0 * dpsi0 + a1 * psi1 + b1 * dpsi1,
+                    t, height_m))
             self.x, self.t_s = x1, t0 + h
         self.t_s = t_end
         return motions
