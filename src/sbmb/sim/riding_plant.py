@@ -101,6 +101,7 @@ class RidingPlant:
         self.t_s = 0.0
         self._rate_x = self._rate_cmd = self._rate_held = None
         self._rate = 0.0
+        self._rates_key = self._rates = None  # _rates_now's
 
     # --- inputs (held over each advance call) ---
     def set_wheel_drive(self, source_v, series_ohm):
@@ -365,23 +366,22 @@ class RidingPlant:
         k4 = f(tuple(xi + h * ki for xi, ki in zip(x, k3)))
         return tuple(xi + h6 * (a + 2.0 * (b + cc) + d) for xi, a, b, cc, d in zip(x, k1, k2, k3, k4))
 
-    def _rk4_fast(self, h, steps, ends=False):
-        """RK4 of _derivatives with the frame free, written out (the ride's hot path); with the 4-state
-        motor, each step starts with _electrical_transient's impulse and ends with its current. `ends`
-        (one step): also the first nine states after the impulse and their rates there and at the end."""
+    def _rates_now(self):
+        """(f, wheel_speed, 4-state constants) for the inputs held now: f(lean, p, W, steer, v, psi) is
+        _derivatives' six coupled rates with the frame free, wheel_speed(p, W, steer) the wheel's speed
+        relative to the frame; built once per change of the inputs (the pieces of a loop period share them)."""
+        push = self._push_torque_n_m if self.t_s < self.push_until_s else 0.0
+        key = (self.steer_cmd_rad, self.series_ohm, self.source_v, push, self.drive_source_v, self.drive_series_ohm)
+        if key == self._rates_key:
+            return self._rates
         sin, cos, tan, tanh = math.sin, math.cos, math.tan, math.tanh
         (tc, lim, mf, mls, c1, gk11, gk12, k2, k_t, r_w, ke, visc, stat, inv_ws, i2, inv_i2, trail, kpsi,
          kd, r_d, m_eff, a_f, inv_vs, inductance) = self._constants
         cmd, series, u = self.steer_cmd_rad, self.series_ohm, self.source_v
         kr = k_t / (r_w + series)
-        push = self._push_torque_n_m if self.t_s < self.push_until_s else 0.0
         per_ohm = 1.0 / (r_d + self.drive_series_ohm)
         a_u = kd * self.drive_source_v * per_ohm / m_eff
         a_v = kd * kd * per_ohm / m_eff
-        if self.four_state:
-            tau_e = inductance / (r_w + series)
-            decay = math.exp(-h / tau_e)
-            undecayed = 1.0 - decay
 
         def f(lean, p, w_abs, d, v, psi):
             sr = (cmd - d) / tc
@@ -406,11 +406,24 @@ class RidingPlant:
                 sr = -lim
             return w_abs - (p - mls * sr) / mf
 
+        self._rates_key = key
+        self._rates = f, wheel_speed, (u, ke, r_w + series, k_t, inductance / (r_w + series), i2)
+        return self._rates
+
+    def _rk4_fast(self, h, steps, ends=False):
+        """RK4 of _derivatives with the frame free, written out (the ride's hot path); with the 4-state
+        motor, each step starts with _electrical_transient's impulse and ends with its current. `ends`
+        (one step): also the first nine states after the impulse and their rates there and at the end."""
+        sin, cos = math.sin, math.cos
+        f, wheel_speed, (u, ke, r_total, k_t, tau_e, i2) = self._rates_now()
+        if self.four_state:
+            decay = math.exp(-h / tau_e)
+            undecayed = 1.0 - decay
         lean, p, w_abs, d, v, dist, north, east, psi, current = self.x
         h2, h6 = 0.5 * h, h / 6.0
         for _ in range(steps):
             if self.four_state:
-                difference = current - (u - ke * wheel_speed(p, w_abs, d)) / (r_w + series)
+                difference = current - (u - ke * wheel_speed(p, w_abs, d)) / r_total
                 impulse = k_t * difference * tau_e * undecayed  # [N m s]
                 p -= impulse
                 w_abs += impulse / i2
@@ -438,7 +451,7 @@ class RidingPlant:
             north += h6 * (n1 + 2.0 * (n2 + n3) + n4)
             east += h6 * (s1 + 2.0 * (s2 + s3) + s4)
             if self.four_state:
-                current = (u - ke * wheel_speed(p, w_abs, d)) / (r_w + series) + difference * decay
+                current = (u - ke * wheel_speed(p, w_abs, d)) / r_total + difference * decay
         x = (lean, p, w_abs, d, v, dist, north, east, psi, current)
         if not ends:
             return x
