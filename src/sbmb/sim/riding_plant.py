@@ -78,7 +78,7 @@ class RidingPlant:
         self.wheelbase_m = gm.wheelbase_m
         self.trail_m = gm.trail_m
         self.cos_lambda = math.cos(gm.steer_axis_tilt_rad)
-        self._k_psi = self.cos_lambda / self.wheelbase_m  # yaw rate per (v tan(steer) / cos(lean) + trail steer')
+        self._k_psi = self.cos_lambda / self.wheelbase_m  # yaw rate per v tan(steer) / cos(lean) + trail steer'
         self.four_state = params.sim.plant == "4state"
         self.max_dt_s = 1.0 / physics_rate_hz
         # the 4-state motor's friction; the 3-state motor has none
@@ -369,9 +369,10 @@ class RidingPlant:
     def _rates_now(self):
         """(f, wheel_speed, 4-state constants) for the inputs held now: f(lean, p, W, steer, v, psi) is
         _derivatives' six coupled rates with the frame free, wheel_speed(p, W, steer) the wheel's speed
-        relative to the frame; built once per change of the inputs (the pieces of a loop period share them)."""
+        relative to the frame; built once per change of the inputs (a loop period's pieces share them)."""
         push = self._push_torque_n_m if self.t_s < self.push_until_s else 0.0
-        key = (self.steer_cmd_rad, self.series_ohm, self.source_v, push, self.drive_source_v, self.drive_series_ohm)
+        key = (self.steer_cmd_rad, self.series_ohm, self.source_v, push, self.drive_source_v,
+               self.drive_series_ohm)
         if key == self._rates_key:
             return self._rates
         sin, cos, tan, tanh = math.sin, math.cos, math.tan, math.tanh
