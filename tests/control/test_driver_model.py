@@ -134,6 +134,9 @@ def test_l293d_command_is_the_step_nearest_the_wanted_current_from_any_last_answ
         else:
             expected = lo if d * wanted - currents[lo] <= currents[lo + 1] - d * wanted else lo + 1
         assert model.command_v(u, w) == d * expected * c.voltage_max_v / model.pwm_max, (u, w)
+    for huge in (1e307, -1e307, 1e308):  # a diverging controller: the full command, no overflow
+        model._slope = 0.003
+        assert model.command_v(huge, 1.0) == math.copysign(c.voltage_max_v, huge)
 
 
 def test_thesis_lqr_settles_behind_the_l293d(shipped):

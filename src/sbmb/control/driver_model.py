@@ -112,11 +112,11 @@ class L293DDriverModel:
                 lo, i_lo = c, i_c
             else:
                 hi, i_hi = c, i_c
-            if hi is None:
-                jump = int((wanted - i_lo) / slope) if slope and tries < 4 else 1 << tries
+            if hi is None:  # jumps capped at top before int(): a huge command gives an infinite one
+                jump = int(min((wanted - i_lo) / slope, top)) if slope and tries < 4 else 1 << tries
                 c = min(top, lo + max(1, jump))
             elif lo is None:
-                jump = int((i_hi - wanted) / slope) + 1 if slope and tries < 4 else 1 << tries
+                jump = int(min((i_hi - wanted) / slope, top)) + 1 if slope and tries < 4 else 1 << tries
                 c = max(0, hi - max(1, jump))
             elif hi - lo > 1:
                 c = lo + int((wanted - i_lo) / (i_hi - i_lo) * (hi - lo)) if tries < 6 else (lo + hi) // 2
