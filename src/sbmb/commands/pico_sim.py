@@ -30,7 +30,7 @@ def add_arguments(parser):
                                                          "v1.28.0, firmware/pico)")
     parser.add_argument("--seed", type=int, default=0, metavar="N", help="random seed of the sensor noise (default 0)")
     parser.add_argument("--parts", action="store_true", help="time the step's parts too (IMU read, estimator, "
-                                                            "controller, PWM writes; the probes cost heap)")
+                                                            "supervisor, controller, PWM writes, ride; the probes cost time and heap)")
     add_bundle_arguments(parser)
 
 
@@ -74,10 +74,13 @@ def format_summary(args, m):
         "  max |lean|   %.2f deg, final %.2f deg" % (m["max_abs_lean_deg"] or 0.0, m["final_lean_deg"] or 0.0),
         "  step         mean %.0f us, p99 %d us, max %d us (the Pico's ticks_us)" % (
             s.get("mean", 0), s.get("p99", 0), s.get("max", 0))]
-    for name in ("imu", "estimator", "controller", "pwm"):
+    for name in ("imu", "estimator", "supervisor", "controller", "pwm", "ride"):
         p = parts.get(name)
         if p:
             lines.append("    %-10s mean %.0f us, p99 %d us" % (name, p["mean"], p["p99"]))
+    g = m.get("gc_us") or {}
+    lines.append("  collection   mean %.0f us, p99 %d us after each step, in the period's slack" % (
+        g.get("mean", 0), g.get("p99", 0)))
     lines += ["  allocation   %s bytes per step (%s steps with a collection)" % (
         "%.0f" % m["alloc_bytes_per_step"] if m["alloc_bytes_per_step"] is not None else "-", m["steps_with_gc"]),
         "  heap free    %s bytes after start, %s at least" % (m["heap_free_after_start_bytes"], m["heap_free_min_bytes"]),

@@ -231,7 +231,8 @@ class BalanceLoop:
         self.estimator.update(rates, acc, sample.mag, dt_s, self.measured.speed_m_s)
         self.lean_rad = self.estimator.roll
         self.lean_rate_rad_s = rates[0] - self.estimator.gyro_bias[0]
-        if not sup.check_values("estimate_nonfinite", "estimated lean and rate", (self.lean_rad, self.lean_rate_rad_s)):
+        if not (is_finite(self.lean_rad) and is_finite(self.lean_rate_rad_s)) and not sup.check_values(
+                "estimate_nonfinite", "estimated lean and rate", (self.lean_rad, self.lean_rate_rad_s)):
             self.estimator.reset()
             self.lean_rad = self.lean_rate_rad_s = 0.0
             return False
@@ -243,8 +244,8 @@ class BalanceLoop:
         m.yaw_rate_rad_s = rates[2] - self.estimator.gyro_bias[2]
         encoder = self.board.wheel_encoder
         m.wheel_speed_rad_s = encoder.read_rad_s() if encoder is not None else None
-        return m.wheel_speed_rad_s is None or sup.check_values("estimate_nonfinite", "encoder wheel speed",
-                                                                (m.wheel_speed_rad_s,))
+        return m.wheel_speed_rad_s is None or is_finite(m.wheel_speed_rad_s) or sup.check_values(
+            "estimate_nonfinite", "encoder wheel speed", (m.wheel_speed_rad_s,))
 
     def _supervise(self, t_us):
         """The supervisor's checks of this period's estimate; True when the motor may run."""

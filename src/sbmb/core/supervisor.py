@@ -176,7 +176,8 @@ class Supervisor:
     def begin_period(self, t_us, dt_us):
         """A new period at t_us, dt_us after the last [us]: a stall beyond stall_s is a fault."""
         self.t_us = t_us
-        self._problem = {}
+        if self._problem:
+            self._problem.clear()  # the same dict each period: no new one to allocate
         if dt_us > self._stall_us:
             self._report("loop_stall", "loop stalled: %.0f ms between periods (limit %.0f ms)"
                          % (dt_us / 1e3, self.settings["stall_s"] * 1e3))
@@ -214,9 +215,9 @@ class Supervisor:
     def check_setpoint(self, sp):
         """True when the setpoint (sbmb.core.messages.Setpoint) is finite and its target lean within the
         backstop lean; reports setpoint_invalid otherwise."""
-        values = (sp.lean_rad, sp.steer_rad, sp.speed_m_s)
-        if not self.check_values("setpoint_invalid", "setpoint (lean, steer, speed)", values):
-            return False
+        if not (is_finite(sp.lean_rad) and is_finite(sp.steer_rad) and is_finite(sp.speed_m_s)):
+            values = (sp.lean_rad, sp.steer_rad, sp.speed_m_s)  # only to report: no tuple per period
+            return self.check_values("setpoint_invalid", "setpoint (lean, steer, speed)", values)
         if abs(sp.lean_rad) > self.fall_lean_rad:
             self._report("setpoint_invalid", "target lean %.1f deg beyond the %.1f deg limit"
                          % (math.degrees(sp.lean_rad), math.degrees(self.fall_lean_rad)))

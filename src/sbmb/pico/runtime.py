@@ -21,14 +21,6 @@ import sys
 import time
 from array import array
 
-from sbmb.control.controllers import make_controller
-from sbmb.control.gains import check_gains, load_gains
-from sbmb.assembly import assemble
-from sbmb.control.ride import RideControl
-from sbmb.core.arming import ARM, RIDER, SIM_TEST_STAND, Request
-from sbmb.errors import ConfigError
-from sbmb.fusion.sources import make_bike_estimator
-from sbmb.hal.pico_board import open_pico_board
 from sbmb.pico.config import Config
 
 RING = 1000  # periods kept for the statistics of a run without an end
@@ -36,7 +28,9 @@ RING = 1000  # periods kept for the statistics of a run without an end
 # a real Pico powers up with them zero. Only there may a bundle's scripted test stand arm.
 SCRATCH0 = 0x4005800C
 EMULATED_MARK = (0x53424D42, 0x53494D21)
-PARTS = ("imu", "estimator", "controller", "pwm")
+# The slack's collection runs once less than this is free: more than a step and a status line allocate.
+GC_FREE_BYTES = 16384
+PARTS = ("imu", "estimator", "supervisor", "controller", "pwm", "ride")
 
 
 def report(kind, values):
@@ -66,14 +60,16 @@ def firmware():
 
 
 class StepRecord:
-    """Each period's step time [us] and bytes allocated (gc.mem_alloc before and after; -1 when a
-    collection ran inside), in arrays of `size` (a ring when the run has no end)."""
+    """Each period's step time [us], bytes allocated inside it (gc.mem_alloc before and after; -1 when a
+    collection ran inside) and the time of the collection in the period's slack [us], in arrays of
+    `size` (a ring when the run has no end); with `profile`, each part's time too."""
 
     def __init__(self, size, profile):
         self.size = size
-        self.step_us = array("i", [0] * size)
-        self.alloc = array("i", [0] * size)
-        self.parts = [array("i", [0] * size) for _ in PARTS] if profile else None
+        self.step_us = array("i", bytes(4 * size))
+        self.alloc = array("i", bytes(4 * size))
+        self.gc_us = array("i", bytes(4 * size))
+        self.parts = [array("i", bytes(4 * size)) for _ in PARTS] if profile else None
         self.n = 0
         self.heap_used_max = 0  # the most gc.mem_alloc() seen after a step [bytes]
 
@@ -83,6 +79,10 @@ class StepRecord:
         self.alloc[i] = alloc
         if heap_used > self.heap_used_max:
             self.heap_used_max = heap_used
+
+    def put_gc(self, took_us):
+        """The slack's collection of this period; the period is complete."""
+        self.gc_us[self.n % self.size] = took_us
         self.n += 1
 
     def begin(self):
@@ -93,14 +93,20 @@ class StepRecord:
                 part[i] = 0
 
     def summary(self):
-        gc.collect()  # after the run: the sorted copies need room the loop's garbage may have fragmented
         k = min(self.n, self.size)
-        out = {"steps": self.n, "step_us": _stats(self.step_us, k)}
-        clean = [a for a in self.alloc[:k] if a >= 0]
-        out["alloc_bytes_per_step"] = sum(clean) / len(clean) if clean else None
-        out["steps_with_gc"] = k - len(clean)
+        out = {"steps": self.n, "step_us": _stats(self.step_us, k), "gc_us": _stats(self.gc_us, k)}
+        total = clean = 0
+        for i in range(k):  # no list of them: the heap may hold no block that large
+            if self.alloc[i] >= 0:
+                total += self.alloc[i]
+                clean += 1
+        out["alloc_bytes_per_step"] = total / clean if clean else None
+        out["steps_with_gc"] = k - clean
         if self.parts is not None:
-            out["parts_us"] = dict((PARTS[j], _stats(self.parts[j], k)) for j in range(len(PARTS)))
+            parts = {}
+            for j in range(len(PARTS)):
+                parts[PARTS[j]] = _stats(self.parts[j], k)
+            out["parts_us"] = parts
         return out
 
 
@@ -134,61 +140,55 @@ def _kth_largest(values, k, rank):
         bound = best
 
 
-def profile_parts(record, board, estimator, controller):
-    """Wraps the IMU read, the estimator update, the controller step and the PWM writes so that each
-    period's time in them lands in `record.parts` (the probes' own cost is in the step's time)."""
+def _probe(record, index, obj, name):
+    """obj.name wrapped so that its time adds to part `index` of this period (the probe's own cost is
+    in the step's time); an instance attribute, so the class and every other instance are untouched."""
     ticks_us, ticks_diff = time.ticks_us, time.ticks_diff
-    parts = record.parts
+    fn = getattr(obj, name)
+    part = record.parts[index]
+    size = record.size
 
-    def slot():
-        return record.n % record.size
-
-    imu_read = board.imu.read
-
-    def read():
+    def probe(*args):
         t = ticks_us()
         try:
-            return imu_read()
+            return fn(*args)
         finally:
-            parts[0][slot()] += ticks_diff(ticks_us(), t)
+            part[record.n % size] += ticks_diff(ticks_us(), t)
 
-    board.imu.read = read
-    update = estimator.update
+    setattr(obj, name, probe)
 
-    def estimate(rates, acc, mag, dt_s, speed):
-        t = ticks_us()
-        update(rates, acc, mag, dt_s, speed)
-        parts[1][slot()] += ticks_diff(ticks_us(), t)
 
-    estimator.update = estimate
-    step = controller.step
+def profile_parts(record, board, estimator, controller, supervisor, ride):
+    """Probes on the step's parts (PARTS): the IMU read over I2C, the estimator update, the
+    supervisor's loop interface (sbmb.core.supervisor.LOOP_INTERFACE, its methods), the controller's
+    step and observe_applied, the PWM writes of the wheel, and the ride (RC poll, drive, servo)."""
+    from sbmb.core.supervisor import LOOP_INTERFACE
 
-    def control(measured, setpoint, dt_s):
-        t = ticks_us()
-        out = step(measured, setpoint, dt_s)
-        parts[2][slot()] += ticks_diff(ticks_us(), t)
-        return out
-
-    controller.step = control
-    motor = board.wheel_motor
-    set_pwm, stop = motor.set_pwm, motor.stop
-
-    def pwm(value):
-        t = ticks_us()
-        set_pwm(value)
-        parts[3][slot()] += ticks_diff(ticks_us(), t)
-
-    def off():
-        t = ticks_us()
-        stop()
-        parts[3][slot()] += ticks_diff(ticks_us(), t)
-
-    motor.set_pwm, motor.stop = pwm, off
+    _probe(record, 0, board.imu, "read")
+    _probe(record, 1, estimator, "update")
+    for name in LOOP_INTERFACE:
+        if callable(getattr(supervisor, name)):
+            _probe(record, 2, supervisor, name)
+    _probe(record, 3, controller, "step")
+    _probe(record, 3, controller, "observe_applied")
+    _probe(record, 4, board.wheel_motor, "set_pwm")
+    _probe(record, 4, board.wheel_motor, "stop")
+    if ride is not None:
+        for name in ("before", "after", "check_speed"):
+            _probe(record, 5, ride, name)
 
 
 def main(root=""):
     run = read_json(root + "run.json")
     params = Config(read_json(root + "bike.json"))
+    # The records' arrays first, before the imports: the modules' code and their loading's garbage
+    # leave the heap in pieces that may hold no block of a few hundred bytes.
+    duration_s = run.get("duration_s")
+    steps = None if duration_s is None else int(round((params.loop.calibration_s + duration_s) * params.loop.rate_hz))
+    record = StepRecord(steps if steps is not None else RING, run.get("profile", False))
+    from sbmb.control.gains import check_gains, load_gains
+    from sbmb.hal.pico_board import open_pico_board
+
     gains = load_gains(root + "gains.json")
     check_gains(gains, params, root + "gains.json")
     calibration = None
@@ -200,7 +200,7 @@ def main(root=""):
     board_config["_path"] = root + "board.json"
     board = open_pico_board(board_config)
     try:
-        _balance(run, params, gains, calibration, board)
+        _balance(run, params, gains, calibration, board, record, steps)
     except BaseException as exc:
         board.close()
         report("error", {"error": "%s: %s" % (type(exc).__name__, exc)})
@@ -208,8 +208,15 @@ def main(root=""):
     board.close()
 
 
-def _balance(run, params, gains, calibration, board):
+def _balance(run, params, gains, calibration, board, record, steps):
     import machine
+
+    from sbmb.assembly import assemble
+    from sbmb.control.controllers import make_controller
+    from sbmb.control.ride import RideControl
+    from sbmb.core.arming import ARM, RIDER, SIM_TEST_STAND, Request
+    from sbmb.errors import ConfigError
+    from sbmb.fusion.sources import make_bike_estimator
 
     estimator = make_bike_estimator(run["filter"], params)
     controller = make_controller(run["controller"], params, gains)
@@ -229,12 +236,8 @@ def _balance(run, params, gains, calibration, board):
     if test_stand:
         runner.request(Request(ARM, "test stand", at_s=run["test_stand_arm_s"],
                                on_answer=lambda req: report("arm", {"answer": req.answer})))
-    duration_s = run.get("duration_s")
-    steps = None if duration_s is None else runner.periods(balance.calibration_s + duration_s)
-    gc.collect()  # the imports' garbage gone before the records' arrays are made
-    record = StepRecord(steps if steps is not None else RING, run.get("profile", False))
     if record.parts is not None:
-        profile_parts(record, board, estimator, controller)
+        profile_parts(record, board, estimator, controller, supervisor, ride)
     status_every = int(round(run.get("status_s", 1.0) * 1e6 / period_us))
     wdt = machine.WDT(timeout=board.watchdog) if board.watchdog is not None else None
     ticks_us, ticks_diff, mem_alloc = time.ticks_us, time.ticks_diff, gc.mem_alloc
@@ -244,6 +247,7 @@ def _balance(run, params, gains, calibration, board):
                      "controller": run["controller"], "filter": run["filter"], "period_us": period_us})
 
     events = supervisor.events
+    collect, collect_above = gc.collect, heap_bytes - GC_FREE_BYTES
 
     def step(t_us):
         if wdt is not None:
@@ -260,6 +264,14 @@ def _balance(run, params, gains, calibration, board):
             _status(balance, supervisor, took, n)
         if events:  # read by this period's row only: kept, up to 100 messages would hold ~15 kB of heap
             del events[:]
+        # The garbage collected here, in the period's slack, once less than GC_FREE_BYTES are left: the
+        # heap never fills inside a step, so no collection runs there.
+        took = 0
+        if a1 > collect_above:
+            t1 = ticks_us()
+            collect()
+            took = ticks_diff(ticks_us(), t1)
+        record.put_gc(took)
         return going
 
     runner.loop.run(step, steps)

@@ -177,6 +177,7 @@ class PicoSim:
             "simulated_s": (after[-1][0] - self.release_us) * 1e-6 if after else 0.0,
             "step_us": end.get("step_us"),
             "step_parts_us": end.get("parts_us"),
+            "gc_us": end.get("gc_us"),
             "alloc_bytes_per_step": end.get("alloc_bytes_per_step"),
             "steps_with_gc": end.get("steps_with_gc"),
             "heap_free_after_start_bytes": start[0]["heap_free_bytes"] if start else None,
