@@ -78,7 +78,7 @@ class RidingPlant:
         self.wheelbase_m = gm.wheelbase_m
         self.trail_m = gm.trail_m
         self.cos_lambda = math.cos(gm.steer_axis_tilt_rad)
-        # yaw rate per (v tan(steer) / cos(lean) + trail steer')
+        # yaw rate per v tan(steer) / cos(lean) + trail steer'
         self._k_psi = self.cos_lambda / self.wheelbase_m
         self.four_state = params.sim.plant == "4state"
         self.max_dt_s = 1.0 / physics_rate_hz
@@ -105,6 +105,7 @@ class RidingPlant:
         self.t_s = 0.0
         self._rate_x = self._rate_cmd = self._rate_held = None
         self._rate = 0.0
+        self._rates_key = self._rates = None  # _rates_now's
 
     # --- inputs (held over each advance call) ---
     def set_wheel_drive(self, source_v, series_ohm):
@@ -210,11 +211,14 @@ class RidingPlant:
         contact point; attitude quaternion body->NED). Body = heading, then lean (no pitch). Written out
         (the board asks at every remembered instant): the terms of steer_rate_rad_s, lean_rate_rad_s,
         _lean_momentum_rate and the drive's acceleration, in their order."""
+        x = self.x
+        return self._motion(x[0], x[1], x[2], x[3], x[4], x[8], self.t_s, height_m)
+
+    def _motion(self, lean, p, w_abs, steer, v, psi, t_s, height_m):
+        """imu_motion at this state (lean, lean momentum, rotor's rate, steer, speed, heading) and time."""
         sin, cos, tanh = math.sin, math.cos, math.tanh
         (tc, lim, mf, mls, c1, gk11, gk12, k2, k_t, r_w, ke, visc, stat, _, _, _, trail, _, _, _, _, _, _,
          _) = self._constants
-        x = self.x
-        lean, p, steer, v, psi = x[0], x[1], x[3], x[4], x[8]
         steer_rate = (self.steer_cmd_rad - steer) / tc
         if steer_rate > lim:
             steer_rate = lim
@@ -230,11 +234,11 @@ class RidingPlant:
             rate = lean_acc = v_dot = 0.0
         else:
             rate = (p - mls * steer_rate) / mf
-            w = x[2] - rate
+            w = w_abs - rate
             tau = k_t * ((self.source_v - ke * w) / (r_w + self.series_ohm)) - visc * w
             if stat:
                 tau -= stat * tanh(w / W_STICTION_RAD_S)
-            push = self._push_torque_n_m if self.t_s < self.push_until_s else 0.0
+            push = self._push_torque_n_m if t_s < self.push_until_s else 0.0
             dp = push - tau - v * c1 * steer_rate - gk11 * sl - gk12 * steer - k2 * v * v * tan_steer
             lean_acc = (dp - mls * steer_acc) / mf
             dr = self.drive
@@ -316,16 +320,22 @@ class RidingPlant:
                 self._sample_by_side_steps(t_start, k, h, instants, motions, height_m)
                 continue
             x1, x0, f0, f1 = self._rk4_fast(h, 1, ends=True)
+            l0, p0, w0, d0, v0, _, _, _, psi0 = x0
+            dl0, dp0, dw0, dd0, dv0, _, _, _, dpsi0 = f0
+            l1, p1, w1, d1, v1, _, _, _, psi1 = x1[:9]
+            dl1, dp1, dw1, dd1, dv1, _, _, _, dpsi1 = f1
             while instants and instants[0] < t0 + h - 1e-9 and instants[0] < t_end - 1e-9:
                 t = instants.pop(0)
                 s = (t - t0) / h
-                s2, s3 = s * s, s * s * s
+                s2 = s * s
+                s3 = s2 * s
                 a0, a1 = 2.0 * s3 - 3.0 * s2 + 1.0, 3.0 * s2 - 2.0 * s3
                 b0, b1 = h * (s3 - 2.0 * s2 + s), h * (s3 - s2)
-                self.x = tuple(a0 * y0 + b0 * r0 + a1 * y1 + b1 * r1
-                               for y0, r0, y1, r1 in zip(x0, f0, x1, f1)) + (x1[9],)
-                self.t_s = t
-                motions.append((t,) + self.imu_motion(height_m))
+                motions.append((t,) + self._motion(
+                    a0 * l0 + b0 * dl0 + a1 * l1 + b1 * dl1, a0 * p0 + b0 * dp0 + a1 * p1 + b1 * dp1,
+                    a0 * w0 + b0 * dw0 + a1 * w1 + b1 * dw1, a0 * d0 + b0 * dd0 + a1 * d1 + b1 * dd1,
+                    a0 * v0 + b0 * dv0 + a1 * v1 + b1 * dv1, a0 * psi0 + b0 * dpsi0 + a1 * psi1 + b1 * dpsi1,
+                    t, height_m))
             self.x, self.t_s = x1, t0 + h
         self.t_s = t_end
         return motions
@@ -364,23 +374,23 @@ class RidingPlant:
         k4 = f(tuple(xi + h * ki for xi, ki in zip(x, k3)))
         return tuple(xi + h6 * (a + 2.0 * (b + cc) + d) for xi, a, b, cc, d in zip(x, k1, k2, k3, k4))
 
-    def _rk4_fast(self, h, steps, ends=False):
-        """RK4 of _derivatives with the frame free, written out (the ride's hot path); with the 4-state
-        motor, each step starts with _electrical_transient's impulse and ends with its current. `ends`
-        (one step): also the first nine states after the impulse and their rates there and at the end."""
+    def _rates_now(self):
+        """(f, wheel_speed, 4-state constants) for the inputs held now: f(lean, p, W, steer, v, psi) is
+        _derivatives' six coupled rates with the frame free, wheel_speed(p, W, steer) the wheel's speed
+        relative to the frame; built once per change of the inputs (a loop period's pieces share them)."""
+        push = self._push_torque_n_m if self.t_s < self.push_until_s else 0.0
+        key = (self.steer_cmd_rad, self.series_ohm, self.source_v, push, self.drive_source_v,
+               self.drive_series_ohm)
+        if key == self._rates_key:
+            return self._rates
         sin, cos, tan, tanh = math.sin, math.cos, math.tan, math.tanh
         (tc, lim, mf, mls, c1, gk11, gk12, k2, k_t, r_w, ke, visc, stat, inv_ws, i2, inv_i2, trail, kpsi,
          kd, r_d, m_eff, a_f, inv_vs, inductance) = self._constants
         cmd, series, u = self.steer_cmd_rad, self.series_ohm, self.source_v
         kr = k_t / (r_w + series)
-        push = self._push_torque_n_m if self.t_s < self.push_until_s else 0.0
         per_ohm = 1.0 / (r_d + self.drive_series_ohm)
         a_u = kd * self.drive_source_v * per_ohm / m_eff
         a_v = kd * kd * per_ohm / m_eff
-        if self.four_state:
-            tau_e = inductance / (r_w + series)
-            decay = math.exp(-h / tau_e)
-            undecayed = 1.0 - decay
 
         def f(lean, p, w_abs, d, v, psi):
             sr = (cmd - d) / tc
@@ -406,11 +416,24 @@ class RidingPlant:
                 sr = -lim
             return w_abs - (p - mls * sr) / mf
 
+        self._rates_key = key
+        self._rates = f, wheel_speed, (u, ke, r_w + series, k_t, inductance / (r_w + series), i2)
+        return self._rates
+
+    def _rk4_fast(self, h, steps, ends=False):
+        """RK4 of _derivatives with the frame free, written out (the ride's hot path); with the 4-state
+        motor, each step starts with _electrical_transient's impulse and ends with its current. `ends`
+        (one step): also the first nine states after the impulse and their rates there and at the end."""
+        sin, cos = math.sin, math.cos
+        f, wheel_speed, (u, ke, r_total, k_t, tau_e, i2) = self._rates_now()
+        if self.four_state:
+            decay = math.exp(-h / tau_e)
+            undecayed = 1.0 - decay
         lean, p, w_abs, d, v, dist, north, east, psi, current = self.x
         h2, h6 = 0.5 * h, h / 6.0
         for _ in range(steps):
             if self.four_state:
-                difference = current - (u - ke * wheel_speed(p, w_abs, d)) / (r_w + series)
+                difference = current - (u - ke * wheel_speed(p, w_abs, d)) / r_total
                 impulse = k_t * difference * tau_e * undecayed  # [N m s]
                 p -= impulse
                 w_abs += impulse / i2
@@ -438,7 +461,7 @@ class RidingPlant:
             north += h6 * (n1 + 2.0 * (n2 + n3) + n4)
             east += h6 * (s1 + 2.0 * (s2 + s3) + s4)
             if self.four_state:
-                current = (u - ke * wheel_speed(p, w_abs, d)) / (r_w + series) + difference * decay
+                current = (u - ke * wheel_speed(p, w_abs, d)) / r_total + difference * decay
         x = (lean, p, w_abs, d, v, dist, north, east, psi, current)
         if not ends:
             return x
