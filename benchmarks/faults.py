@@ -16,8 +16,7 @@ def add_arguments(parser):
     parser.add_argument("--seeds", type=int, default=5, help="seeds per board (default 5)")
     parser.add_argument("--board", action="append", choices=BOARDS,
                         help="this board (repeatable; default sim and emulated; bridge: the firmware in "
-                        "simavr, "
-                        "about 4 minutes per seed, needs a source checkout)")
+                        "simavr, about 4 minutes per seed, needs a source checkout)")
     add_jobs(parser)
 
 

@@ -72,8 +72,7 @@ def add_arguments(parser):
                         "entries of A and B per case; summary per case)")
     parser.add_argument("--no-driver-model", action="store_true",
                         help="the controllers believe an ideal driver and a frictionless motor (as before "
-                        "they "
-                        "modelled them)")
+                        "they modelled them)")
     add_jobs(parser)
 
 

@@ -116,8 +116,7 @@ def add_arguments(parser):
                         help="WebSocket clients in the phases, 0: no page (default 0,1,4,40)")
     parser.add_argument("--client", choices=("chromium", "websockets"), default="chromium",
                         help="the first client of a phase: a real page in headless Chromium (default), or a "
-                        "bare "
-                        "websockets client like the others")
+                        "bare websockets client like the others")
     parser.add_argument("--pairs", type=int, default=3, metavar="N",
                         help="rounds of the phases, each once forwards and once backwards (default 3)")
     parser.add_argument("--phase", type=float, default=5.0, metavar="S",
@@ -126,13 +125,11 @@ def add_arguments(parser):
                         help="POST /params round trips of each kind (default 40)")
     parser.add_argument("--nice", type=int, default=-10, metavar="N",
                         help="the loop process's niceness, as tools/systemd/sbmb.service runs it (default "
-                        "-10; "
-                        "kept as it is when not permitted)")
+                        "-10; kept as it is when not permitted)")
     parser.add_argument("--fifo", type=int, default=0, metavar="PRIO",
                         help="run the loop's thread (only it) under SCHED_FIFO at this priority, 1-99, so "
-                        "other "
-                        "processes on a busy machine cannot delay it and only this process's own threads "
-                        "(the server) can (default 0: off; needs root)")
+                        "other processes on a busy machine cannot delay it and only this process's own "
+                        "threads (the server) can (default 0: off; needs root)")
     parser.add_argument("--json", action="store_true", help="print the figures as JSON (alone on stdout)")
 
 

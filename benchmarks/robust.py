@@ -215,8 +215,7 @@ def add_arguments(parser):
                         help="search fast_lqr_q for the best worst case on the grid first, and print it")
     parser.add_argument("--no-driver-model", action="store_true",
                         help="the controllers believe an ideal driver and a frictionless motor (as before "
-                        "they "
-                        "modelled them); the simulated bikes stay the same")
+                        "they modelled them); the simulated bikes stay the same")
     add_jobs(parser)
 
 

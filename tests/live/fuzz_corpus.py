@@ -55,8 +55,7 @@ HAND_PICKED_REQUESTS = [
     b"POST /params HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json; charset=\xff\r\n"
     b"Content-Length: 2\r\n\r\n{}",
     b"GET /ws HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
-    b"Sec-WebSocket-Key: "
-    b"\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9=="
+    b"Sec-WebSocket-Key: \xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9=="
     b"\r\nSec-WebSocket-Version: 13\r\n\r\n",
     b"GET /ws HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
     b"Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\xff\r\n\r\n",

@@ -12,12 +12,10 @@ from sbmb.errors import UserError
 def add_arguments(parser):
     parser.add_argument("--board", required=True, metavar="BOARD",
                         help="the board to bring up: sim (the simulated bike and a simulated person), pi, "
-                        "bridge or "
-                        "a board TOML file")
+                        "bridge or a board TOML file")
     parser.add_argument("--yes", action="store_true",
                         help="go ahead with every step that moves a motor or the servo without asking (the "
-                        "bike on "
-                        "its stand, the wheel guard on)")
+                        "bike on its stand, the wheel guard on)")
     parser.add_argument("--json", action="store_true",
                         help='print {"passed", "steps": [{"name", "passed", "finding", "fix"}], ...} on '
                         'stdout')
@@ -25,8 +23,7 @@ def add_arguments(parser):
                         help="write the board file with every fix applied (comments kept), after each fix")
     parser.add_argument("--from", dest="start", choices=STEP_NAMES, metavar="STEP",
                         help="resume at this step, skipping those before it (they passed in an earlier run "
-                        "whose "
-                        "fixes are in --board); steps: %s" % ", ".join(STEP_NAMES))
+                        "whose fixes are in --board); steps: %s" % ", ".join(STEP_NAMES))
     parser.add_argument("--to", dest="end", choices=STEP_NAMES, metavar="STEP",
                         help="stop after this step (the rest another time, with --from)")
     parser.add_argument("--config", metavar="BIKE.toml",

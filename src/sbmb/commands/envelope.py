@@ -23,8 +23,7 @@ def add_arguments(parser):
                         "no time spent: the simulation before the hardware was modelled)")
     parser.add_argument("--no-driver-model", action="store_true",
                         help="the controller believes an ideal driver and a frictionless motor (as before it "
-                        "modelled "
-                        "them); the simulated bike stays --plant-config or --config")
+                        "modelled them); the simulated bike stays --plant-config or --config")
     parser.add_argument("--controller", default="lqr-fast", choices=CONTROLLERS,
                         help="controller (default lqr-fast)")
     parser.add_argument("--filter", default="kalman2", choices=sorted(ESTIMATORS),

@@ -22,10 +22,9 @@ from sbmb.params import load_params
 def add_arguments(parser):
     parser.add_argument("--board", default="sim", choices=("sim", "emulated", "bridge"),
                         help="sim: the IMU error model, faults at imu.read(); emulated: the real MPU-9250 "
-                        "driver on "
-                        "the register-level chip, faults in the chip; bridge: the bridge board on a pty to "
-                        "the real Nano firmware in simavr, faults in its emulated chip, on the link and in "
-                        "the loop, motor off timed at the Nano's pins (needs a source checkout) "
+                        "driver on the register-level chip, faults in the chip; bridge: the bridge board on "
+                        "a pty to the real Nano firmware in simavr, faults in its emulated chip, on the link "
+                        "and in the loop, motor off timed at the Nano's pins (needs a source checkout) "
                         "(default sim)")
     parser.add_argument("--fault", action="append", metavar="NAME",
                         help="only this fault (repeatable; see --list)")

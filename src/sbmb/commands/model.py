@@ -41,15 +41,14 @@ def add_arguments(parser):
                         help="print as JSON (keys in docs/controllers.md; --riding: docs/riding.md)")
     parser.add_argument("--plot", nargs="?", const=DEFAULT_PLOT, metavar="PNG",
                         help="draw the continuous vs discrete (Euler, ZOH) open-loop response from [0.1, 0, "
-                        "0] at "
-                        "Ts = 0.01 s (thesis Fig. 5.5); default file out/model_open_loop.png; with --riding "
-                        "the eigenvalues against speed (the paper's Fig. 3), default out/model_riding.png")
+                        "0] at Ts = 0.01 s (thesis Fig. 5.5); default file out/model_open_loop.png; with "
+                        "--riding the eigenvalues against speed (the paper's Fig. 3), default "
+                        "out/model_riding.png")
     parser.add_argument("--riding", action="store_true",
                         help="the riding bike: the linearized Whipple-Carvallo model from [geometry] "
-                        "(reaction wheel "
-                        "locked, free steer), its eigenvalues against speed, weave and capsize speeds, and "
-                        "the riding-lqr closed loop; --config may also be a geometry-only file such as "
-                        "data/benchmark_bicycle.toml")
+                        "(reaction wheel locked, free steer), its eigenvalues against speed, weave and "
+                        "capsize speeds, and the riding-lqr closed loop; --config may also be a "
+                        "geometry-only file such as data/benchmark_bicycle.toml")
     speeds = parser.add_mutually_exclusive_group()
     speeds.add_argument("--speed", type=float, metavar="V", help="with --riding: one speed [m/s]")
     speeds.add_argument("--speeds", metavar="START:STOP:N",

@@ -46,8 +46,7 @@ def add_arguments(parser):
                              "or a controller gain (controller.key); repeatable")
     parser.add_argument("--live", nargs="?", const="", metavar="HOST:PORT",
                         help="also show the replayed rows in the live view at HOST:PORT (default "
-                        "127.0.0.1:8765) "
-                        "until Ctrl-C")
+                        "127.0.0.1:8765) until Ctrl-C")
     parser.add_argument("--speed", type=float, default=1.0, metavar="X",
                         help="with --live: rows shown at X times real time (default 1; 0: as fast as they "
                         "come)")

@@ -26,8 +26,7 @@ def add_arguments(parser):
                         help="estimator feeding the controller (default bike: it uses the speed)")
     parser.add_argument("--speed", type=positive_speed, metavar="M_S",
                         help="the speed of the app's 100 %% (q) for this ride, which the built-in scenarios "
-                        "ride at "
-                        "(default: [ride] top_speed_m_s)")
+                        "ride at (default: [ride] top_speed_m_s)")
     parser.add_argument("--config", help="bike configuration TOML the controller believes (default: the "
                         "thesis prototype)")
     parser.add_argument("--plant-config", metavar="TOML",

@@ -78,23 +78,19 @@ def add_arguments(parser):
                         "for sbmb fuse and sbmb calibrate --from")
     parser.add_argument("--tunables", metavar="TOML",
                         help="overlay of tuned parameters: applied at start when it exists, written by the "
-                        "live "
-                        "view's save and the RC link's `save` (default: beside --config, "
+                        "live view's save and the RC link's `save` (default: beside --config, "
                         "NAME.tunables.toml; none with the shipped configuration); 'none': no overlay")
     parser.add_argument("--live", nargs="?", const=DEFAULT_LIVE, metavar="HOST:PORT",
                         help="serve the live view (telemetry, 3-D attitude, parameters) at HOST:PORT "
-                        "(default %s); "
-                        "prints the page's URL with its token; the sim board then runs in real time"
-                        % DEFAULT_LIVE)
+                        "(default %s); prints the page's URL with its token; the sim board then runs in real "
+                        "time" % DEFAULT_LIVE)
     add_live_arguments(parser)
     parser.add_argument("--rc-pty", action="store_true",
                         help="also open the RC link as a pseudo-terminal and print its path: a terminal, a "
-                        "script "
-                        "(pyserial) or a phone's Bluetooth bridge types the RC app's characters there")
+                        "script (pyserial) or a phone's Bluetooth bridge types the RC app's characters there")
     parser.add_argument("--realtime-priority", type=int, metavar="N",
                         help="run the loop's thread at SCHED_FIFO priority N (2-98; Linux), the process's "
-                        "other "
-                        "threads below it at 1 (the Pi's service uses 50)")
+                        "other threads below it at 1 (the Pi's service uses 50)")
     parser.add_argument("--outputs-off", action="store_true",
                         help="only turn every output of the board off and exit (systemd ExecStopPost)")
 

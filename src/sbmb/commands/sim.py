@@ -19,8 +19,7 @@ def add_arguments(parser):
                                          "(default: the thesis prototype)")
     parser.add_argument("--plant-config", metavar="TRUE.toml",
                         help="the simulated bike itself (motor, friction, H-bridge, battery, timing) when it "
-                        "differs "
-                        "from --config (default: --config)")
+                        "differs from --config (default: --config)")
     parser.add_argument("--controller", default="lqr-fast", choices=CONTROLLERS,
                         help="controller (default: lqr-fast, the best IMU-only one)")
     parser.add_argument("--filter", default="kalman2", choices=sorted(ESTIMATORS),

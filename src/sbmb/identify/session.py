@@ -50,8 +50,7 @@ NEEDS = {"wheel_to_lean_inertia": ("drops with the wheel free and tied",
          "wheel_damping_per_s": ("the sweep off upright", lambda kinds: "sweep" in kinds)}
 INPUTS = {"measured": "the motor's terminal voltage the board measured (its driver's applied voltage)",
           "model": "the commanded PWM through the driver model the configuration describes (its supply at "
-          "the "
-          "battery voltage the board measured, when it measures one)"}
+          "the battery voltage the board measured, when it measures one)"}
 
 
 def is_sim_board(board):

@@ -45,8 +45,7 @@ def add_live_arguments(parser):
     """--live-token and --live-clients, for every command with --live."""
     parser.add_argument("--live-token", choices=("keep", "new"), default="keep",
                         help="the live view's token: keep the one saved in ~/.config/sbmb/live-token (made "
-                        "when "
-                        "absent; a bookmark of the page keeps working) or make a new one (default keep)")
+                        "when absent; a bookmark of the page keeps working) or make a new one (default keep)")
     parser.add_argument("--live-clients", type=_clients, default=DEFAULT_CLIENTS, metavar="N",
                         help="WebSocket clients the live view streams to at once; the next gets 503 (default "
                         "%d)"

@@ -41,8 +41,7 @@ ON_BRIDGE = {
                     "expected": "motor off: impossible values (the first garbage rate fakes a fall at once)"},
     "imu intermittent": {"codes": ("imu_link", "imu_slow", "imu_nano"), "deadline_s": 0.55,
                          "expected": "motor off: 30 % of transfers NACKed fail ~2/3 of the Nano's reads (it "
-                         "does "
-                         "not retry a transfer): too few fresh samples, or none for 50 ms"},
+                         "does not retry a transfer): too few fresh samples, or none for 50 ms"},
     "imu brown-out": {"expected": "the Nano restores its register table and the AK8963; keeps balancing"},
     "loop stall 0.3 s": {"codes": ("loop_stall", "imu_nano"),
                          "expected": "the Nano's link watchdog: motor off 0.2 s after the last frame"},
