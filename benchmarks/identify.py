@@ -71,8 +71,8 @@ def add_arguments(parser):
                         help="print the figures as JSON (bikes; rows: each bike's "
                         "entries of A and B per case; summary per case)")
     parser.add_argument("--no-driver-model", action="store_true",
-                        help="the controllers believe an ideal driver and a frictionless motor (as before "
-                        "they modelled them)")
+                        help="the controllers believe an ideal driver and a frictionless motor (the design "
+                        "model without the L293D and friction)")
     add_jobs(parser)
 
 

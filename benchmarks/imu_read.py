@@ -46,8 +46,8 @@ ACCEL_DENSITY_M_S2 = 300e-6 * 9.80665
 CHIP_RATE_HZ = 1000.0
 VIBRATION_HZ = 95.0
 
-BEFORE = {"dlpf_hz": 41, "sample_rate_hz": 1000}  # pi.toml until now; the old driver read the newest sample
-# (label, driver settings; None: the old read of the newest sample of a chip set up with BEFORE)
+BEFORE = {"dlpf_hz": 41, "sample_rate_hz": 1000}  # the "before" chip set-up: 41 Hz DLPF, 1 kHz, newest read
+# (label, driver settings; None: the register read of the newest sample of a chip set up with BEFORE)
 CONFIGS = (
     ("before: DLPF 41 Hz, newest of 10 at 1 kHz", None),
     ("DLPF 41 Hz, 100 Hz, 1 sample per read", {"dlpf_hz": 41, "sample_rate_hz": 100}),
@@ -248,7 +248,7 @@ class _Reader:
                            accel_range_g=16,
                            gyro_range_dps=2000, **(settings if settings is not None else BEFORE))
         self.imu.start()
-        if settings is None:  # the old read: the data registers every 10 ms (INT_STATUS burst)
+        if settings is None:  # the register read: the data registers every 10 ms (INT_STATUS burst)
             self.imu = None
         self.buf = bytearray(15)
 

@@ -214,8 +214,8 @@ def add_arguments(parser):
     parser.add_argument("--tune", action="store_true",
                         help="search fast_lqr_q for the best worst case on the grid first, and print it")
     parser.add_argument("--no-driver-model", action="store_true",
-                        help="the controllers believe an ideal driver and a frictionless motor (as before "
-                        "they modelled them); the simulated bikes stay the same")
+                        help="the controllers believe an ideal driver and a frictionless motor (the design "
+                        "model without the L293D and friction); the simulated bikes stay the same")
     add_jobs(parser)
 
 

@@ -215,7 +215,7 @@ def test_close_disarms_and_never_raises_even_when_an_output_cannot_be_sent(nano,
     board = open_bridge_board(load_board_config("bridge"), port=nano.name, clock=clock)
     board.wheel_motor.set_pwm(100)
     board.outputs[2] = 190.0  # a value the codec refuses (as an unchecked max_deg = 190 once did)
-    board.close()  # the old close() re-raised the ProtocolError and never sent ARM 0
+    board.close()  # the ProtocolError must not stop close() before it sends ARM 0
     assert nano.receive_until(lambda received: received[-1:] == [(P.ARM, (0,))])
     assert "could not stop the motors on close" in caplog.text
     board.close()  # twice: still quiet

@@ -210,7 +210,7 @@ def test_the_doc_gives_the_exact_4_bit_rate_for_every_frame_length():
     for bits, (passed, patterns, rate) in rows.items():
         assert passed == undetected_weight4(bits) and patterns == comb(bits, 4)
         assert rate == pytest.approx(passed / patterns, rel=0.01)
-    assert min(r[2] for r in rows.values()) > 2 ** -16  # every one worse than the old claim
+    assert min(r[2] for r in rows.values()) > 2 ** -16  # every one worse than 2^-16
 
 
 def test_brute_force_through_the_codec_agrees_for_the_shortest_frame():

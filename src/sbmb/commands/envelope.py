@@ -22,8 +22,9 @@ def add_arguments(parser):
                         help="also the controller's envelope on the idealized twin (ideal driver and supply, "
                         "no time spent: the simulation before the hardware was modelled)")
     parser.add_argument("--no-driver-model", action="store_true",
-                        help="the controller believes an ideal driver and a frictionless motor (as before it "
-                        "modelled them); the simulated bike stays --plant-config or --config")
+                        help="the controller believes an ideal driver and a frictionless motor (the design "
+                        "model without the L293D and friction); the simulated bike stays --plant-config or "
+                        "--config")
     parser.add_argument("--controller", default="lqr-fast", choices=CONTROLLERS,
                         help="controller (default lqr-fast)")
     parser.add_argument("--filter", default="kalman2", choices=sorted(ESTIMATORS),

@@ -8,7 +8,7 @@ gyro's lean rate, integrate W and read w = W - lean'. Errors decay with the whee
 constant R I2 / (k_t k_e) (about 21 s on the thesis bike; with the L293D's outputs off the winding is
 open and only friction slows the wheel), so a wrong start or a model error never grows without bound; a
 gyro bias b gives a wheel-speed error of b. With the ideal driver and no friction this is
-I2 W' = k_t (U - k_e w) / R with U the command, as before the driver was modelled.
+I2 W' = k_t (U - k_e w) / R with U the command.
 """
 
 import math
