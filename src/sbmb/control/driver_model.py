@@ -115,7 +115,7 @@ class L293DDriverModel:
                 lo, i_lo = c, i_c
             else:
                 hi, i_hi = c, i_c
-            if hi is None:
+            if hi is None:  # jumps capped at top before int(): a huge command gives an infinite one
                 jump = int(min((wanted - i_lo) / slope, top)) if slope and tries < 4 else 1 << tries
                 c = min(top, lo + max(1, jump))
             elif lo is None:
