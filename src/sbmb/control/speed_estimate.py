@@ -57,7 +57,8 @@ class SpeedEstimator:
         h = dt_s / steps
         extra = self.resist_n / drive.effective_mass_kg
         for _ in range(steps):
-            v += h * (drive.acceleration(*source(command_v, v), v) - extra * drive.resisting_sign(v))
+            source_v, series_ohm = source(command_v, v)  # no *args call: its argument array is on the heap
+            v += h * (drive.acceleration(source_v, series_ohm, v) - extra * drive.resisting_sign(v))
         self._since_reading_s += dt_s
         if self.sensor is not None:
             v = self._correct(v, command_v, dt_s)

@@ -230,7 +230,8 @@ class BalanceLoop:
         acc = None if self._raw.flags & ACC_CLIPPED else sample.acc  # clipped: not gravity, the estimator skips it
         self.estimator.update(rates, acc, sample.mag, dt_s, self.measured.speed_m_s)
         self.lean_rad = self.estimator.roll
-        self.lean_rate_rad_s = rates[0] - self.estimator.gyro_bias[0]
+        bias = self.estimator.gyro_bias  # once: an estimator may build it on each read
+        self.lean_rate_rad_s = rates[0] - bias[0]
         if not (is_finite(self.lean_rad) and is_finite(self.lean_rate_rad_s)) and not sup.check_values(
                 "estimate_nonfinite", "estimated lean and rate", (self.lean_rad, self.lean_rate_rad_s)):
             self.estimator.reset()
@@ -239,9 +240,10 @@ class BalanceLoop:
         self.acc_lean_rad = roll_from_acc(acc) if acc is not None else None
         if sup.needs_fresh_estimate(rates[0], self.lean_rad, self.acc_lean_rad):
             self.estimator.reset()
+            bias = self.estimator.gyro_bias
         m = self.measured
         m.lean_rad, m.lean_rate_rad_s = self.lean_rad, self.lean_rate_rad_s
-        m.yaw_rate_rad_s = rates[2] - self.estimator.gyro_bias[2]
+        m.yaw_rate_rad_s = rates[2] - bias[2]
         encoder = self.board.wheel_encoder
         m.wheel_speed_rad_s = encoder.read_rad_s() if encoder is not None else None
         return m.wheel_speed_rad_s is None or is_finite(m.wheel_speed_rad_s) or sup.check_values(

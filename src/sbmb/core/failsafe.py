@@ -56,7 +56,7 @@ class ImuMonitor:
         self.reset()
 
     def reset(self):
-        self._last = None
+        self._last = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False]  # the last sample's gyr, acc; whether there was one
         self._same = 0
         self._last_t_us = None
         self._fresh = []  # 1 for a fresh sample, 0 for a repeated time stamp, last `window` reads
@@ -92,9 +92,12 @@ class ImuMonitor:
         return stuck or self._timing(now_us, sample.t_us, flags & STALE, repeats) or self._garbage(gyr, acc)
 
     def _stuck(self, gyr, acc):
-        values = (gyr[0], gyr[1], gyr[2], acc[0], acc[1], acc[2])
-        self._same = self._same + 1 if values == self._last else 0
-        self._last = values
+        last = self._last  # compared and kept value by value: no tuple per sample
+        same = last[6] and gyr[0] == last[0] and gyr[1] == last[1] and gyr[2] == last[2] \
+            and acc[0] == last[3] and acc[1] == last[4] and acc[2] == last[5]
+        self._same = self._same + 1 if same else 0
+        last[0], last[1], last[2], last[3], last[4], last[5] = gyr[0], gyr[1], gyr[2], acc[0], acc[1], acc[2]
+        last[6] = True
         if self.stuck_samples and self._same >= self.stuck_samples:
             return ("imu_stuck", "IMU gives the same sample %d times in a row: stuck" % (self._same + 1))
         return None

@@ -34,7 +34,7 @@ every error, repair and dropped sample; `fault` is the last SensorFault (None wh
 `last_repair` says what the last repair found. MicroPython-safe.
 """
 
-import struct
+from array import array
 
 from sbmb import checks
 from sbmb.core.messages import STALE, ImuSample
@@ -213,7 +213,10 @@ class MPU9250:
         self._bad_reads = 0
         self._suspect = False
         self._same = 0
-        self._last_words = None
+        self._sums = array("i", [0] * 7)  # per read: the words' sums over its samples
+        self._words = array("i", [0] * 7)  # one sample's words
+        self._motion = array("i", [0] * 6)  # the last sample's accel and gyro words (the stuck check)
+        self._have_motion = False
         self._last_temp = None
 
     # --- start-up -----------------------------------------------------------------------------
@@ -373,13 +376,21 @@ class MPU9250:
         return self._average(t, buf, n)
 
     def _average(self, t, buf, n, mag=False):
-        """The mean of n samples in buf; mag: the magnetometer's reading (False: read it after them)."""
-        sums = [0, 0, 0, 0, 0, 0, 0]
+        """The mean of n samples in buf; mag: the magnetometer's reading (False: read it after them).
+        The words are decoded into preallocated arrays (no tuple per sample: on MicroPython every
+        object of more than one heap block costs a search of the heap)."""
+        sums, w, last = self._sums, self._words, self._motion
+        for i in range(7):
+            sums[i] = 0
         acc_clip = gyr_clip = False
         limit = self.settings["stuck_samples"]
         last_temp = self._last_temp
         for k in range(n):
-            w = struct.unpack_from(">hhhhhhh", buf, k * FRAME_BYTES)
+            o = k * FRAME_BYTES
+            for i in range(7):  # big-endian int16
+                v = (buf[o] << 8) | buf[o + 1]
+                w[i] = v - 65536 if v & 0x8000 else v
+                o += 2
             temp = w[3] / TEMP_LSB_PER_DEGC + TEMP_OFFSET_DEGC
             if (not TEMP_RANGE_DEGC[0] <= temp <= TEMP_RANGE_DEGC[1]
                     or (last_temp is not None and abs(temp - last_temp) > TEMP_JUMP_DEGC)):
@@ -397,12 +408,14 @@ class MPU9250:
             if w[4] >= COUNT_MAX or w[4] <= COUNT_MIN or w[5] >= COUNT_MAX or w[5] <= COUNT_MIN \
                     or w[6] >= COUNT_MAX or w[6] <= COUNT_MIN:
                 gyr_clip = True
-            motion = (w[0], w[1], w[2], w[4], w[5], w[6])
-            self._same = self._same + 1 if motion == self._last_words else 0
-            self._last_words = motion
+            same = self._have_motion and w[0] == last[0] and w[1] == last[1] and w[2] == last[2] \
+                and w[4] == last[3] and w[5] == last[4] and w[6] == last[5]
+            self._same = self._same + 1 if same else 0
+            last[0], last[1], last[2], last[3], last[4], last[5] = w[0], w[1], w[2], w[4], w[5], w[6]
+            self._have_motion = True
             if limit and self._same >= limit:
                 raise SensorFault("MPU-9250 output stuck: %d samples in a row are bit-identical %r"
-                                  % (self._same + 1, motion), STUCK)
+                                  % (self._same + 1, tuple(last)), STUCK)
         self._last_temp = last_temp
         self.counters["fifo_samples"] += n
         self.temperature_degc = sums[3] / n / TEMP_LSB_PER_DEGC + TEMP_OFFSET_DEGC
