@@ -8,7 +8,7 @@ gyro's lean rate, integrate W and read w = W - lean'. Errors decay with the whee
 constant R I2 / (k_t k_e) (about 21 s on the thesis bike; with the L293D's outputs off the winding is
 open and only friction slows the wheel), so a wrong start or a model error never grows without bound; a
 gyro bias b gives a wheel-speed error of b. With the ideal driver and no friction this is
-I2 W' = k_t (U - k_e w) / R with U the command, as before the driver was modelled.
+I2 W' = k_t (U - k_e w) / R with U the command.
 """
 
 import math
@@ -47,6 +47,7 @@ class WheelSpeedEstimator:
         resistance = self.resistance_ohm + series_ohm
         gain = self.k_t / (resistance * self.wheel_inertia_kg_m2)  # W' per volt [rad/s^2/V]
         rate = gain * self.k_e  # 1 / time constant [1/s]
-        friction_v = friction_torque(self.c, w) * resistance / self.k_t  # the source that would balance it [V]
+        # the source that would balance it [V]
+        friction_v = friction_torque(self.c, w) * resistance / self.k_t
         target = (source_v - friction_v) / self.k_e + lean_rate_rad_s  # W where k_t i = tau_f
         self.absolute_speed_rad_s = target + (self.absolute_speed_rad_s - target) * math.exp(-rate * dt_s)
