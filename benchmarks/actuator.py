@@ -6,8 +6,12 @@
   simulation (sbmb.sim.pwm_edges) as a ratio, and beside the naive duty x supply.
 - The battery's voltage under load at three states of charge.
 - What a driver evaluation costs (us per call), the L293D beside the ideal driver.
+`--json`: the figures as JSON on stdout, the tables on stderr.
 """
 
+import contextlib
+import json
+import sys
 import time
 
 from sbmb.control.actuator_model import DATASHEET_CURRENT_A, nano_frequencies_hz
@@ -33,6 +37,8 @@ def add_arguments(parser):
     parser.add_argument("--back-emf", type=float, default=2.0, metavar="V",
                         help="back-EMF of the turning motor in the PWM table (default 2.0 V: about 1/3 of "
                         "no-load speed)")
+    parser.add_argument("--json", action="store_true", help="the figures as JSON on stdout (the tables go to "
+                        "stderr)")
 
 
 def _channel(params, **changes):
@@ -50,6 +56,16 @@ def _mean(wheel, duty, supply_v, back_emf_v, r_ohm):
 
 
 def run(args):
+    as_json = getattr(args, "json", False)
+    with contextlib.redirect_stdout(sys.stderr if as_json else sys.stdout):
+        figures = _run(args)
+    if as_json:
+        print(json.dumps(figures, indent=1))
+    return 0
+
+
+def _run(args):
+    """Prints the tables; returns their figures."""
     params = load_params(args.config)
     if params.actuator.driver != "l293d":
         params = params.replace(actuator__driver="l293d")
@@ -57,6 +73,9 @@ def run(args):
     chip = _channel(params).chip
     print("sbmb bench actuator: the L293D model of %s; motor R %.3f ohm, L %.1f mH (L/R %.2f ms)"
           % (params.source, c.resistance_ohm, 1e3 * c.inductance_h, 1e3 * c.inductance_h / c.resistance_ohm))
+    figures = {"config": params.source, "supply_v": args.supply, "back_emf_v": args.back_emf,
+               "resistance_ohm": c.resistance_ohm, "inductance_h": c.inductance_h, "drops": [], "pwm": {},
+               "battery": [], "cost_us": {}}
     print("\noutput drop [V] against current (datasheet: typical / maximum at %.1f A)" % DATASHEET_CURRENT_A)
     print("%-20s %s %18s" % ("", " ".join("%7.1f A" % i for i in (0.1, 0.3, 0.6, 0.9, 1.2)), "datasheet"))
     for (name, typ, worst), fn in zip(DATASHEET,
@@ -64,6 +83,8 @@ def run(args):
         print("%-20s %s %10.1f / %s  (model at 0.6 A / typ %.3f)" % (
             name, " ".join("%9.2f" % fn(i) for i in (0.1, 0.3, 0.6, 0.9, 1.2)), typ,
             "-" if worst is None else "%.1f" % worst, fn(DATASHEET_CURRENT_A) / typ))
+        figures["drops"].append({"name": name, "datasheet_typ_v": typ, "datasheet_max_v": worst,
+                                 "drop_v": {"%g" % i: fn(i) for i in (0.1, 0.3, 0.6, 0.9, 1.2)}})
     print("  per channel: %.1f A continuous, %.1f A peak; junction %.0f C/W, shutdown %.0f C, back on at "
           "%.0f C"
           % (chip.continuous_a, chip.peak_a, chip.thermal_resistance_c_per_w, chip.shutdown_temp_c,
@@ -74,9 +95,12 @@ def run(args):
               "supply; beside an ideal driver: (duty x supply - back-EMF) / R" % (decay, args.supply))
         print("%-38s %-9s %s"
               % ("generator", "motor", " ".join("%17s" % ("duty %.0f %%" % (100 * d)) for d in DUTIES)))
+        rows = figures["pwm"][decay] = []
         for kind, hz, where in GENERATORS:
             for label, emf in (("stalled", 0.0), ("turning", args.back_emf)):
                 cells = []
+                row = {"generator": kind, "hz": hz, "where": where, "motor": label, "duties": []}
+                rows.append(row)
                 for d in DUTIES:
                     wheel = _channel(params, pwm_generator=kind, pwm_frequency_hz=hz, decay=decay)
                     model, volts = _mean(wheel, d, args.supply, emf, c.resistance_ohm)
@@ -84,11 +108,16 @@ def run(args):
                                              decay)
                     cells.append("%5.0f %5.2fV %4s"
                                  % (1e3 * model, volts, "%.2f" % (model / edge) if edge > 1e-4 else "-"))
+                    row["duties"].append({"duty": d, "current_ma": 1e3 * model, "volts": volts,
+                                          "model_over_edges": model / edge if edge > 1e-4 else None})
                 print("%-38s %-9s %s"
                       % ("%s %.1f Hz (%s)" % (kind, hz, where), label, " ".join("%17s" % x for x in cells)))
         for label, emf in (("stalled", 0.0), ("turning", args.back_emf)):
             cells = ["%5.0f %5.2fV"
                      % (1e3 * (d * args.supply - emf) / c.resistance_ohm, d * args.supply) for d in DUTIES]
+            rows.append({"generator": "ideal driver", "hz": None, "where": None, "motor": label, "duties": [
+                {"duty": d, "current_ma": 1e3 * (d * args.supply - emf) / c.resistance_ohm,
+                 "volts": d * args.supply, "model_over_edges": None} for d in DUTIES]})
             print("%-38s %-9s %s" % ("ideal driver", label, " ".join("%17s" % x for x in cells)))
 
     print("\nbattery [V] under the drivers' current (and the electronics' %.1f W) (%s)"
@@ -96,6 +125,8 @@ def run(args):
     print("%-22s %s" % ("state of charge", " ".join("%8.1f A" % i for i in (0.0, 0.3, 0.6, 1.0))))
     for soc in (0.05, 0.5, 1.0):
         pack = make_supply(params.replace(battery__state_of_charge=soc))
+        figures["battery"].append({"state_of_charge": soc, "voltage_v": {
+            "%g" % i: pack.voltage_v(i) for i in (0.0, 0.3, 0.6, 1.0)}})
         print("%-22s %s" % ("%.0f %%" % (100 * soc),
                             " ".join("%10.3f" % pack.voltage_v(i) for i in (0.0, 0.3, 0.6, 1.0))))
 
@@ -108,5 +139,9 @@ def run(args):
         t0 = time.perf_counter()
         for k in range(n):
             wheel.output(0.1, 7.4, 1.0 + 1e-6 * k)
-        print("%-8s %8.2f" % (name, 1e6 * (time.perf_counter() - t0) / n))
-    return 0
+        figures["cost_us"][name] = 1e6 * (time.perf_counter() - t0) / n
+        print("%-8s %8.2f" % (name, figures["cost_us"][name]))
+    ratios = [cell["model_over_edges"] for rows in figures["pwm"].values() for row in rows
+              for cell in row["duties"] if cell["model_over_edges"] is not None]
+    figures["model_over_edges"] = {"min": min(ratios), "max": max(ratios)}
+    return figures

@@ -13,10 +13,15 @@ first-order low-pass at the datasheet's bandwidth plus the datasheet's delay; ou
 silicon). Figures: the output noise for the datasheet's noise densities (gyro 0.01 deg/s/rtHz, accel
 300 ug/rtHz, sampled at 1 kHz), a 95 Hz vibration's alias at 5 Hz (output/input amplitude), the delay
 of a slow ramp, the bytes on the bus per read, and the closed loop (`sbmb sim --imu emulated`, 6 s,
-seed 0): the RMS wheel voltage beside the delay-free sensor model's. "before" is what the driver did
-until now with pi.toml's settings: DLPF 41 Hz at 1 kHz, the newest of the ten samples read.
+seed 0): the RMS wheel voltage beside that of `sbmb sim`'s sensor model (the shipped set-up's DLPF delay
+and sample age, no registers). "before": a chip set up for DLPF
+41 Hz at 1 kHz, read through its data registers every 10 ms (nine samples in ten never read); "shipped":
+pi.toml's set-up, DLPF 250 Hz at 8 kHz, the newest sample read (its noise: the same density at 8 kHz).
+`--json`: the figures as JSON on stdout, the tables on stderr.
 """
 
+import contextlib
+import json
 import math
 import os
 import random
@@ -54,9 +59,11 @@ CONFIGS = (
     ("DLPF 184 Hz, 1 kHz FIFO, mean of 10 (PX4)", {"dlpf_hz": 184, "sample_rate_hz": 1000}),
     ("DLPF 92 Hz, 500 Hz FIFO, mean of 5", {"dlpf_hz": 92, "sample_rate_hz": 500}),
     ("DLPF 92 Hz, 200 Hz FIFO, mean of 2", {"dlpf_hz": 92, "sample_rate_hz": 200}),
-    ("DLPF 184 Hz, 200 Hz FIFO, mean of 2 (ours)", {"dlpf_hz": 184, "sample_rate_hz": 200}),
+    ("DLPF 184 Hz, 200 Hz FIFO, mean of 2 (driver default)", {"dlpf_hz": 184, "sample_rate_hz": 200}),
     ("DLPF 41 Hz, 1 kHz FIFO, mean of 10", {"dlpf_hz": 41, "sample_rate_hz": 1000}),
     ("DLPF 20 Hz, 100 Hz, 1 sample per read", {"dlpf_hz": 20, "sample_rate_hz": 100}),
+    ("DLPF 250 Hz, newest at 8 kHz (shipped, pi.toml)",
+     {"dlpf_hz": 250, "sample_rate_hz": 8000, "read": "newest"}),
 )
 # The old read in the closed loop: every tenth sample of DLPF 41 Hz at 1 kHz is the 100 Hz output's sample.
 BEFORE_IN_THE_LOOP = {"dlpf_hz": 41, "sample_rate_hz": 100}
@@ -273,8 +280,9 @@ def _std(values):
 def measure_filter(settings, reads=1000, seed=0):
     """{noise_gyro_dps, noise_accel_mg, alias, delay_ms, bytes}: one configuration, 10 ms reads."""
     rng = random.Random(seed)
-    sg = GYRO_DENSITY_RAD_S * math.sqrt(CHIP_RATE_HZ / 2)
-    sa = ACCEL_DENSITY_M_S2 * math.sqrt(CHIP_RATE_HZ / 2)
+    rate_hz = 8000.0 if (settings or {}).get("dlpf_hz") == 250 else CHIP_RATE_HZ  # the chip's own sampling
+    sg = GYRO_DENSITY_RAD_S * math.sqrt(rate_hz / 2)
+    sa = ACCEL_DENSITY_M_S2 * math.sqrt(rate_hz / 2)
 
     def noise(t_s):
         return (0.2 + sg * rng.gauss(0, 1), 0.0, 0.0), (1.0 + sa * rng.gauss(0, 1), 0.0,
@@ -330,9 +338,21 @@ def closed_loop(settings):
 def add_arguments(parser):
     parser.add_argument("--reads", type=int, default=20000, help="reads to time (default 20000)")
     parser.add_argument("--no-filters", action="store_true", help="only the cost table")
+    parser.add_argument("--json", action="store_true", help="the figures as JSON on stdout (the tables go to "
+                        "stderr)")
 
 
 def run(args):
+    as_json = getattr(args, "json", False)
+    with contextlib.redirect_stdout(sys.stderr if as_json else sys.stdout):
+        figures = _run(args)
+    if as_json:
+        print(json.dumps(figures, indent=1))
+    return 0
+
+
+def _run(args):
+    """Prints the tables; returns their figures."""
     emulated_us, driver_us, bits = measure_cpython(args.reads)
     peer = measure_peer(args.reads) or ("not installed: pip install 'sbmb[bench]'",) * 2
     mp_us = measure_micropython(max(1, args.reads // 4))
@@ -355,22 +375,32 @@ def run(args):
             print("%-50s %s" % (name, us))
         else:
             print("%-50s %10.2f %10.2f" % (name, us, us / emulated_us))
+    figures = {"reads": args.reads, "cost": [
+        {"name": name, "us": None if isinstance(us, str) else us, "note": us if isinstance(us, str) else None,
+         "ratio": None if isinstance(us, str) else us / emulated_us} for name, us in rows]}
     if getattr(args, "no_filters", False):
-        return 0
+        return figures
     print()
     print("DLPF and FIFO, read every 10 ms (emulated chip, datasheet noise densities; closed loop: sbmb sim "
           "--imu emulated, 6 s)")
     model = closed_loop(None)["rms_voltage_v"]
-    print("%-44s %9s %9s %8s %8s %6s %8s %9s"
+    print("%-52s %9s %9s %8s %8s %6s %8s %9s"
           % ("", "gyro", "accel", "95 Hz", "delay", "bytes", "wire us", "RMS V"))
-    print("%-44s %9s %9s %8s %8s %6s %8s %9s" % ("", "deg/s rms", "mg rms", "alias", "ms", "/read", "400 kHz",
+    print("%-52s %9s %9s %8s %8s %6s %8s %9s" % ("", "deg/s rms", "mg rms", "alias", "ms", "/read", "400 kHz",
                                                  "/ model"))
+    figures["model_rms_voltage_v"] = model
+    figures["filters"] = []
     for label, settings in CONFIGS:
         f = measure_filter(settings)
         loop = closed_loop(settings if settings is not None else BEFORE_IN_THE_LOOP)
-        print("%-44s %9.4f %9.2f %8.3f %8.2f %6d %8.0f %9.3f %s" % (
+        held = loop["stop_reason"].startswith("duration")
+        stopped = None if held else loop["stop_reason"].split(":")[0]
+        ratio = loop["rms_voltage_v"] / model
+        print("%-52s %9.4f %9.2f %8.3f %8.2f %6d %8.0f %9.3f %s" % (
             label, f["noise_gyro_dps"], f["noise_accel_mg"], f["alias"], f["delay_ms"], f["bytes"],
-            wire_time_us(f["bytes"] * 9, 400e3), loop["rms_voltage_v"] / model,
-            "" if loop["stop_reason"].startswith("duration") else "(%s)" % loop["stop_reason"].split(":")[0]))
-    print("%-44s %69.3f" % ("sensor model without delay (sbmb sim)", 1.0))
-    return 0
+            wire_time_us(f["bytes"] * 9, 400e3), ratio, "" if held else "(%s)" % stopped))
+        figures["filters"].append(dict(f, label=label, settings=settings, wire_us_400khz=wire_time_us(
+            f["bytes"] * 9, 400e3), rms_voltage_v=loop["rms_voltage_v"], rms_voltage_vs_model=ratio,
+            stopped=stopped, closed_loop="%.3f" % ratio if held else "the bike falls (%s)" % stopped))
+    print("%-52s %69.3f" % ("sbmb sim's sensor model", 1.0))
+    return figures
