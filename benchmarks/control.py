@@ -1,16 +1,43 @@
 """`sbmb bench control`: every controller's recovery envelope, settling and steady lean, beside the
 physical limit of the same bike and the thesis's own figures; then a heavier bike with the datasheet
-torque, which gets its own limit and gains."""
+torque, which gets its own limit and gains.
 
+`--bikes`: instead, each controller's noisy envelope on the simulated bikes from the thesis model to
+the shipped one (sbmb.sim.hardware: the thesis model, the idealized twin, with the shipped timing, with
+the L293D and battery, shipped), each controller believing the bike it runs on, as `sbmb envelope
+--config` each bike; the PID, which never settles, as the largest lean it survives 10 s from. `--json`
+prints those figures as JSON on stdout (the table goes to stderr).
+"""
+
+import contextlib
+import json
+import logging
+import sys
+
+from sbmb.commands.arguments import add_jobs
 from sbmb.control.controllers import CONTROLLERS
 from sbmb.control.gain_design import gains_for
+from sbmb.errors import UserError
 from sbmb.params import load_params
 from sbmb.sim.envelope import holds, max_recoverable_lean_deg
+from sbmb.sim.hardware import ideal_actuator, ideal_hardware, ideal_timing, thesis_model
+from sbmb.sim.parallel import run_calls
 from sbmb.sim.limits import dynamic_limit_deg, static_limit_deg
 from sbmb.sim.scenario import Scenario, simulate
 
 
 THESIS_PID_RANGE_DEG = 5.0  # thesis 5.3.4: "the potential of the prototype to control is around 5 deg"
+BIKE_CONTROLLERS = ("lqr-fast", "lqr-encoder", "lqr", "pid")
+PID_SURVIVE_S = 10.0
+# (key, label, the simulated bike made from the configured one)
+BIKES = (
+    ("thesis", "thesis model: 3-state plant, ideal driver and supply, no time spent", thesis_model),
+    ("idealized", "idealized twin: the 4-state plant, ideal driver and supply, no time spent",
+     ideal_hardware),
+    ("timing", "idealized twin with the configured timing", ideal_actuator),
+    ("driver", "with the L293D and the battery, no time spent", ideal_timing),
+    ("configured", "the configured bike: L293D, battery, timing", lambda params: params),
+)
 
 
 def add_arguments(parser):
@@ -19,6 +46,11 @@ def add_arguments(parser):
                         help="hold time after recovery [s] (default 60)")
     parser.add_argument("--tolerance", type=float, default=0.002, metavar="DEG",
                         help="bisection tolerance [deg]")
+    parser.add_argument("--bikes", action="store_true", help="each controller's noisy envelope on the "
+                        "simulated bikes from the thesis model to the configured one")
+    parser.add_argument("--json", action="store_true", help="with --bikes: the figures as JSON on stdout "
+                        "(the table goes to stderr)")
+    add_jobs(parser)
 
 
 def _fmt(v, f="%.3f"):
@@ -59,8 +91,62 @@ def _table(params, hold_s, tol, controllers):
                  short, _fmt(fall, "%.1f") if fall is not None else "never (120 s)"))
 
 
+def _sample_to_actuation_ms(bike):
+    """The mean sample-to-actuation latency of a short run of lqr-fast from 1 deg (None: not measured)."""
+    m = holds(bike, "lqr-fast", 1.0, 2.0, False, plant_params=bike)[1]
+    latency = (m.get("hardware") or {}).get("latency_ms")
+    return latency.get("mean") if isinstance(latency, dict) else None
+
+
+def bikes_table(params, hold_s, tol, jobs=None):
+    """Prints and returns {"hold_s", "tolerance_deg", "controllers", "bikes": [{key, label,
+    physical_limit_deg, latency_ms, envelope_deg: {controller: deg}, of_limit: {...}}]}."""
+    calls, rows = [], []
+    for key, label, make in BIKES:
+        bike = make(params)
+        gains = gains_for(bike)
+        rows.append((key, label, bike))
+        for name in BIKE_CONTROLLERS:
+            if name == "pid":
+                calls.append((max_recoverable_lean_deg, (bike, name, PID_SURVIVE_S, False, tol),
+                              {"gains": gains, "criterion": "survive", "plant_params": bike}))
+            else:
+                calls.append((max_recoverable_lean_deg, (bike, name, hold_s, False, tol),
+                              {"gains": gains, "plant_params": bike}))
+        calls.append((_sample_to_actuation_ms, (bike,), {}))
+    done = iter(run_calls(calls, jobs))
+    print("envelope [deg], noisy sensors, hold %.0f s, tolerance %.3f deg (pid: survives %.0f s); each "
+          "controller believes the bike it runs on (%s)" % (hold_s, tol, PID_SURVIVE_S, params.source))
+    print("%-72s %8s %s %9s" % ("simulated bike", "limit", " ".join("%11s" % c for c in BIKE_CONTROLLERS),
+                                "latency"))
+    out = {"config": params.source, "hold_s": hold_s, "tolerance_deg": tol, "pid_survive_s": PID_SURVIVE_S,
+           "controllers": list(BIKE_CONTROLLERS), "bikes": []}
+    for key, label, bike in rows:
+        envelopes = {name: next(done) for name in BIKE_CONTROLLERS}
+        latency = next(done)
+        limit = dynamic_limit_deg(bike)
+        print("%-72s %8.3f %s %9s"
+              % (label, limit, " ".join("%11.3f" % envelopes[c] for c in BIKE_CONTROLLERS),
+                 _fmt(latency, "%.2f ms")))
+        out["bikes"].append({"key": key, "label": label, "physical_limit_deg": limit, "latency_ms": latency,
+                             "envelope_deg": envelopes,
+                             "of_limit": {c: e / limit for c, e in envelopes.items()}})
+    return out
+
+
 def run(args):
+    if getattr(args, "json", False) and not getattr(args, "bikes", False):
+        raise UserError("bench control: --json needs --bikes")
     params = load_params(args.config)
+    if getattr(args, "bikes", False):
+        if not getattr(args, "verbose", 0):  # a hundred runs: their arming and falls only with -v
+            logging.getLogger("sbmb.supervisor").setLevel(logging.ERROR)
+        as_json = getattr(args, "json", False)
+        with contextlib.redirect_stdout(sys.stderr if as_json else sys.stdout):
+            figures = bikes_table(params, args.hold, args.tolerance, getattr(args, "jobs", None))
+        if as_json:
+            print(json.dumps(figures, indent=1))
+        return 0
     print("sbmb bench control: hold %.0f s after release, |steady lean| <= 0.3 deg, sensor noise and the "
           "config's gyro bias %s deg/s (calibrated at start) for 'noisy' (%s)"
           % (args.hold, list(params.sensor_model.gyro_bias_dps), params.source))

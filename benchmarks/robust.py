@@ -14,10 +14,14 @@ modelled) and the configuration's fast_lqr_q (chosen here, `--tune`). The latenc
 envelope on the idealized timing with a pure sample-to-actuation delay of 0, 2, 5 and 10 ms, the
 controller believing the actuator it drives. `--no-driver-model`: the controllers believe an ideal driver
 and a frictionless motor (sim.hardware.without_driver_model), the simulated bikes stay as they are.
+`--json`: the figures as JSON on stdout, the tables on stderr.
 """
 
+import contextlib
+import json
 import logging
 import random
+import sys
 
 from sbmb.control.gain_design import design_gains
 from sbmb.commands.arguments import add_jobs
@@ -216,10 +220,22 @@ def add_arguments(parser):
     parser.add_argument("--no-driver-model", action="store_true",
                         help="the controllers believe an ideal driver and a frictionless motor (the design "
                         "model without the L293D and friction); the simulated bikes stay the same")
+    parser.add_argument("--json", action="store_true", help="the figures as JSON on stdout (the tables go to "
+                        "stderr)")
     add_jobs(parser)
 
 
 def run(args):
+    as_json = getattr(args, "json", False)
+    with contextlib.redirect_stdout(sys.stderr if as_json else sys.stdout):
+        figures = _run(args)
+    if as_json:
+        print(json.dumps(figures, indent=1))
+    return 0
+
+
+def _run(args):
+    """Prints the tables; returns their figures."""
     if not getattr(args, "verbose", 0):  # hundreds of runs: their arming and falls only with -v
         logging.getLogger("sbmb.supervisor").setLevel(logging.ERROR)
     params = load_params(args.config)
@@ -263,11 +279,17 @@ def run(args):
     summary = list(columns_of.items())
     for controller, columns in summary:
         _print_controller(controller, columns, limits)
-    _print_summary(summary, len(test))
+    figures = {"config": params.source, "hold_s": args.hold, "tolerance_deg": args.tolerance,
+               "driver_model": modelled, "test": args.test, "seed": args.seed,
+               "weights": {name: {"q": list(belief.controller.fast_lqr_q),
+                                  "text": _q(belief.controller.fast_lqr_q)} for name, belief in sets},
+               "limits_deg": limits, "corner": corner_changes,
+               "controllers": _print_summary(summary, len(test), limits)}
     if not args.no_latency:
-        _latency_table(params, args.controllers, args.hold, args.tolerance, modelled, args.jobs)
+        figures["latency"] = _latency_table(params, args.controllers, args.hold, args.tolerance, modelled,
+                                            args.jobs)
     usage.report("sbmb bench robust")
-    return 0
+    return figures
 
 
 def _print_controller(controller, columns, limits):
@@ -290,14 +312,21 @@ def _print_controller(controller, columns, limits):
                  % small))
 
 
-def _print_summary(summary, n_test):
+def _case(label, envelope, limits):
+    return {"bike": label, "envelope_deg": envelope, "limit_deg": limits[label],
+            "of_limit": envelope / limits[label]}
+
+
+def _print_summary(summary, n_test, limits):
+    """Prints the worst cases; returns {controller: {gains name: figures}}."""
     print("\nworst case per controller [deg]: envelope on the worst single mismatch, on the %d random "
           "combinations (never tuned on), and on the corner (envelope / stays up)" % n_test)
     print("%-12s %-8s %22s %12s %16s %15s" % ("controller", "gains", "worst single", "worst test", "corner",
                                               "nominal bike"))
+    figures = {}
     for controller, columns in summary:
         base = dict(columns[0][1])["nominal"]
-        for name, results, stays_up, _ in columns:
+        for name, results, stays_up, small in columns:
             single = min((e, label) for label, e in results if label not in ("corner",)
                          and not label.startswith("random"))
             test = [e for label, e in results if label.startswith("random")]
@@ -305,6 +334,18 @@ def _print_summary(summary, n_test):
             print("%-12s %-8s %8.3f %-13s %12s %7.3f / %6.3f %8.3f (%+.3f)"
                   % (controller, name, single[0], "(%s)" % single[1][:11], _fmt(min(test) if test else None),
                      dict(results)["corner"], stays_up, nominal, nominal - base))
+            singles = [(e, label) for label, e in results if label != "corner"
+                       and not label.startswith("random")]
+            tests = [(e, label) for label, e in results if label.startswith("random")]
+            worst_test = min(tests) if tests else None
+            figures.setdefault(controller, {})[name] = {
+                "bikes": [_case(label, e, limits) for label, e in results],
+                "worst_single": _case(single[1], single[0], limits),
+                "worst_test": None if worst_test is None else _case(worst_test[1], worst_test[0], limits),
+                "corner": _case("corner", dict(results)["corner"], limits), "corner_stays_up_deg": stays_up,
+                "from_1deg_on_corner": {"behaviour": small[0], "late_max_deg": small[1]},
+                "nominal_deg": nominal}
+    return figures
 
 
 def _fmt(v):
@@ -327,7 +368,11 @@ def _latency_table(params, controllers, hold_s, tolerance_deg, driver_model=True
                                     [(t, ideal_timing(base, t / 1e3)) for t in LATENCIES_MS],
                                     hold_s, tolerance_deg)
     done = iter(run_calls(calls, jobs))
+    figures = {"latencies_ms": list(LATENCIES_MS), "rows": []}
     for controller, actuator, limit in rows:
         row = [next(done) for _ in LATENCIES_MS]
         print("%-12s %-8s %s   (limit %.3f)"
               % (controller, actuator, " ".join("%11.3f" % e for e in row), limit))
+        figures["rows"].append({"controller": controller, "driver": actuator, "limit_deg": limit,
+                                "envelope_deg": row})
+    return figures
