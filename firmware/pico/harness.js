@@ -7,6 +7,7 @@
 //   step US         run the RP2040 for US microseconds of its clock; answered with
 //                   "at T_US CYCLES PIN..." (PIN: N:h, N:l, N:z (not an output) or N:p:DUTY:PERIOD_US, a PWM pin)
 //   uart N HEX      bytes into UARTn's RX (the HC-05's TX)
+//   scratch N VALUE WATCHDOG SCRATCHn := VALUE (the emulated test stand's requests, sbmb.pico.runtime)
 //   quit
 // Lines the Python side gets while a step runs (every one carries the emulated time):
 //   usb HEX T_US    what the Pico wrote to its USB serial
@@ -138,6 +139,11 @@ const watchdog = mcu.peripherals[0x40058]; // rp2040js keeps it in its periphera
 watchdog.scratchData[0] = 0x53424d42; // "SBMB"
 watchdog.scratchData[1] = 0x53494d21; // "SIM!"
 watchdog.onWatchdogTrigger = () => {
+  // rp2040js's periodic alarm fires again at once from a counter at 0, inside the same clock tick: the
+  // reset stops the watchdog as the chip's does (its CTRL ENABLE clears)
+  watchdog.enable = false;
+  watchdog.timer.enable = false;
+  watchdog.alarm.enable = false;
   if (!resetHeld) {
     resetHeld = true;
     out('wdt ' + nowUs().toFixed(3));
@@ -192,6 +198,9 @@ for (;;) {
   } else if (cmd === 'uart') {
     const uart = mcu.uart[Number(words[1])];
     for (const b of Buffer.from(words[2], 'hex')) uart.feedByte(b);
+    out('ok');
+  } else if (cmd === 'scratch') {
+    watchdog.scratchData[Number(words[1])] = Number(words[2]) >>> 0;
     out('ok');
   } else if (cmd === 'quit') {
     process.exit(0);

@@ -97,11 +97,12 @@ def compile_module(name, out_dir, mpy_cross=None):
 
 
 def write_bundle(out_dir, controller="lqr-fast", estimator="kalman2", config=None, board="pico", gains=None,
-                 calibration=None, duration_s=None, run_extra=None):
+                 calibration=None, duration_s=None, run_extra=None, params=None, gains_data=None):
     """Writes the folder; returns {"files": n, "bytes": total, "modules": n}. Every input is checked here
-    (one line naming the file and field), so the Pico only reads files the desk has accepted."""
-    params = load_params(config)
-    gains_data = gains_for_run(params, gains)
+    (one line naming the file and field), so the Pico only reads files the desk has accepted. `params`,
+    `gains_data`: a configuration and gains already loaded and checked (instead of `config`, `gains`)."""
+    params = load_params(config) if params is None else params
+    gains_data = gains_for_run(params, gains) if gains_data is None else gains_data
     board_config = load_board_config(board)
     if board_config.get("factory") != "sbmb.hal.pico_board:open_pico_board":
         raise UserError("%s is not a pico board file (factory = %r)" % (board_config["_path"], board_config.get("factory")))

@@ -36,6 +36,8 @@ RING = 1000  # periods kept for the statistics of a run without an end
 # a real Pico powers up with them zero. Only there may a bundle's scripted test stand arm.
 SCRATCH0 = 0x4005800C
 EMULATED_MARK = (0x53424D42, 0x53494D21)
+STALL_REQUEST = SCRATCH0 + 8  # SCRATCH2: STALL_MARK from the emulated Pico's harness, SCRATCH3: how long [ms]
+STALL_MARK = 0x5354414C  # "STAL"
 PARTS = ("imu", "estimator", "controller", "pwm")
 
 
@@ -46,6 +48,28 @@ def report(kind, values):
     sys.stdout.write("@sbmb ")
     json.dump(values, sys.stdout)
     sys.stdout.write("\n")
+
+
+class StallGate:
+    """machine.WDT on the emulated Pico only: after a feed, a stall the harness asks for in WATCHDOG
+    SCRATCH2/3 (STALL_MARK, then its length in ms) holds the loop that long without feeding, as a hung
+    step would (sbmb pico faults' "loop stall"). A real Pico never builds one (test_stand bundles are
+    refused there)."""
+
+    def __init__(self, wdt, machine):
+        if not emulated():
+            raise ConfigError("a stall can only be asked for on the emulated Pico")
+        self.wdt = wdt
+        self.mem32 = machine.mem32
+
+    def feed(self):
+        self.wdt.feed()
+        mem32 = self.mem32
+        if mem32[STALL_REQUEST] == STALL_MARK:
+            ms = mem32[STALL_REQUEST + 4]
+            mem32[STALL_REQUEST] = 0
+            report("stall", {"ms": ms})
+            time.sleep_ms(ms)
 
 
 def read_json(path):
@@ -187,22 +211,24 @@ def profile_parts(record, board, estimator, controller):
 
 
 def main(root=""):
-    run = read_json(root + "run.json")
-    params = Config(read_json(root + "bike.json"))
-    gains = load_gains(root + "gains.json")
-    check_gains(gains, params, root + "gains.json")
-    calibration = None
-    if run.get("calibration"):
-        from sbmb.calibration.apply import load_calibration
+    board = None
+    try:  # a file refused or a part that does not start is one "error" line too: the motors never ran
+        run = read_json(root + "run.json")
+        params = Config(read_json(root + "bike.json"))
+        gains = load_gains(root + "gains.json")
+        check_gains(gains, params, root + "gains.json")
+        calibration = None
+        if run.get("calibration"):
+            from sbmb.calibration.apply import load_calibration
 
-        calibration = load_calibration(root + run["calibration"])
-    board_config = read_json(root + "board.json")
-    board_config["_path"] = root + "board.json"
-    board = open_pico_board(board_config)
-    try:
+            calibration = load_calibration(root + run["calibration"])
+        board_config = read_json(root + "board.json")
+        board_config["_path"] = root + "board.json"
+        board = open_pico_board(board_config)
         _balance(run, params, gains, calibration, board)
     except BaseException as exc:
-        board.close()
+        if board is not None:
+            board.close()
         report("error", {"error": "%s: %s" % (type(exc).__name__, exc)})
         raise
     board.close()
@@ -237,6 +263,8 @@ def _balance(run, params, gains, calibration, board):
         profile_parts(record, board, estimator, controller)
     status_every = int(round(run.get("status_s", 1.0) * 1e6 / period_us))
     wdt = machine.WDT(timeout=board.watchdog) if board.watchdog is not None else None
+    if test_stand and wdt is not None:
+        wdt = StallGate(wdt, machine)
     ticks_us, ticks_diff, mem_alloc = time.ticks_us, time.ticks_diff, gc.mem_alloc
     gc.collect()
     heap_bytes = gc.mem_free() + gc.mem_alloc()
@@ -262,6 +290,8 @@ def _balance(run, params, gains, calibration, board):
             del events[:]
         return going
 
+    if test_stand:
+        step = _fault_lines(step, supervisor)
     runner.loop.run(step, steps)
     runner.finish("duration reached")
     summary = record.summary()
@@ -270,6 +300,26 @@ def _balance(run, params, gains, calibration, board):
                     "heap_free_min_bytes": heap_bytes - record.heap_used_max,
                     "firmware": firmware()})
     report("end", summary)
+
+
+def _fault_lines(step, supervisor):
+    """The step, printing a "fault" line when the supervisor latches a fault and a "failsafe" line when its
+    failsafes change, at their period (what sbmb pico faults reads on the emulated test stand)."""
+    seen = {"fault": "", "failsafes": 0}
+
+    def stepped(t_us):
+        going = step(t_us)
+        code = supervisor.fault_code
+        if code and code != seen["fault"]:
+            seen["fault"] = code
+            report("fault", {"fault_code": code, "fault": supervisor.fault})
+        failsafes = supervisor.failsafes
+        if len(failsafes) != seen["failsafes"]:
+            seen["failsafes"] = len(failsafes)
+            report("failsafe", {"failsafes": sorted(failsafes)})
+        return going
+
+    return stepped
 
 
 def _status(balance, supervisor, took_us, n):

@@ -166,6 +166,12 @@ class PicoHarness:
         self._send("uart %d %s" % (n, bytes(data).hex()))
         self._expect("ok")
 
+    def scratch(self, n, value):
+        """WATCHDOG SCRATCHn := value: the emulated test stand's request to the runtime (a real Pico's
+        scratch registers power up zero)."""
+        self._send("scratch %d %d" % (n, value))
+        self._expect("ok")
+
     def close(self):
         if self.proc.poll() is None:
             try:

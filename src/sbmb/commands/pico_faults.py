@@ -1,0 +1,55 @@
+"""`sbmb pico faults`: the fault campaign's rows that make sense on a Pico, each on the emulated Pico of
+`sbmb pico sim` (sbmb.sim.pico_faults): IMU off, stuck, garbage, a wrong WHO_AM_I, a loop stall (machine.WDT),
+the RC link lost while riding, a gains file with NaN. One row per fault: the expected outcome, the
+reaction the Pico reported, the deadline, the time from the injection to motor off at the emulated pins
+(the drive's for the RC row), whether it was armed then, pass or fail. Exit code 0 when every row passed.
+`--rate-hz` runs the loop at another rate (gains designed for it here), for a step that does not fit the
+configuration's period yet.
+"""
+
+import json
+import logging
+
+from sbmb.commands.pico_bundle import add_bundle_arguments
+from sbmb.errors import UserError
+
+
+def add_arguments(parser):
+    parser.add_argument("--only", nargs="+", metavar="NAME", help="only these rows (see --list)")
+    parser.add_argument("--list", action="store_true", help="list the rows, and the campaign's rows not run on a "
+                                                           "Pico with the reason, and exit")
+    parser.add_argument("--json", action="store_true", help="print the rows as JSON")
+    parser.add_argument("--rate-hz", type=float, metavar="HZ", help="the loop's rate for these runs (default: the "
+                                                                    "configuration's); gains designed for it here")
+    parser.add_argument("--seed", type=int, default=0, metavar="N", help="random seed of the sensor noise (default 0)")
+    parser.add_argument("--firmware", metavar="BIN", help="MicroPython RPI_PICO flash image (default: the shipped "
+                                                         "v1.28.0, firmware/pico)")
+    add_bundle_arguments(parser)
+
+
+def run(args):
+    from sbmb.sim import pico_faults
+
+    if args.list:
+        for f in pico_faults.FAULTS:
+            print("%-20s %s" % (f.name, f.expected))
+        for name, reason in pico_faults.NOT_ON_PICO.items():
+            print("%-20s not run: %s" % (name, reason))
+        return 0
+    for name in args.only or ():
+        if name not in pico_faults.fault_names():
+            raise UserError("--only %r: unknown (known: %s)" % (name, ", ".join(pico_faults.fault_names())))
+    if args.rate_hz is not None and not 1.0 <= args.rate_hz <= 1000.0:
+        raise UserError("--rate-hz %g: expected 1 ... 1000" % args.rate_hz)
+    logging.getLogger("sbmb.supervisor").setLevel(logging.ERROR)
+    params, gains = pico_faults.prepare(args.config, args.gains, args.rate_hz)
+    bundle = {"controller": args.controller, "estimator": args.filter, "board": args.board}
+    rows = pico_faults.campaign(params, gains, args.only, args.seed, args.firmware, bundle)
+    if args.json:
+        print(json.dumps(rows, indent=2))
+    else:
+        print("sbmb pico faults: the emulated Pico, loop period %.0f ms; times in emulated seconds, motor off at "
+              "the pins (* the drive's)" % (1e3 / params.loop.rate_hz))
+        print(pico_faults.format_table(rows))
+        print("%d of %d rows passed" % (sum(r["passed"] for r in rows), len(rows)))
+    return 0 if all(r["passed"] for r in rows) else 1
