@@ -82,7 +82,8 @@ def _flip_bits(rng, frame, n_bits):
 
 
 def _burst(rng, frame):
-    """One burst error of up to 16 bits: a random 1-16 bit pattern (first and last bit set) at a random place."""
+    """One burst error of up to 16 bits: a random 1-16 bit pattern (first and last bit set) at a random
+    place."""
     length = rng.randint(1, 16)
     pattern = 1 if length == 1 else (1 << (length - 1)) | 1 | (rng.getrandbits(length) & ((1 << length) - 1))
     start = rng.randrange(len(frame) * 8 - length + 1)
@@ -209,7 +210,7 @@ def test_the_doc_gives_the_exact_4_bit_rate_for_every_frame_length():
     for bits, (passed, patterns, rate) in rows.items():
         assert passed == undetected_weight4(bits) and patterns == comb(bits, 4)
         assert rate == pytest.approx(passed / patterns, rel=0.01)
-    assert min(r[2] for r in rows.values()) > 2 ** -16  # every one worse than the old claim
+    assert min(r[2] for r in rows.values()) > 2 ** -16  # every one worse than 2^-16
 
 
 def test_brute_force_through_the_codec_agrees_for_the_shortest_frame():
