@@ -38,7 +38,8 @@ def test_the_list_names_every_row_and_why_the_others_are_not_run(capsys):
         assert name in out
 
 
-@pytest.mark.parametrize("argv, word", [(["--only", "imu sideways"], "imu sideways"), (["--rate-hz", "0"], "--rate-hz")])
+@pytest.mark.parametrize("argv, word", [(["--only", "imu sideways"], "imu sideways"),
+                                        (["--rate-hz", "0"], "--rate-hz")])
 def test_bad_arguments_are_one_line(capsys, argv, word):
     assert main(["pico", "faults"] + argv) == 2
     err = capsys.readouterr().err.strip().splitlines()

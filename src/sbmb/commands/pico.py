@@ -10,8 +10,8 @@ SUBCOMMANDS = {
     "console": ("sbmb.commands.pico_console", "show a Pico's log (its USB serial)"),
     "sim": ("sbmb.commands.pico_sim", "Pico-in-the-loop: the bundle on the emulated RP2040, coupled to the "
                                      "simulated bike"),
-    "faults": ("sbmb.commands.pico_faults", "the fault campaign's Pico rows on the emulated RP2040: motors off at "
-                                           "its pins within each deadline"),
+    "faults": ("sbmb.commands.pico_faults", "the fault campaign's Pico rows on the emulated RP2040: motors "
+                                           "off at its pins within each deadline"),
 }
 
 

@@ -16,14 +16,15 @@ from sbmb.errors import UserError
 
 def add_arguments(parser):
     parser.add_argument("--only", nargs="+", metavar="NAME", help="only these rows (see --list)")
-    parser.add_argument("--list", action="store_true", help="list the rows, and the campaign's rows not run on a "
-                                                           "Pico with the reason, and exit")
+    parser.add_argument("--list", action="store_true",
+                        help="list the rows and the campaign's rows not run on a Pico (and why), exit")
     parser.add_argument("--json", action="store_true", help="print the rows as JSON")
-    parser.add_argument("--rate-hz", type=float, metavar="HZ", help="the loop's rate for these runs (default: the "
-                                                                    "configuration's); gains designed for it here")
-    parser.add_argument("--seed", type=int, default=0, metavar="N", help="random seed of the sensor noise (default 0)")
-    parser.add_argument("--firmware", metavar="BIN", help="MicroPython RPI_PICO flash image (default: the shipped "
-                                                         "v1.28.0, firmware/pico)")
+    parser.add_argument("--rate-hz", type=float, metavar="HZ",
+                        help="the loop's rate (default: the configuration's); gains designed for it here")
+    parser.add_argument("--seed", type=int, default=0, metavar="N",
+                        help="random seed of the sensor noise (default 0)")
+    parser.add_argument("--firmware", metavar="BIN",
+                        help="MicroPython RPI_PICO flash image (default: the shipped v1.28.0, firmware/pico)")
     add_bundle_arguments(parser)
 
 
@@ -48,8 +49,8 @@ def run(args):
     if args.json:
         print(json.dumps(rows, indent=2))
     else:
-        print("sbmb pico faults: the emulated Pico, loop period %.0f ms; times in emulated seconds, motor off at "
-              "the pins (* the drive's)" % (1e3 / params.loop.rate_hz))
+        print("sbmb pico faults: the emulated Pico, loop period %.0f ms; times in emulated seconds, motor "
+              "off at the pins (* the drive's)" % (1e3 / params.loop.rate_hz))
         print(pico_faults.format_table(rows))
         print("%d of %d rows passed" % (sum(r["passed"] for r in rows), len(rows)))
     return 0 if all(r["passed"] for r in rows) else 1

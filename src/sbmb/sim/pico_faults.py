@@ -58,30 +58,29 @@ class PicoFault:
 
 FAULTS = (
     PicoFault("imu off", "imu", "motor off: sensor fault (the driver's retries, then 5 stale reads), or "
-              "machine.WDT when the NACKed reads' retries outlast its 200 ms", ("imu_off", "imu_io", "imu_not_running",
-                                                                                "watchdog reset"),
-              deadline_periods=6, arg="off"),
-    PicoFault("imu stuck", "imu", "motor off: the IMU repeats its samples", ("imu_stuck",), deadline_periods=35,
-              arg="stuck"),
+              "machine.WDT when the NACKed reads' retries outlast its 200 ms",
+              ("imu_off", "imu_io", "imu_not_running", "watchdog reset"), deadline_periods=6, arg="off"),
+    PicoFault("imu stuck", "imu", "motor off: the IMU repeats its samples", ("imu_stuck",),
+              deadline_periods=35, arg="stuck"),
     PicoFault("imu garbage", "imu", "motor off: impossible values (or the fall the first garbage rate fakes)",
               ("imu_garbage", "imu_saturated", "imu_nonfinite", "fell"), deadline_periods=30, arg="garbage"),
     PicoFault("imu wrong who_am_i", "who_am_i", "refused at start: one error line, the motors never on",
               ("SensorFault",), armed=False),
-    PicoFault("loop stall 0.3 s", "stall", "machine.WDT resets the chip 0.2 s into the stall: every pin an input, "
-              "both L293D enables low", ("watchdog reset",), deadline_s=0.21, observe_s=0.5),
+    PicoFault("loop stall 0.3 s", "stall", "machine.WDT resets the chip 0.2 s into the stall: every pin an "
+              "input, both L293D enables low", ("watchdog reset",), deadline_s=0.21, observe_s=0.5),
     PicoFault("rc link lost", "rc", "drive off, bars straight, keeps balancing (0.5 s link timeout, then the "
               "rider's ramp)", ("rc_link_lost",), observe_s=1.6),
-    PicoFault("nan gains", "nan gains", "refused at load: one error line naming the gains file, the motors never "
-              "on", ("ConfigError",), armed=False),
+    PicoFault("nan gains", "nan gains", "refused at load: one error line naming the gains file, the motors "
+              "never on", ("ConfigError",), armed=False),
 )
 NOT_ON_PICO = {
-    "imu wrong": "plausible but wrong values: the CPython campaign shows it (a fall within the capture region); "
-                 "nothing board-specific to see here",
+    "imu wrong": "plausible but wrong values: the CPython campaign shows it (a fall within the capture "
+                 "region); nothing board-specific to see here",
     "imu slow": "the Pico reads the chip's registers each period: as on the emulated board of sbmb faults",
     "imu delayed": "invisible to the driver (samples stamped at read time), shown by sbmb faults",
     "imu intermittent": "the driver's retries, shown by sbmb faults --board emulated",
-    "non-finite gyro": "the MPU-9250's outputs are 16-bit integers: no non-finite value comes out of the driver "
-                       "(imu garbage covers impossible values)",
+    "non-finite gyro": "the MPU-9250's outputs are 16-bit integers: no non-finite value comes out of the "
+                       "driver (imu garbage covers impossible values)",
     "non-finite gains": "gains reach the Pico only as a file: the nan gains row",
     "wheel at 95 % no-load": "the pico board has no wheel encoder input",
     "battery 4.5 V": "the pico board measures no battery voltage",
@@ -141,8 +140,8 @@ class PicoFaultRun:
             rides = self.bundle(folder)
             keys = rc_app_keys(self.params, True) if rides else standing_rc_keys(ARM_LIMIT_S + 10.0)
             pins = read_sections(load_board_config(self.bundle_args.get("board", "pico")))
-            self.pico = pico = PicoSim(self.params, folder, self.firmware, lean_deg=0.0, seed=self.seed, pins=pins,
-                                       rc_keys=keys)
+            self.pico = pico = PicoSim(self.params, folder, self.firmware, lean_deg=0.0, seed=self.seed,
+                                       pins=pins, rc_keys=keys)
             uart = pico.harness.uart
 
             def sent(n, data):
@@ -165,7 +164,7 @@ class PicoFaultRun:
         if pico.start_us is None:
             return
         if not self.released:
-            pico.sim.hold_until_s = 1e9  # held still until the arm is answered (the Pico's periods may stretch)
+            pico.sim.hold_until_s = 1e9  # held until the arm is answered (the Pico's periods may stretch)
             arms = pico.events("arm")
             if arms:
                 self.arm_answer = arms[0]["answer"]
@@ -206,7 +205,8 @@ class PicoFaultRun:
         faults = pico.events("fault")
         errors = [e["error"] for e in pico.events("error")]
         end = pico.events("end")
-        row = {"fault": f.name, "board": "pico (emulated)", "expected": f.expected, "period_ms": self.period_s * 1e3,
+        row = {"fault": f.name, "board": "pico (emulated)", "expected": f.expected,
+               "period_ms": self.period_s * 1e3,
                "deadline_s": f.deadline(self.period_s), "armed_before": False, "motor_off_s": None,
                "reaction": None, "detail": None}
         if not f.armed:
@@ -300,7 +300,8 @@ def format_table(rows):
     def s(v, fmt):
         return "-" if v is None else fmt % v
 
-    lines = ["%-20s %-16s %8s %10s %6s %s" % ("fault", "reaction", "deadline", "motor off", "armed", "result")]
+    head = ("fault", "reaction", "deadline", "motor off", "armed", "result")
+    lines = ["%-20s %-16s %8s %10s %6s %s" % head]
     for r in rows:
         off = r["motor_off_s"] if r.get("motor_off_s") is not None else r.get("drive_off_s")
         off_s = s(off, "%.3f s") + ("*" if r.get("drive_off_s") is not None else "")
