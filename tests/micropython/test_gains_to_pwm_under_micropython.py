@@ -52,7 +52,8 @@ for name in ("lqr-fast", "lqr", "pid"):
         return going
     runner.loop.run(step, 300)
     out[name] = {"state": sup.state, "pwm": pwm, "lean_deg": math.degrees(board.plant.x[0])}
-print(json.dumps(out))
+json.dump(out, sys.stdout)  # streamed: no one 4 kB string, which a fragmented heap may have no block for
+print()
 """
 
 
