@@ -131,6 +131,9 @@ def bikes_table(params, hold_s, tol, jobs=None):
         out["bikes"].append({"key": key, "label": label, "physical_limit_deg": limit, "latency_ms": latency,
                              "envelope_deg": envelopes,
                              "of_limit": {c: e / limit for c, e in envelopes.items()}})
+    idealized = out["bikes"][1]["physical_limit_deg"]
+    for bike in out["bikes"]:
+        bike["limit_of_idealized"] = bike["physical_limit_deg"] / idealized
     return out
 
 
