@@ -9,7 +9,8 @@
    (rotation with breaks, a magnet attached for 45 s, then a homogeneous new field; 130 s).
 4. BROAD (benchmarks.fusion_broad): the nine trials scored as BROAD's own evaluation does, and
    leave-one-out tuning (tune on eight, score the ninth).
-Errors: RMS [deg] as sbmb.sim.fusion_metrics defines them; ratios ours / best peer.
+Errors: RMS [deg] as sbmb.sim.fusion_metrics defines them; ratios ours / best peer. `--json`: the
+figures as JSON on stdout, the tables on stderr.
 """
 
 import contextlib
@@ -45,8 +46,8 @@ def add_arguments(parser):
                         help="100 Hz synthetic sets only, 20 s each; no BROAD")
     parser.add_argument("--broad-only", action="store_true", help="the cost table and BROAD (defaults, and "
                         "inertial9 leave-one-out) beside vqf; no synthetic sets, no other peers on BROAD")
-    parser.add_argument("--json", action="store_true", help="with --broad-only: the figures as JSON on "
-                        "stdout (the tables go to stderr)")
+    parser.add_argument("--json", action="store_true", help="the figures as JSON on stdout (the tables go to "
+                        "stderr)")
 
 
 def entries(ours_labels=None):
@@ -73,8 +74,21 @@ def _cell(value, width=8):
     return ("%*.3f" % (width, value)) if value == value else "%*s" % (width, "-")
 
 
+def figures_of(results):
+    """{label: {ours, is_9d, roll, pitch, inclination, heading (None for 6D), us}} of evaluate's results."""
+    out = {}
+    for label, (is_ours, is9, err, us) in results.items():
+        row = {"ours": is_ours, "is_9d": is9, "us": us}
+        row.update((m, float(err[m]) if err[m] == err[m] else None) for m in METRICS)
+        if not is9:
+            row["heading"] = None
+        out[label] = row
+    return out
+
+
 def print_table(title, results):
-    """Rows of RMS errors [deg]; a 6D estimator's heading is not reported (no heading reference)."""
+    """Rows of RMS errors [deg]; a 6D estimator's heading is not reported (no heading reference).
+    Returns figures_of(results)."""
     print("\n== %s" % title)
     print("%-22s %8s %8s %8s %8s %9s   ours / best peer (roll, incl, heading)" % (
         "estimator", "roll", "pitch", "incl", "heading", "us/sample"))
@@ -92,6 +106,7 @@ def print_table(title, results):
         print("%-22s %s %s %s %s %9.1f %s"
               % (("* " if is_ours else "  ") + label, _cell(err["roll"]), _cell(err["pitch"]),
                  _cell(err["inclination"]), _cell(heading), us, ratio))
+    return figures_of(results)
 
 
 def frame_check():
@@ -102,6 +117,7 @@ def frame_check():
     results = evaluate(data, rows, data["t"] >= SETTLE_S)
     print("== frame check: noise-free all-angle rotation, 100 Hz (inclination / heading RMS, deg; ~0 "
           "expected)")
+    figures = figures_of(results)
     print("   " + ", ".join("%s %.3f/%s" % (k, v[2]["inclination"], "%.3f" % v[2]["heading"] if v[1] else "-")
                             for k, v in results.items()))
     print("   (a wrong frame mapping shows as tens of degrees. Left: Madgwick, Mahony and imufusion "
@@ -109,6 +125,7 @@ def frame_check():
           "rides above\n   a contact line, which a rotation about the IMU itself breaks. The per-axis "
           "2-state filters,\n   kalman2 and filterpy, cannot follow all-angle rotation; tests/fusion checks "
           "them on roll.)")
+    return figures
 
 
 def cost_table(seconds):
@@ -132,12 +149,24 @@ def ride_table(rate_hz, seconds):
         q, us = fusion_peers.run(fusion_peers.ours("bike"), variant)
         results["bike, speed %s" % label] = (True, True, fusion_metrics.errors(q, data["quat"], mask), us)
     del results["bike"]  # the same as "bike, speed encoder"
-    print_table("synthetic bike ride (independent generator), %g Hz, %d samples; bike filter with the speed "
-                "of a wheel encoder, the drive-motor model, exact, scaled, none" % (rate_hz, len(mask)),
-                results)
+    rows = print_table("synthetic bike ride (independent generator), %g Hz, %d samples; bike filter with the "
+                       "speed of a wheel encoder, the drive-motor model, exact, scaled, none"
+                       % (rate_hz, len(mask)), results)
+    speeds = [dict(rows["bike, speed %s" % label], speed=label) for label, _, _ in RIDE_SPEEDS]
+    return {"seconds": float(data["t"][-1] - data["t"][0]), "samples": len(mask), "estimators": rows,
+            "bike_speeds": speeds}
 
 
 def run(args):
+    with contextlib.redirect_stdout(sys.stderr if args.json else sys.stdout):
+        figures = _run(args)
+    if args.json:
+        print(json.dumps(figures, indent=2))
+    return 0
+
+
+def _run(args):
+    """Prints the tables; returns their figures."""
     missing = fusion_peers.missing_peers()
     if missing:
         raise UserError("bench fusion needs the peers %s: %s"
@@ -146,34 +175,33 @@ def run(args):
     if not (args.quick or args.no_broad):
         folder = fusion_broad.broad.find_folder(args.data)
     start = time.perf_counter()
-    if args.json and not args.broad_only:
-        raise UserError("bench fusion: --json needs --broad-only")
     if args.broad_only:
         if folder is None:
             raise UserError("bench fusion: --broad-only needs BROAD (drop --quick / --no-broad)")
-        with contextlib.redirect_stdout(sys.stderr if args.json else sys.stdout):
-            figures = {"cost_us": cost_table(20.0)}
-            figures.update(fusion_broad.run(folder, peers=("vqf 6D", "vqf 9D"), tuned=("inertial9",)))
-            print("\nbench fusion: %.0f s" % (time.perf_counter() - start))
-        if args.json:
-            print(json.dumps(figures, indent=2))
-        return 0
-    frame_check()
-    cost_table(20.0 if args.quick else 60.0)
+        figures = {"cost_us": cost_table(20.0)}
+        figures.update(fusion_broad.run(folder, peers=("vqf 6D", "vqf 9D"), tuned=("inertial9",)))
+        print("\nbench fusion: %.0f s" % (time.perf_counter() - start))
+        return figures
+    figures = {"settle_s": SETTLE_S, "frame_check": frame_check()}
+    figures["cost_us"] = cost_table(20.0 if args.quick else 60.0)
     seconds = 20.0 if args.quick else None
-    ride_table(100.0, seconds)
+    figures["ride"] = {"100 Hz": ride_table(100.0, seconds)}
     if not args.quick:
-        ride_table(1000.0, 30.0)
+        figures["ride"]["1000 Hz"] = ride_table(1000.0, 30.0)
+    figures["sets"] = {}
     sets = (("rest_knocks", 100.0), ("rotation3d", 100.0), ("magnet", 100.0))
     for name, rate in sets + ((("rotation3d", 1000.0),) if not args.quick else ()):
         data = synthetic_imu.make_dataset(name, rate, duration_s=None if name == "magnet" else
                                           (seconds if rate == 100.0 else 30.0))
         mask = data["t"] >= SETTLE_S
-        print_table("synthetic %s, %g Hz, %d samples" % (name, rate, len(mask)),
-                    evaluate(data, entries(), mask))
+        figures["sets"]["%s %g Hz" % (name, rate)] = dict(
+            seconds=float(data["t"][-1] - data["t"][0]), samples=len(mask),
+            estimators=print_table("synthetic %s, %g Hz, %d samples" % (name, rate, len(mask)),
+                                   evaluate(data, entries(), mask)))
     if folder is None:
         print("\nBROAD skipped (--quick / --no-broad)")
+        figures["broad"] = None
     else:
-        fusion_broad.run(folder)
+        figures["broad"] = fusion_broad.run(folder)
     print("\nbench fusion: %.0f s" % (time.perf_counter() - start))
-    return 0
+    return figures

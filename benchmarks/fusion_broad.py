@@ -165,7 +165,9 @@ def print_comparison(trial_names, held_out, peer):
                                                                    _spread(peer["heading"])))
     out = {PEER: {"trials": [{"trial": trial, "inclination": peer["inclination"][t],
                               "heading": peer["heading"][t]} for t, trial in enumerate(trial_names)],
-                  "mean": {"inclination": vqf_incl, "heading": vqf_head}}}
+                  "mean": {"inclination": vqf_incl, "heading": vqf_head},
+                  "std": {"inclination": float(np.std(peer["inclination"])),
+                          "heading": float(np.std(peer["heading"]))}}}
     for n in names:
         rows = []
         for t, trial in enumerate(trial_names):
@@ -176,8 +178,14 @@ def print_comparison(trial_names, held_out, peer):
                          "wins_heading": head < peer["heading"][t]})
         incl = float(np.mean([r["inclination"] for r in rows]))
         head = float(np.mean([r["heading"] for r in rows]))
+        worst = max(rows, key=lambda r: r["inclination"] + r["heading"])
+        picked = [r["chosen"] for r in rows]
         out[n] = {"grid": {k: list(v) for k, v in TUNING[n].items()}, "trials": rows,
                   "mean": {"inclination": incl, "heading": head},
+                  "std": {"inclination": float(np.std([r["inclination"] for r in rows])),
+                          "heading": float(np.std([r["heading"] for r in rows]))},
+                  "worst": worst, "chosen_for_every_trial": picked[0] if picked.count(picked[0]) == len(
+                      picked) else None,
                   "peer_mean": {"inclination": vqf_incl, "heading": vqf_head},
                   "ratio": {"inclination": incl / vqf_incl, "heading": head / vqf_head},
                   "wins": {"inclination": sum(r["wins_inclination"] for r in rows),

@@ -108,6 +108,27 @@ def test_the_comparison_marks_wins_per_trial_and_means_over_the_held_out_trials(
     assert "0.50</  3.00 " in capsys.readouterr().out
 
 
-def test_json_needs_broad_only(capsys):
-    assert main(["bench", "fusion", "--json", "--quick"]) == 2
-    assert "--broad-only" in capsys.readouterr().err
+def test_json_is_the_tables_figures_alone_on_stdout(monkeypatch, capsys):
+    """--json: stdout is one JSON document with every estimator's figures (ours, the peers, the bike filter
+    with each speed); the tables go to stderr."""
+    import json
+
+    from benchmarks import fusion
+
+    monkeypatch.setattr(fusion, "SETTLE_S", 1.0)
+    monkeypatch.setattr(fusion, "cost_table", lambda seconds: {"ahrs9": 1.0})
+    real = fusion.synthetic_imu.make_dataset
+    monkeypatch.setattr(fusion.synthetic_imu, "make_dataset",
+                        lambda name, rate, duration_s=None, **kw: real(name, rate, duration_s=3.0, **kw))
+    assert main(["bench", "fusion", "--json", "--quick"]) == 0
+    captured = capsys.readouterr()
+    figures = json.loads(captured.out)
+    ride = figures["ride"]["100 Hz"]["estimators"]
+    assert {"ahrs9", "vqf 9D", "ahrs EKF 9D", "bike, speed encoder", "bike, speed none"} <= set(ride)
+    assert ride["ahrs9"]["ours"] and not ride["vqf 9D"]["ours"] and ride["ahrs6"]["heading"] is None
+    assert ride["vqf 9D"]["heading"] == ride["vqf 9D"]["heading"] > 0.0  # a number, not NaN
+    speeds = figures["ride"]["100 Hz"]["bike_speeds"]
+    assert [row["speed"] for row in speeds] == [label for label, _, _ in fusion.RIDE_SPEEDS]
+    assert speeds[0]["roll"] == ride["bike, speed encoder"]["roll"]
+    assert "magnet 100 Hz" in figures["sets"] and figures["broad"] is None
+    assert "synthetic bike ride" in captured.err
