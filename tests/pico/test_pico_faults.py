@@ -28,6 +28,7 @@ def test_a_stall_on_the_armed_pico_ends_in_a_watchdog_reset_and_bad_gains_never_
     gains = rows["nan gains"]
     assert not gains["armed_before"] and gains["motors_never_on"]
     assert gains["error_lines"] == 1 and gains["detail"].startswith("ConfigError: gains.json: ")
+    assert "lqr_fast_discrete[0]" in gains["desk_refusal"]  # sbmb pico bundle refuses the file first
     assert code == (0 if all(r["passed"] for r in rows.values()) else 1)
 
 

@@ -43,9 +43,9 @@ def run(args):
     if args.rate_hz is not None and not 1.0 <= args.rate_hz <= 1000.0:
         raise UserError("--rate-hz %g: expected 1 ... 1000" % args.rate_hz)
     logging.getLogger("sbmb.supervisor").setLevel(logging.ERROR)
-    params, gains = pico_faults.prepare(args.config, args.gains, args.rate_hz)
+    params, gains, imu = pico_faults.prepare(args.config, args.gains, args.rate_hz, args.board)
     bundle = {"controller": args.controller, "estimator": args.filter, "board": args.board}
-    rows = pico_faults.campaign(params, gains, args.only, args.seed, args.firmware, bundle)
+    rows = pico_faults.campaign(params, gains, args.only, args.seed, args.firmware, bundle, imu)
     if args.json:
         print(json.dumps(rows, indent=2))
     else:

@@ -98,14 +98,17 @@ class _Done(Exception):
 class PicoFaultRun:
     """One row on one emulated Pico; `row()` its figures."""
 
-    def __init__(self, fault, params, gains, bundle_args, seed=0, firmware=None):
+    def __init__(self, fault, params, gains, bundle_args, seed=0, firmware=None, imu_changes=None):
         self.fault = fault
+        self.imu_changes = imu_changes or {}
         self.params = params
         self.gains = gains
         self.bundle_args = bundle_args
         self.seed = seed
         self.firmware = firmware
         self.period_s = 1.0 / params.loop.rate_hz
+        # watched past the deadline
+        self.observe_s = max(fault.observe_s, (fault.deadline(self.period_s) or 0.0) + 0.3)
         self.t_inject_us = None
         self.arm_answer = None
         self.released = False
@@ -116,12 +119,20 @@ class PicoFaultRun:
     def bundle(self, folder):
         """The bundle; for "nan gains" its gains file has NaN written after the desk's checks (as a file
         edited on the Pico would)."""
+        from sbmb.hal.pico_board import read_sections
         from sbmb.pico.bundle import write_bundle
 
         rides = self.fault.kind == "rc"
-        duration_s = BALANCE_S + self.fault.observe_s + ARM_LIMIT_S
+        duration_s = BALANCE_S + self.observe_s + ARM_LIMIT_S
         write_bundle(folder, params=self.params, gains_data=self.gains, duration_s=duration_s,
                      run_extra={"test_stand_arm_s": 0.0}, **self.bundle_args)
+        path = os.path.join(folder, "board.json")
+        with open(path) as f:
+            board = json.load(f)
+        board.setdefault("imu", {}).update(self.imu_changes)
+        self.pins = read_sections(dict(board, _path=path))
+        with open(path, "w") as f:
+            f.write(json.dumps(board))
         if self.fault.kind == "nan gains":
             path = os.path.join(folder, "gains.json")
             with open(path) as f:
@@ -129,19 +140,17 @@ class PicoFaultRun:
             gains["lqr_fast_discrete"][0] = float("nan")
             with open(path, "w") as f:
                 f.write(json.dumps(gains))  # NaN: what Python writes, which JSON does not allow
+            self.desk_refusal = _desk_refusal(path, self.params, self.bundle_args)
         return rides
 
     def run(self):
-        from sbmb.boards import load_board_config
-        from sbmb.hal.pico_board import read_sections
         from sbmb.sim.pico_sim import PicoSim, standing_rc_keys
 
         with tempfile.TemporaryDirectory(prefix="sbmb-pico-faults-") as folder:
             rides = self.bundle(folder)
             keys = rc_app_keys(self.params, True) if rides else standing_rc_keys(ARM_LIMIT_S + 10.0)
-            pins = read_sections(load_board_config(self.bundle_args.get("board", "pico")))
             self.pico = pico = PicoSim(self.params, folder, self.firmware, lean_deg=0.0, seed=self.seed,
-                                       pins=pins, rc_keys=keys)
+                                       pins=self.pins, rc_keys=keys)
             uart = pico.harness.uart
 
             def sent(n, data):
@@ -181,11 +190,12 @@ class PicoFaultRun:
             return
         if not self.injected:
             self._inject(pico, t_us)
-        if t_us - self.t_inject_us > self.fault.observe_s * 1e6 or pico.harness.wdt_us is not None and \
+        if t_us - self.t_inject_us > self.observe_s * 1e6 or pico.harness.wdt_us is not None and \
                 t_us - pico.harness.wdt_us > 0.05e6:
             raise _Done()
 
     injected = False
+    desk_refusal = None
 
     def _inject(self, pico, t_us):
         self.injected = True
@@ -204,51 +214,59 @@ class PicoFaultRun:
         f, pico = self.fault, self.pico
         faults = pico.events("fault")
         errors = [e["error"] for e in pico.events("error")]
-        end = pico.events("end")
         row = {"fault": f.name, "board": "pico (emulated)", "expected": f.expected,
-               "period_ms": self.period_s * 1e3,
+               "period_ms": self.period_s * 1e3, "imu_sample_rate_hz": self.pins["imu"]["sample_rate_hz"],
                "deadline_s": f.deadline(self.period_s), "armed_before": False, "motor_off_s": None,
                "reaction": None, "detail": None}
         if not f.armed:
             row.update(self._refused_row(errors))
             return row
         row["arm_answer"] = self.arm_answer
-        row["armed_before"] = self.arm_answer == "" and self.wheel_before and not any(
-            t < self.t_inject_us for t, e in pico.harness.events if e.get("event") == "fault")
-        if pico.harness.wdt_us is not None and f.kind != "stall":
-            row["reaction"] = "watchdog reset"
-            row["detail"] = "machine.WDT reset the chip %.3f s after the injection" % (
-                (pico.harness.wdt_us - self.t_inject_us) * 1e-6)
-        elif f.kind == "stall":
+        before = [e for t, e in pico.harness.events if e.get("event") == "fault" and t < self.t_inject_us]
+        if before:  # a fault latched before the injection: this row measured nothing
+            row["fault_before_injection"] = "%s: %s" % (before[0]["fault_code"], before[0]["fault"])
+        row["armed_before"] = self.arm_answer == "" and self.wheel_before and not before
+        if f.kind == "stall":
             stalls = [t for t, e in pico.harness.events if e.get("event") == "stall"]
             if stalls:  # the stall starts at the feed that takes the request
                 self.t_inject_us = stalls[0]
             row["stalled"] = bool(stalls)
-            row["reaction"] = "watchdog reset" if pico.harness.wdt_us is not None else (
-                faults[0]["fault_code"] if faults else None)
-            row["detail"] = ("the chip reset %.3f s after the stall began" % (
-                (pico.harness.wdt_us - self.t_inject_us) * 1e-6) if pico.harness.wdt_us is not None and stalls
-                else faults[0]["fault"] if faults else None)
-        elif faults:
-            row["reaction"], row["detail"] = faults[0]["fault_code"], faults[0]["fault"]
+        # the reaction: the first fault the Pico reported after the injection, or the watchdog's reset
+        # when that came first
+        after = [(t, e) for t, e in pico.harness.events
+                 if e.get("event") == "fault" and t >= self.t_inject_us]
+        wdt_us = pico.harness.wdt_us
+        if before:
+            row["reaction"] = before[0]["fault_code"]
+            row["detail"] = "before the injection: " + before[0]["fault"]
+        elif after and (wdt_us is None or after[0][0] <= wdt_us):
+            row["reaction"], row["detail"] = after[0][1]["fault_code"], after[0][1]["fault"]
+        elif wdt_us is not None and wdt_us >= self.t_inject_us:
+            row["reaction"] = "watchdog reset"
+            row["detail"] = "machine.WDT reset the chip %.3f s after the %s" % (
+                (wdt_us - self.t_inject_us) * 1e-6, "stall began" if f.kind == "stall" else "injection")
         if f.kind == "rc":
             return self._rc_row(row, faults)
         off_us = pico.off_since_us(pico.wheel_on, int(self.t_inject_us))
+        ended = [t for t, e in pico.harness.events if e.get("event") == "end"]
+        if off_us is not None and ended and ended[0] < off_us:  # off because the run ended: not a reaction
+            row["detail"] = "the run ended before the motor went off"
+            off_us = None
         row["motor_off_s"] = (off_us - self.t_inject_us) * 1e-6 if off_us is not None else None
         row["error"] = errors
         row["passed"] = bool(row["armed_before"] and row["motor_off_s"] is not None
-                             and row["motor_off_s"] <= row["deadline_s"] and row["reaction"] in f.codes
-                             and not (end and not end[-1].get("fault_code") and f.kind != "stall"))
+                             and row["motor_off_s"] <= row["deadline_s"] and row["reaction"] in f.codes)
         return row
 
     def _refused_row(self, errors):
         pico = self.pico
         reaction = errors[0].split(":", 1)[0] if errors else None
-        return {"reaction": reaction, "detail": errors[0] if errors else None, "error_lines": len(errors),
-                "motors_never_on": not any(on for _t, on in pico.wheel_on + pico.drive_on),
-                "passed": bool(len(errors) == 1 and reaction in self.fault.codes
-                               and not any(on for _t, on in pico.wheel_on + pico.drive_on)
-                               and not pico.events("start"))}
+        desk = {} if self.desk_refusal is None else {"desk_refusal": self.desk_refusal}
+        return dict(desk, reaction=reaction, detail=errors[0] if errors else None, error_lines=len(errors),
+                    motors_never_on=not any(on for _t, on in pico.wheel_on + pico.drive_on),
+                    passed=bool(len(errors) == 1 and reaction in self.fault.codes and self.desk_refusal != ""
+                                and not any(on for _t, on in pico.wheel_on + pico.drive_on)
+                                and not pico.events("start")))
 
     def _rc_row(self, row, faults):
         pico, params = self.pico, self.params
@@ -256,43 +274,64 @@ class PicoFaultRun:
         link_s = pico.pins["bluetooth"]["link_timeout_s"]
         ramp_s = params.ride.top_speed_m_s * 0.3 / params.ride.accel_m_s2  # the app's "3": 30 %
         row["deadline_s"] = link_s + ramp_s + max(0.05, 2 * self.period_s)
-        row["reaction"] = ", ".join(failsafes[-1]["failsafes"]) if failsafes else (row["reaction"] or "armed")
+        if failsafes and "fault_before_injection" not in row:
+            row["reaction"] = ", ".join(failsafes[-1]["failsafes"]) or row["reaction"]
         row["drive_before"] = bool(self.drive_before)
-        off_us = pico.off_since_us(pico.drive_on, int(self.last_byte_us)) if self.last_byte_us else None
+        off_us = (pico.off_since_us(pico.drive_on, int(self.last_byte_us))
+                  if self.last_byte_us and self.drive_before else None)
         row["drive_off_s"] = (off_us - self.last_byte_us) * 1e-6 if off_us is not None else None
         servo = pico.pins["steer_servo"]
         centre_us = 544.0 + servo["centre_deg"] * (2400.0 - 544.0) / 180.0  # sbmb.hal.servo's pulse
         row["servo_us"] = pico.servo_us
         row["bars_straight"] = pico.servo_us is not None and abs(pico.servo_us - centre_us) < 1.0
-        row["balancing"] = not faults and abs(pico.sim.plant.x[0]) < math.radians(5.0)
+        row["balancing"] = (not faults and pico.harness.wdt_us is None
+                            and abs(pico.sim.plant.x[0]) < math.radians(5.0))
         row["passed"] = bool(row["armed_before"] and row["drive_before"] and row["drive_off_s"] is not None
                              and row["drive_off_s"] <= row["deadline_s"] and row["bars_straight"]
-                             and row["balancing"] and "rc_link_lost" in row["reaction"])
+                             and row["balancing"] and "rc_link_lost" in (row["reaction"] or ""))
         return row
 
 
-def prepare(config=None, gains=None, rate_hz=None):
-    """(params, gains) for the rows: the configuration's, or with its loop at `rate_hz` and gains
-    designed for that rate here."""
+def _desk_refusal(gains_path, params, bundle_args):
+    """What `sbmb pico bundle --gains FILE` says of that gains file ("" when it takes it)."""
+    from sbmb.pico.bundle import write_bundle
+
+    with tempfile.TemporaryDirectory(prefix="sbmb-pico-faults-") as folder:
+        try:
+            write_bundle(folder, gains=gains_path, params=params, **bundle_args)
+        except UserError as exc:
+            return str(exc).replace(gains_path, "gains.json")
+    return ""
+
+
+def prepare(config=None, gains=None, rate_hz=None, board="pico"):
+    """(params, gains, imu changes of the board file) for the rows: the configuration's, or with its loop
+    at `rate_hz`, gains designed for that rate here, and the IMU's sample rate at most 4 samples a
+    period (the FIFO read's work per period as at the configured rate, the samples' age within the
+    supervisor's limit)."""
     from sbmb.control.gain_design import gains_for
     from sbmb.control.gains import gains_for_run
     from sbmb.params import load_params
 
     params = load_params(config)
     if rate_hz is None:
-        return params, gains_for_run(params, gains)
+        return params, gains_for_run(params, gains), {}
     if gains:
         raise UserError("--rate-hz designs the gains for that rate: drop --gains %s" % gains)
     try:
         params = params.replace(loop__rate_hz=float(rate_hz))
     except ConfigError as exc:
         raise UserError("--rate-hz %s: %s" % (rate_hz, exc))
-    return params, gains_for(params)
+    from sbmb.boards import load_board_config
+    from sbmb.hal.pico_board import read_sections
+
+    imu_hz = read_sections(load_board_config(board))["imu"]["sample_rate_hz"]
+    return params, gains_for(params), {"sample_rate_hz": min(imu_hz, int(round(4 * params.loop.rate_hz)))}
 
 
-def campaign(params, gains, names=None, seed=0, firmware=None, bundle_args=None):
-    """The rows (`names`: only these, in campaign order)."""
-    return [PicoFaultRun(f, params, gains, dict(bundle_args or {}), seed, firmware).run()
+def campaign(params, gains, names=None, seed=0, firmware=None, bundle_args=None, imu_changes=None):
+    """The rows (`names`: only these, in campaign order); `imu_changes`: to the board file's [imu]."""
+    return [PicoFaultRun(f, params, gains, dict(bundle_args or {}), seed, firmware, imu_changes).run()
             for f in FAULTS if names is None or f.name in names]
 
 
