@@ -9,8 +9,8 @@ from sbmb.commands.pico_sim import JSON_KEYS
 
 
 def test_the_emulated_pico_runs_its_loop_and_reports_its_own_step_times(capsys):
-    # 0.3 s: the step allocates ~5.8 kB a period, the floats it keeps fragment the heap, and a 1 s run
-    # still ends in a MemoryError today (issue 22's allocation target is not reached).
+    # 0.3 s: the emulator is slow, and the step (~16 ms, ~5.6 kB a period) does not fit the 10 ms period
+    # yet (issue 22's targets are not reached), so the bike is not armed.
     code = main(["pico", "sim", "--duration", "0.3", "--json"])
     m = json.loads(capsys.readouterr().out)
     assert tuple(m) == JSON_KEYS

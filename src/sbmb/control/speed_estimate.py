@@ -38,6 +38,10 @@ class SpeedEstimator:
         self.pulse_distance_m = sensor.pulse_angle_rad * drive.wheel_radius_m if sensor is not None else None
         # the learned force stays within what the drive can push at most (its stall force)
         self.max_resist_n = drive.k_v_s * drive.stall_current_a / drive.wheel_radius_m
+        # At rest with the drive off the model stays exactly at 0 (no current, no resisting force):
+        # then the integration is skipped (on a Pico it is most of a standing bike's ride work).
+        source_v, series_ohm = driver.source(0.0, 0.0)
+        self._rest_holds = drive.acceleration(source_v, series_ohm, 0.0) == 0.0 and drive.resisting_sign(0.0) == 0.0
         self.reset()
 
     def reset(self, speed_m_s=0.0):
@@ -51,14 +55,17 @@ class SpeedEstimator:
     def update(self, command_v, dt_s):
         """Advances over dt_s with the drive's command command_v [V] (PWM x voltage_max / pwm_max) held;
         returns the estimate [m/s]."""
-        drive, source = self.drive, self.driver.source
         v = self.speed_m_s
-        steps = int(dt_s / _MAX_STEP_S) + 1
-        h = dt_s / steps
-        extra = self.resist_n / drive.effective_mass_kg
-        for _ in range(steps):
-            source_v, series_ohm = source(command_v, v)  # no *args call: its argument array is on the heap
-            v += h * (drive.acceleration(source_v, series_ohm, v) - extra * drive.resisting_sign(v))
+        if v == 0.0 and command_v == 0.0 and self._rest_holds and dt_s == dt_s:
+            v = 0.0  # what every step of the integration below would give (-0.0 too becomes 0.0)
+        else:
+            drive, source = self.drive, self.driver.source
+            steps = int(dt_s / _MAX_STEP_S) + 1
+            h = dt_s / steps
+            extra = self.resist_n / drive.effective_mass_kg
+            for _ in range(steps):
+                source_v, series_ohm = source(command_v, v)  # no *args call: its argument array is on the heap
+                v += h * (drive.acceleration(source_v, series_ohm, v) - extra * drive.resisting_sign(v))
         self._since_reading_s += dt_s
         if self.sensor is not None:
             v = self._correct(v, command_v, dt_s)
