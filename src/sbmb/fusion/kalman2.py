@@ -13,6 +13,8 @@ from sbmb.fusion.samples import acc_ok, dt_ok, finite3
 from sbmb.fusion.settings import resolve_settings
 from sbmb.fusion.tilt import pitch_from_acc, roll_from_acc
 
+_INF = float("inf")  # made once: float("inf") in the update would build it every sample
+
 
 class AngleBiasKalman:
     """One axis: angle [rad] and gyro bias [rad/s]; covariance kept as its three distinct entries."""
@@ -102,7 +104,7 @@ class Kalman2:
 
         A zero or non-finite accelerometer vector, or dt <= 0, skips the sample.
         """
-        if not acc_ok(acc) or not finite3(gyr) or dt != dt or dt == float("inf"):
+        if not acc_ok(acc) or not finite3(gyr) or dt != dt or dt == _INF:
             return  # rules for bad samples: sbmb.fusion.samples
         roll_acc = roll_from_acc(acc)
         pitch_acc = pitch_from_acc(acc)
