@@ -261,9 +261,10 @@ def _balance(run, params, gains, calibration, board, record, steps):
     runner = assemble(params, board, controller, estimator, gains, calibration=calibration, ride=ride,
                       watchdog=False, arming=SIM_TEST_STAND if test_stand else RIDER)
     balance, supervisor, period_us = runner.balance, runner.supervisor, runner.period_us
+    answers = []  # the scripted arm's answer, printed after the step (a console line is not the step's work)
     if test_stand:
         runner.request(Request(ARM, "test stand", at_s=run["test_stand_arm_s"],
-                               on_answer=lambda req: report("arm", {"answer": req.answer})))
+                               on_answer=lambda req: answers.append(req.answer)))
     if record.parts is not None:
         profile_parts(record, board, estimator, controller, supervisor, ride)
     status_every = int(round(run.get("status_s", 1.0) * 1e6 / period_us))
@@ -291,6 +292,8 @@ def _balance(run, params, gains, calibration, board, record, steps):
         took = ticks_diff(ticks_us(), t0)
         a1 = mem_alloc()
         record.put(took, a1 - a0 if a1 >= a0 else -1, a1)
+        if answers:
+            report("arm", {"answer": answers.pop()})
         if status_every and n % status_every == 0:
             _status(balance, supervisor, took, n)
         if events:  # read by this period's row only: kept, up to 100 messages would hold ~15 kB of heap
