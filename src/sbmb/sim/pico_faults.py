@@ -222,6 +222,14 @@ class PicoFaultRun:
             row.update(self._refused_row(errors))
             return row
         row["arm_answer"] = self.arm_answer
+        if not self.injected:  # never armed and balancing: nothing to inject into
+            row["detail"] = "not injected: %s" % (
+                "the arm was refused: %s" % self.arm_answer if self.arm_answer else
+                "the Pico stopped: %s" % "; ".join(errors) if errors else
+                "no answer to the arm request within %.0f s of the start" % ARM_LIMIT_S)
+            row["error"] = errors
+            row["passed"] = False
+            return row
         before = [e for t, e in pico.harness.events if e.get("event") == "fault" and t < self.t_inject_us]
         if before:  # a fault latched before the injection: this row measured nothing
             row["fault_before_injection"] = "%s: %s" % (before[0]["fault_code"], before[0]["fault"])
