@@ -41,7 +41,8 @@ class SpeedEstimator:
         # At rest with the drive off the model stays exactly at 0 (no current, no resisting force):
         # then the integration is skipped (on a Pico it is most of a standing bike's ride work).
         source_v, series_ohm = driver.source(0.0, 0.0)
-        self._rest_holds = drive.acceleration(source_v, series_ohm, 0.0) == 0.0 and drive.resisting_sign(0.0) == 0.0
+        self._rest_holds = (drive.acceleration(source_v, series_ohm, 0.0) == 0.0
+                            and drive.resisting_sign(0.0) == 0.0)
         self.reset()
 
     def reset(self, speed_m_s=0.0):
@@ -64,7 +65,8 @@ class SpeedEstimator:
             h = dt_s / steps
             extra = self.resist_n / drive.effective_mass_kg
             for _ in range(steps):
-                source_v, series_ohm = source(command_v, v)  # no *args call: its argument array is on the heap
+                # no *args call: its argument array is on the heap
+                source_v, series_ohm = source(command_v, v)
                 v += h * (drive.acceleration(source_v, series_ohm, v) - extra * drive.resisting_sign(v))
         self._since_reading_s += dt_s
         if self.sensor is not None:

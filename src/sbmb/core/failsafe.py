@@ -56,7 +56,8 @@ class ImuMonitor:
         self.reset()
 
     def reset(self):
-        self._last = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False]  # the last sample's gyr, acc; whether there was one
+        # the last sample's gyr, acc; whether there was one
+        self._last = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False]
         self._same = 0
         self._last_t_us = None
         self._fresh = []  # 1 for a fresh sample, 0 for a repeated time stamp, last `window` reads
