@@ -13,7 +13,6 @@ KINDS = {".py", ".js", ".html", ".css", ".c", ".cpp", ".h", ".ino", ".toml", ".s
 SKIPPED = {  # a path under one of these, or through a directory of that name: why it is not checked
     "node_modules": "npm's installed packages (vendored)",
     "firmware/pico": "being rewritten by other engineers; checked once they land",
-    "tools/systemd/sbmb.service": "tests/hal/test_deployment.py reads ExecStart as one line",
 }
 
 

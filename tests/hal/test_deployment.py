@@ -14,7 +14,7 @@ INSTALLER = os.path.join(REPO, "tools", "install-pi.sh")
 
 
 def unit_exec_start():
-    text = open(UNIT).read()
+    text = open(UNIT).read().replace("\\\n", " ")  # systemd joins a line ending in a backslash to the next
     return re.search(r"^ExecStart=(.*)$", text, re.M).group(1)
 
 
