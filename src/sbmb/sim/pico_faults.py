@@ -334,7 +334,9 @@ def prepare(config=None, gains=None, rate_hz=None, board="pico"):
     from sbmb.hal.pico_board import read_sections
 
     imu_hz = read_sections(load_board_config(board))["imu"]["sample_rate_hz"]
-    return params, gains_for(params), {"sample_rate_hz": min(imu_hz, int(round(4 * params.loop.rate_hz)))}
+    cap = min(imu_hz, 4 * params.loop.rate_hz)
+    rates = [1000 // n for n in range(1, 257) if 1000 % n == 0 and 1000 // n <= cap]  # what SMPLRT_DIV gives
+    return params, gains_for(params), {"sample_rate_hz": rates[0] if rates else 4}
 
 
 def campaign(params, gains, names=None, seed=0, firmware=None, bundle_args=None, imu_changes=None):
