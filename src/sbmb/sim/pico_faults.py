@@ -222,6 +222,14 @@ class PicoFaultRun:
             row.update(self._refused_row(errors))
             return row
         row["arm_answer"] = self.arm_answer
+        if not self.injected:  # never armed and balancing: nothing to inject into
+            row["detail"] = "not injected: %s" % (
+                "the arm was refused: %s" % self.arm_answer if self.arm_answer else
+                "the Pico stopped: %s" % "; ".join(errors) if errors else
+                "no answer to the arm request within %.0f s of the start" % ARM_LIMIT_S)
+            row["error"] = errors
+            row["passed"] = False
+            return row
         before = [e for t, e in pico.harness.events if e.get("event") == "fault" and t < self.t_inject_us]
         if before:  # a fault latched before the injection: this row measured nothing
             row["fault_before_injection"] = "%s: %s" % (before[0]["fault_code"], before[0]["fault"])
@@ -326,7 +334,9 @@ def prepare(config=None, gains=None, rate_hz=None, board="pico"):
     from sbmb.hal.pico_board import read_sections
 
     imu_hz = read_sections(load_board_config(board))["imu"]["sample_rate_hz"]
-    return params, gains_for(params), {"sample_rate_hz": min(imu_hz, int(round(4 * params.loop.rate_hz)))}
+    cap = min(imu_hz, 4 * params.loop.rate_hz)
+    rates = [1000 // n for n in range(1, 257) if 1000 % n == 0 and 1000 // n <= cap]  # what SMPLRT_DIV gives
+    return params, gains_for(params), {"sample_rate_hz": rates[0] if rates else 4}
 
 
 def campaign(params, gains, names=None, seed=0, firmware=None, bundle_args=None, imu_changes=None):
