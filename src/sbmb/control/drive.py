@@ -14,7 +14,6 @@ m_eff adds the wheels' spin inertia and the rotor's, multiplied by G^2, over r^2
 import math
 
 from sbmb.control.plant_constants import RPM_TO_RAD_S
-from sbmb.control.whipple import WholeBike
 
 # Width of the smoothed sign of the resisting force [m/s]: tanh reaches 76 % at this speed.
 V_STICTION_M_S = 0.01
@@ -24,6 +23,8 @@ class DriveConstants:
     """The drive in SI units at the rear wheel."""
 
     def __init__(self, params):
+        from sbmb.control.whipple import WholeBike  # at construction only: a Pico drops it after start
+
         d, gm = params.drive, params.geometry
         self.wheel_radius_m = gm.rear_wheel_radius_m
         self.mass_kg = WholeBike(gm).mass_kg

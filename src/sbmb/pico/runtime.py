@@ -34,6 +34,12 @@ GC_FREE_BYTES = 16384
 STALL_REQUEST = SCRATCH0 + 8  # SCRATCH2: STALL_MARK from the emulated Pico's harness, SCRATCH3: how long [ms]
 STALL_MARK = 0x5354414C  # "STAL"
 PARTS = ("imu", "estimator", "supervisor", "controller", "pwm", "ride")
+# Modules only the start uses (the files' loaders and checks, the factories): dropped from sys.modules
+# once the loop is built, so that the code nothing running refers to leaves the heap, which then has
+# that much more room and less for each collection to scan. None of them is imported again by the loop.
+STARTUP_ONLY = ("sbmb.control.gains", "sbmb.checks", "sbmb.hal.board_sections", "sbmb.hal.pico_sections",
+                "sbmb.control.controllers", "sbmb.fusion.sources", "sbmb.assembly",
+                "sbmb.control.whipple", "sbmb.control.plant_constants", "sbmb.calibration.apply")
 
 
 def report(kind, values):
@@ -53,6 +59,8 @@ class StallGate:
 
     def __init__(self, wdt, machine):
         if not emulated():
+            from sbmb.errors import ConfigError
+
             raise ConfigError("a stall can only be asked for on the emulated Pico")
         self.wdt = wdt
         self.mem32 = machine.mem32
@@ -65,6 +73,21 @@ class StallGate:
             mem32[STALL_REQUEST] = 0
             report("stall", {"ms": ms})
             time.sleep_ms(ms)
+
+
+def forget(names):
+    """Drops these modules from sys.modules and from their packages' attributes; returns how many were
+    loaded. What still refers to one (a class, a function in use) keeps it alive."""
+    dropped = 0
+    for name in names:
+        if name in sys.modules:
+            del sys.modules[name]
+            dropped += 1
+            parent, leaf = name.rsplit(".", 1)
+            package = sys.modules.get(parent)
+            if package is not None and leaf in dir(package):
+                delattr(package, leaf)
+    return dropped
 
 
 def read_json(path):
@@ -227,6 +250,7 @@ def main(root=""):
         board_config = read_json(root + "board.json")
         board_config["_path"] = root + "board.json"
         board = open_pico_board(board_config)
+        del check_gains, load_gains, open_pico_board  # their modules can go once the loop is built
         _balance(run, params, gains, calibration, board, record, steps)
     except BaseException as exc:
         if board is not None:
@@ -268,14 +292,22 @@ def _balance(run, params, gains, calibration, board, record, steps):
     if record.parts is not None:
         profile_parts(record, board, estimator, controller, supervisor, ride)
     status_every = int(round(run.get("status_s", 1.0) * 1e6 / period_us))
+    ticks_us, ticks_diff, mem_alloc = time.ticks_us, time.ticks_diff, gc.mem_alloc
+    del assemble, make_controller, make_bike_estimator
+    gc.collect()
+    kept = gc.mem_free()
+    forgotten = forget(STARTUP_ONLY)
+    t_gc = ticks_us()
+    gc.collect()  # once before the loop, timed: what each collection of the slack costs at least
+    gc_us = ticks_diff(ticks_us(), t_gc)
     wdt = machine.WDT(timeout=board.watchdog) if board.watchdog is not None else None
     if test_stand and wdt is not None:
         wdt = StallGate(wdt, machine)
-    ticks_us, ticks_diff, mem_alloc = time.ticks_us, time.ticks_diff, gc.mem_alloc
-    gc.collect()
     heap_bytes = gc.mem_free() + gc.mem_alloc()
     report("start",
            {"heap_free_bytes": gc.mem_free(), "heap_alloc_bytes": gc.mem_alloc(), "firmware": firmware(),
+            "startup_modules_dropped": forgotten, "startup_modules_freed_bytes": gc.mem_free() - kept,
+            "gc_us": gc_us,
             "controller": run["controller"], "filter": run["filter"], "period_us": period_us})
 
     events = supervisor.events
