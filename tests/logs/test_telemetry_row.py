@@ -134,6 +134,38 @@ def test_the_fast_csv_log_writes_the_bytes_of_the_plain_one(tmp_path):
     assert '"fell, ""hard"" at once"' in texts[1] and '"other, with a comma"' in texts[1]
 
 
+
+def test_the_fast_csv_log_writes_repeated_values_as_the_plain_one(tmp_path):
+    """FastCsvLog keeps a column's formatted floats by value: repeated readings, zeros of both signs
+    (equal, printed differently), NaN and inf, a column that stops repeating and one that starts, in
+    exact and 6-digit columns, every column present (one lookup per row) and a log of one column."""
+    import random
+
+    from sbmb.logs.sinks import FastCsvLog
+
+    rng = random.Random(5)
+    levels = [0.0, -0.0, float("nan"), float("inf"), -float("inf"), 1e-300] + [
+        rng.uniform(-3, 3) for _ in range(20)]
+    rows = []
+    for k in range(2000):
+        rows.append({"t_s": k * 0.01, "gyr_raw_x_rad_s": rng.choice(levels), "qw": rng.choice(levels),
+                     # repeating for the first 600 rows, then new values, then repeating again
+                     "lean_deg": rng.choice(levels) if not 600 <= k < 1400 else rng.random(),
+                     "acc_lean_deg": rng.random() if k < 1000 else rng.choice(levels),
+                     "voltage_v": -0.0 if k % 3 else 0.0, "pwm": k % 7})
+    for columns in (tuple(rows[0]), ("gyr_raw_x_rad_s",)):
+        texts = []
+        for cls, every in ((CsvLog, 1), (FastCsvLog, 50), (FastCsvLog, 7)):
+            path = str(tmp_path / ("%s-%d-%d.csv" % (cls.__name__, every, len(columns))))
+            log = cls(path, columns=columns, flush_every=every)
+            for row in rows:
+                log.write(row)
+            log.close()
+            with open(path) as f:
+                texts.append(f.read())
+        assert texts[0] == texts[1] == texts[2] and len(texts[0].splitlines()) == 2001
+        assert "-0.0" in texts[0] and "nan" in texts[0] and "-inf" in texts[0]
+
 def test_a_run_log_is_on_disk_row_by_row_while_the_loop_runs(tmp_path):
     """sbmb run flushes every row: a kill loses at most the row being written."""
     path = str(tmp_path / "run.csv")

@@ -367,7 +367,7 @@ class Supervisor:
         """The telemetry row's supervisor fields: fault, fault_code, failsafe and this period's event."""
         row["fault"] = self.fault
         row["fault_code"] = self.fault_code
-        row["failsafe"] = " ".join(sorted(self.failsafes))
+        row["failsafe"] = " ".join(sorted(self.failsafes)) if self.failsafes else ""
         events = self.events
         row["event"] = events[-1][2] if events and events[-1][0] == self.t_us else ""
 

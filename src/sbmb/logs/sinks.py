@@ -3,6 +3,7 @@ for `BalanceLoop.sinks`."""
 
 import itertools
 import math
+import operator
 import os
 
 from sbmb.core.telemetry import CsvLog, _exact, _short
@@ -29,8 +30,15 @@ class FastCsvLog(CsvLog):
     column by column in CPython's C loops instead of one Python call per cell; flush_every 1: CsvLog."""
 
     def __init__(self, path, columns=None, flush_every=1):
+        self._getter = None
         CsvLog.__init__(self, path, columns, flush_every)
         self._rows = []
+
+    def _start(self, columns):
+        CsvLog._start(self, columns)
+        # one C call per row gathers its cells in column order (itemgetter of one name is no tuple)
+        self._getter = operator.itemgetter(*self.columns) if len(self.columns) > 1 else None
+        self._memos = [_Memo(repr if f is _exact else "%.6g".__mod__) for f in self._formats]
 
     def write(self, row):
         if self._flush_every <= 1:
@@ -46,10 +54,18 @@ class FastCsvLog(CsvLog):
         rows, self._rows = self._rows, []
         if not rows or self._file is None:
             return
-        n = len(rows)
-        columns = [_cells(list(map(dict.get, rows, itertools.repeat(c, n))), f is _exact)
-                   for c, f in zip(self.columns, self._formats)]
-        self._file.write("\n".join(map(",".join, zip(*columns))) + "\n")
+        columns = None
+        if self._getter is not None:
+            try:
+                columns = list(zip(*map(self._getter, rows)))
+            except KeyError:  # a row without some column: its cell stays empty
+                columns = None
+        if columns is None:
+            n = len(rows)
+            columns = [list(map(dict.get, rows, itertools.repeat(c, n))) for c in self.columns]
+        cells = [_cells(values, f is _exact, memo)
+                 for values, f, memo in zip(columns, self._formats, self._memos)]
+        self._file.write("\n".join(map(",".join, zip(*cells))) + "\n")
         self._file.flush()
 
     def close(self):
@@ -58,10 +74,12 @@ class FastCsvLog(CsvLog):
         CsvLog.close(self)
 
 
-def _cells(values, exact):
-    """One column's cells as CsvLog.write writes them."""
+def _cells(values, exact, memo=None):
+    """One column's cells as CsvLog.write writes them; memo: the column's _Memo (None: none)."""
     kinds = set(map(type, values))
     if kinds == _FLOAT:
+        if memo is not None:
+            return memo.cells(values)
         return list(map(repr if exact else "%.6g".__mod__, values))
     if kinds == _NONE:
         return [""] * len(values)
@@ -76,6 +94,39 @@ def _cells(values, exact):
 
 
 _FLOAT, _NONE, _INT, _STR = {float}, {type(None)}, {int}, {str}
+MEMO_MAX = 1024  # cells kept per column
+
+
+class _Memo(dict):
+    """A float column's cells by value, `fmt(value)` (repr or %.6g): the IMU's quantized readings and the
+    PWM's voltages repeat, and a lookup in C costs a fraction of formatting a float again. Zeros are
+    formatted every time (0.0 == -0.0, printed differently). A column whose batch was nearly all new
+    values (a time, an estimate) is formatted directly for the next WAIT batches, then tried again."""
+
+    WAIT = 16
+
+    def __init__(self, fmt):
+        dict.__init__(self)
+        self.fmt = fmt
+        self.misses = 0
+        self.wait = 0
+
+    def __missing__(self, value):
+        self.misses += 1
+        cell = self.fmt(value)
+        if value and len(self) < MEMO_MAX:
+            self[value] = cell
+        return cell
+
+    def cells(self, values):
+        if self.wait:
+            self.wait -= 1
+            return list(map(self.fmt, values))
+        self.misses = 0
+        cells = list(map(self.__getitem__, values))
+        if self.misses * 5 > 4 * len(values):
+            self.wait = self.WAIT
+        return cells
 
 
 class ImuLog:
