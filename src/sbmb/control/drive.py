@@ -53,10 +53,15 @@ class DriveConstants:
     def resisting_force_n(self, speed_m_s):
         return self.resist_force_n * self.resisting_sign(speed_m_s)
 
-    def acceleration(self, source_v, series_ohm, speed_m_s):
-        """Forward acceleration [m/s^2] on flat ground."""
-        traction = self.k_v_s * self.current_a(source_v, series_ohm, speed_m_s) / self.wheel_radius_m
-        return (traction - self.resisting_force_n(speed_m_s)) / self.effective_mass_kg
+    def acceleration(self, source_v, series_ohm, speed_m_s, extra_per_kg=None):
+        """Forward acceleration [m/s^2] on flat ground; with extra_per_kg [N/kg], less that much more
+        resisting force per kg (times the resisting sign). One call, the sign's tanh computed once:
+        the speed estimate integrates it several times a period, on a Pico too."""
+        r, k = self.wheel_radius_m, self.k_v_s
+        sign = math.tanh(speed_m_s / V_STICTION_M_S)  # resisting_sign
+        traction = k * ((source_v - k * speed_m_s / r) / (self.resistance_ohm + series_ohm)) / r  # current_a
+        accel = (traction - self.resist_force_n * sign) / self.effective_mass_kg
+        return accel if extra_per_kg is None else accel - extra_per_kg * sign
 
     def voltage_v(self, speed_m_s, accel_m_s2=0.0, extra_resist_n=0.0):
         """Terminal voltage [V] that drives the bike at this speed and acceleration on flat ground (the

@@ -61,13 +61,14 @@ class SpeedEstimator:
             v = 0.0  # what every step of the integration below would give (-0.0 too becomes 0.0)
         else:
             drive, source = self.drive, self.driver.source
+            acceleration = drive.acceleration
             steps = int(dt_s / _MAX_STEP_S) + 1
             h = dt_s / steps
             extra = self.resist_n / drive.effective_mass_kg
             for _ in range(steps):
                 # no *args call: its argument array is on the heap
                 source_v, series_ohm = source(command_v, v)
-                v += h * (drive.acceleration(source_v, series_ohm, v) - extra * drive.resisting_sign(v))
+                v += h * acceleration(source_v, series_ohm, v, extra)
         self._since_reading_s += dt_s
         if self.sensor is not None:
             v = self._correct(v, command_v, dt_s)
