@@ -195,3 +195,20 @@ def test_the_drives_believed_driver_gives_the_current_of_the_simulated_channel(s
     # 1 V asked (what an ideal bridge's 1/6 duty gives): the motor sees far more when running light
     top_v = max(v for v in (x * 0.01 for x in range(400)) if drive.current_a(*model.source(1.0, v), v) > 0.0)
     assert top_v * e_per_m_s > 4.0
+
+
+def test_drive_acceleration_with_the_learned_force_is_the_two_step_formula():
+    """The speed estimate's one-call acceleration (extra force per kg) gives exactly what acceleration
+    minus extra x resisting_sign gives: the same operations, so CPython's results do not move a bit."""
+    from sbmb.control.drive import DriveConstants
+
+    drive = DriveConstants(load_params(None))
+    for source_v, series_ohm, v, extra in ((3.0, 0.4, 0.3, 0.05), (-2.0, 0.1, -0.7, -0.2),
+                                           (0.0, 0.0, 0.0, 0.0),
+                                           (5.0, 1.2, 0.004, 1.5), (1.0, 0.3, -0.0, 0.0)):
+        two_step = drive.acceleration(source_v, series_ohm, v) - extra * drive.resisting_sign(v)
+        one_call = drive.acceleration(source_v, series_ohm, v, extra)
+        assert one_call == two_step and math.copysign(1.0, one_call) == math.copysign(1.0, two_step)
+        plain = ((drive.k_v_s * drive.current_a(source_v, series_ohm, v) / drive.wheel_radius_m
+                  - drive.resisting_force_n(v)) / drive.effective_mass_kg)
+        assert drive.acceleration(source_v, series_ohm, v) == plain

@@ -241,3 +241,35 @@ class Outputs:
 
     def poll(self):
         return []
+
+
+class UartPort:
+    """machine.UART's shape: any() says how many bytes it holds; read() on an empty port is an error here
+    (on a Pico it costs ~1 ms), so the link must ask any() first."""
+
+    def __init__(self, data):
+        self.data = bytearray(data)
+        self.reads = []
+
+    def any(self):
+        return len(self.data)
+
+    def read(self, n):
+        assert self.data, "read() of an empty UART: any() said 0"
+        out, self.data = bytes(self.data[:n]), self.data[n:]
+        self.reads.append(len(out))
+        return out
+
+
+def test_a_uart_is_read_only_for_what_any_says():
+    clock = VirtualClock()
+    data = b"5FRRW" * 30  # 150 bytes: more than one chunk
+    uart = UartPort(data)
+    link = RcLink(uart, clock, RcProtocol())
+    events = link.poll()
+    assert uart.reads == [64, 64, 22] and not uart.data
+    direct = RcProtocol()
+    assert events == direct.feed(data, clock.now_us()) + direct.check_link(clock.now_us())
+    assert link.poll() == [] and uart.reads == [64, 64, 22]  # empty: no read at all
+    clock.advance_us(600000)
+    assert link.poll() == [("drive", 0.0), ("steer_deg", 90.0), ("link", False)]
