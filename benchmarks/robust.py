@@ -343,7 +343,9 @@ def _print_summary(summary, n_test, limits):
                 "worst_single": _case(single[1], single[0], limits),
                 "worst_test": None if worst_test is None else _case(worst_test[1], worst_test[0], limits),
                 "corner": _case("corner", dict(results)["corner"], limits), "corner_stays_up_deg": stays_up,
-                "from_1deg_on_corner": {"behaviour": small[0], "late_max_deg": small[1]},
+                "from_1deg_on_corner": {"behaviour": small[0], "late_max_deg": small[1],
+                                        "text": small[0] if small[1] is None
+                                        else "%s (last 5 s within ±%.2f°)" % small},
                 "nominal_deg": nominal}
     return figures
 
