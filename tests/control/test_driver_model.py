@@ -139,6 +139,23 @@ def test_l293d_command_is_the_step_nearest_the_wanted_current_from_any_last_answ
         assert model.command_v(huge, 1.0) == math.copysign(c.voltage_max_v, huge)
 
 
+
+def test_l293d_source_after_command_v_is_a_fresh_models_bit_for_bit(shipped):
+    """command_v keeps the period mean of its answer for source() at the same command and back-EMF (the
+    wheel-speed estimate's question in that period): the same (source, series) as a model that never
+    searched, also for another command or back-EMF, a zero command and a second question."""
+    model, fresh = driver_model(shipped), driver_model(shipped)
+    rng = random.Random(7)
+    for _ in range(300):
+        u, w = rng.uniform(-7.0, 7.0), rng.choice((0.0, -0.0, rng.uniform(-60.0, 60.0)))
+        command = model.command_v(u, w)
+        asked = rng.choice((command, command, 0.0, -command, command * 0.5))
+        at = rng.choice((w, w, w + 1e-9))
+        assert model.source(asked, at) == fresh.source(asked, at), (u, w, asked, at)
+        assert model.source(asked, at) == fresh.source(asked, at)
+    model.command_v(float("nan"), 1.0)
+    assert model.source(3.0, 1.0) == fresh.source(3.0, 1.0)
+
 def test_thesis_lqr_settles_behind_the_l293d(shipped):
     """The thesis-weight LQR from 2 deg on the shipped bike (L293D, battery, friction, timing, noisy IMU):
     upright within 0.3 deg at the end; the same gains believing an ideal, frictionless driver keep

@@ -56,25 +56,28 @@ class L293DDriverModel:
         self._duties = [generator.duty(step) for step in range(pwm_max + 1)]  # of each whole PWM step
         self._last_step = 0  # where command_v's search starts: the commands change little period to period
         self._slope = 0.0  # the current's growth per PWM step there [A]; 0: not known yet
+        # The period mean of command_v's answer (its duty, the back-EMF in its direction, the mean): the
+        # wheel-speed estimate asks source() for the same command at the same back-EMF in that period.
+        self._kept_duty = self._kept_emf = self._kept_mean = self._mean = None
 
     def _step_current(self, step, d, back_emf_v):
         """The mean current [A] of PWM d x step (a whole step > 0) in the direction d, >= 0."""
-        on_q, off_q = self.bridge.period_mean(self._duties[step], self.generator.period_s, d * back_emf_v,
-                                              self.supply_v, self.resistance_ohm, self.inductance_h,
-                                              self.decay)[:2]
-        return on_q + off_q
+        mean = self._mean = self.bridge.period_mean(self._duties[step], self.generator.period_s,
+                                                    d * back_emf_v, self.supply_v, self.resistance_ohm,
+                                                    self.inductance_h, self.decay)
+        return mean[0] + mean[1]
 
     def _current(self, pwm, back_emf_v):
         """(mean current [A], series resistance [ohm]) of a signed PWM at the back-EMF back_emf_v [V]."""
         d = 1 if pwm > 0 else -1 if pwm < 0 else 0
+        kept, self._kept_mean = self._kept_mean, None  # this period's only
         if not d:
             return 0.0, 0.0  # outputs off: no current flows (fast decay) or the wheel coasts (slow)
-        duty = self.generator.duty(d * pwm)
-        on_q, off_q, _, series, _ = self.bridge.period_mean(duty, self.generator.period_s, d * back_emf_v,
-                                                            self.supply_v,
-                                                            self.resistance_ohm, self.inductance_h,
-                                                            self.decay)
-        return d * (on_q + off_q), series
+        duty, emf = self.generator.duty(d * pwm), d * back_emf_v
+        if kept is None or duty != self._kept_duty or emf != self._kept_emf:
+            kept = self.bridge.period_mean(duty, self.generator.period_s, emf, self.supply_v,
+                                           self.resistance_ohm, self.inductance_h, self.decay)
+        return d * (kept[0] + kept[1]), kept[3]
 
     def source(self, command_v, wheel_speed_rad_s):
         back_emf = self.k_e_v_s * wheel_speed_rad_s
@@ -84,6 +87,7 @@ class L293DDriverModel:
     def command_v(self, terminal_v, wheel_speed_rad_s):
         """The command of the whole PWM step whose mean current is closest to what terminal_v would draw
         (the full command when even that gives less)."""
+        self._kept_mean = None
         if not is_finite(terminal_v):
             return terminal_v  # the supervisor stops the motor
         back_emf = self.k_e_v_s * wheel_speed_rad_s
@@ -112,9 +116,9 @@ class L293DDriverModel:
                 if c == top:
                     self._last_step = top
                     return d * self.voltage_max_v
-                lo, i_lo = c, i_c
+                lo, i_lo, mean_lo = c, i_c, self._mean if c else None
             else:
-                hi, i_hi = c, i_c
+                hi, i_hi, mean_hi = c, i_c, self._mean
             if hi is None:  # jumps capped at top before int(): a huge command gives an infinite one
                 jump = int(min((wanted - i_lo) / slope, top)) if slope and tries < 4 else 1 << tries
                 c = min(top, lo + max(1, jump))
@@ -129,6 +133,8 @@ class L293DDriverModel:
         self._slope = i_hi - i_lo
         step = lo if wanted - i_lo <= i_hi - wanted else hi
         self._last_step = step
+        self._kept_mean = mean_lo if step == lo else mean_hi
+        self._kept_duty, self._kept_emf = self._duties[step], d * back_emf
         return d * step * self.voltage_max_v / self.pwm_max
 
 
