@@ -349,7 +349,7 @@ class BalanceLoop:
         row["drive_pwm"] = getattr(drive, "pwm", None) if drive is not None else None
         row["steer_deg"] = deg(steer if steer is not None else sp.steer_rad)
         row["drive_voltage_v"] = ride.drive_voltage_v if ride is not None else None
-        row["param_change"] = CHANGE_SEPARATOR.join(self._changes) if self._changes else ""
+        row["param_change"] = CHANGE_SEPARATOR.join(self._changes)
         for sink in self.sinks:
             sink.write(row)
 

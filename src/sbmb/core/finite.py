@@ -18,7 +18,7 @@ def all_finite(values, more=()):
     try:
         if math.isfinite(sum(values) + sum(more)):
             return True
-    except (TypeError, OverflowError):
+    except Exception:  # not numbers, or finite ones too large for a float: each value says
         pass
     return all(map(is_finite, values)) and all(map(is_finite, more))
 
