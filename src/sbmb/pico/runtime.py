@@ -34,6 +34,8 @@ GC_FREE_BYTES = 16384
 STALL_REQUEST = SCRATCH0 + 8  # SCRATCH2: STALL_MARK from the emulated Pico's harness, SCRATCH3: how long [ms]
 STALL_MARK = 0x5354414C  # "STAL"
 PARTS = ("imu", "estimator", "supervisor", "controller", "pwm", "ride")
+ALLOC_EVERY = 16  # periods from one whose allocation is measured to the next
+NOT_MEASURED = -2  # in StepRecord.alloc: a period whose allocation was not measured
 # Modules only the start uses (the files' loaders and checks, the factories): dropped from sys.modules
 # once the loop is built, so that the code nothing running refers to leaves the heap, which then has
 # that much more room and less for each collection to scan. None of them is imported again by the loop.
@@ -108,8 +110,9 @@ def firmware():
 
 
 class StepRecord:
-    """Each period's step time [us], bytes allocated inside it (gc.mem_alloc before and after; -1 when a
-    collection ran inside) and the time of the collection in the period's slack [us], in arrays of
+    """Each period's step time [us], bytes allocated inside it (gc.mem_alloc before and after, on every
+    ALLOC_EVERY-th period and the one after a collection; -1 when a collection ran inside, NOT_MEASURED
+    on the others) and the time of the collection in the period's slack [us], in arrays of
     `size` (a ring when the run has no end); with `profile`, each part's time too."""
 
     def __init__(self, size, profile):
@@ -143,13 +146,16 @@ class StepRecord:
     def summary(self):
         k = min(self.n, self.size)
         out = {"steps": self.n, "step_us": _stats(self.step_us, k), "gc_us": _stats(self.gc_us, k)}
-        total = clean = 0
+        total = clean = with_gc = 0
         for i in range(k):  # no list of them: the heap may hold no block that large
             if self.alloc[i] >= 0:
                 total += self.alloc[i]
                 clean += 1
+            elif self.alloc[i] == -1:
+                with_gc += 1
         out["alloc_bytes_per_step"] = total / clean if clean else None
-        out["steps_with_gc"] = k - clean
+        out["alloc_steps_measured"] = clean + with_gc
+        out["steps_with_gc"] = with_gc
         if self.parts is not None:
             parts = {}
             for j in range(len(PARTS)):
@@ -312,31 +318,50 @@ def _balance(run, params, gains, calibration, board, record, steps):
 
     events = supervisor.events
     collect, collect_above = gc.collect, heap_bytes - GC_FREE_BYTES
+    # The heap's use is measured on a sample of periods only (gc.mem_alloc() walks the whole heap:
+    # ~8.7 ms on the RP2040, twice a period would be most of it) and predicted between samples from
+    # the most it grew per period from one sample to the next; the collection runs in the slack once
+    # the prediction passes collect_above, and the next period is measured again.
+    heap = {"used": heap_bytes - gc.mem_free(), "at": 0, "growth": 0, "next": 0}
 
     def step(t_us):
         if wdt is not None:
             wdt.feed()
         n = record.n
         record.begin()
-        a0 = mem_alloc()
+        measured = n >= heap["next"]
+        if measured:
+            a0 = mem_alloc()
         t0 = ticks_us()
         going = runner.step(t_us)
         took = ticks_diff(ticks_us(), t0)
-        a1 = mem_alloc()
-        record.put(took, a1 - a0 if a1 >= a0 else -1, a1)
+        if measured:
+            a1 = mem_alloc()
+            if heap["at"] is not None and n > heap["at"]:  # no collection since the last sample
+                heap["growth"] = max(heap["growth"], (a1 - heap["used"]) // (n - heap["at"]))
+            elif not heap["growth"]:  # the first sample: this step's own
+                heap["growth"] = a1 - a0
+            heap["used"], heap["at"], heap["next"] = a1, n, n + ALLOC_EVERY
+            record.put(took, a1 - a0 if a1 >= a0 else -1, a1)
+        else:
+            record.put(took, NOT_MEASURED, 0)
         if answers:
             report("arm", {"answer": answers.pop()})
         if status_every and n % status_every == 0:
-            _status(balance, supervisor, took, n)
+            _status(balance, supervisor, took, n, heap_bytes - heap["used"])
         if events:  # read by this period's row only: kept, up to 100 messages would hold ~15 kB of heap
             del events[:]
-        # The garbage collected here, in the period's slack, once less than GC_FREE_BYTES are left: the
-        # heap never fills inside a step, so no collection runs there.
+        # The garbage collected here, in the period's slack, before less than GC_FREE_BYTES can be left:
+        # the heap never fills inside a step, so no collection runs there.
         took = 0
-        if a1 > collect_above:
+        at = heap["at"]
+        if at is None or heap["used"] + heap["growth"] * (n + 1 - at) > collect_above:
+            if at is not None:  # the most the heap held, as predicted: no sample saw it
+                record.heap_used_max = max(record.heap_used_max, heap["used"] + heap["growth"] * (n - at))
             t1 = ticks_us()
             collect()
             took = ticks_diff(ticks_us(), t1)
+            heap["at"], heap["next"] = None, n + 1  # unknown until the next period is measured
         record.put_gc(took)
         return going
 
@@ -373,7 +398,7 @@ def _fault_lines(step, supervisor):
     return stepped
 
 
-def _status(balance, supervisor, took_us, n):
+def _status(balance, supervisor, took_us, n, heap_free):
     report("status", {"step": n, "state": supervisor.state, "lean_deg": balance.lean_rad * 57.29578,
                       "pwm": balance.pwm, "step_us": took_us, "fault_code": supervisor.fault_code,
-                      "heap_free_bytes": gc.mem_free()})
+                      "heap_free_bytes": heap_free})
