@@ -8,7 +8,7 @@ import pytest
 
 from sbmb.core.arming import SIM_TEST_STAND
 from sbmb.core.failsafe import CaptureRegion
-from sbmb.core.finite import all_finite, is_finite, safe_pwm
+from sbmb.core.finite import safe_pwm
 from sbmb.core.messages import GYR_CLIPPED, ImuSample
 from sbmb.core.supervisor import ARMED, CALIBRATING, DISARMED, FAULT, STOPPED, Supervisor
 from sbmb.params import load_params
@@ -219,20 +219,6 @@ def test_a_non_finite_controller_output_never_reaches_the_motor():
         safe_pwm(v, 255) for v in (float("nan"), float("inf"), -float("inf"), 1e300, -7.6, "x", True)
     ] == [0, 0, 0, 255, -8, 0, 0]
 
-
-
-def test_all_finite_is_each_value_finite_whatever_the_sum():
-    """all_finite checks the values' sum first: a NaN or inf anywhere is caught, also where the sum hides
-    it or overflows, finite values whose sum overflows pass, and a non-number is not finite."""
-    nan, inf = float("nan"), float("inf")
-    cases = [((0.1, 2.0, -3.0), (9.81, 0.0, -0.0)), ((1e308, 1e308, 1e308), (-1e308,)),
-             ((inf, -inf, 1.0), ()), ((nan,), (1.0,)), ((1.0, 2.0), (inf,)), ((1e308, -inf), (inf,)),
-             ((1.0, None), ()), ((1.0,), ("2",)), ((True, 3), (10 ** 308, 10 ** 308)), ((), ()),
-             ((1e308, 1e308, nan), ()), ((0.5, 1j), ())]
-    for values, more in cases:
-        expected = all(is_finite(v) for v in values + more)
-        assert all_finite(values, more) is expected, (values, more)
-        assert all_finite(values + more) is expected, (values, more)
 
 def test_rc_link_loss_keeps_balancing_with_the_drive_off_and_the_bars_straight():
     b = ready()

@@ -303,55 +303,54 @@ class BalanceLoop:
     def _publish(self, t_us, t_s):
         """One telemetry row to every sink at t_s, counted from the end of the calibration (negative
         before). Fields and units: sbmb.core.telemetry.FIELDS."""
-        raw, est, sp, m, sup = self._raw, self.estimator, self.setpoint, self.measured, self.supervisor
-        cal, ctl, timing, ride, deg = self._sample, self.controller, self.timing, self.ride, math.degrees
-        g = a = mg = c = ca = cm = _NONE3
-        if raw:
-            g, a, mg = raw.gyr, raw.acc, raw.mag or _NONE3
-        if cal and self.calibration is not None:  # else the same as raw: not repeated
-            c, ca, cm = cal.gyr, cal.acc, cal.mag or _NONE3
-        q, b, eb = est.quaternion, self.gyro_bias, est.gyro_bias
-        drive = self.board.drive_motor
-        steer = self.steer_cmd_rad
+        raw, cal, est, sp, m = self._raw, self._sample, self.estimator, self.setpoint, self.measured
+        deg = math.degrees
         row = {  # sim.csv's first columns, in the order docs/simulation.md lists them
-            "t_s": t_s, "state": sup.state,
+            "t_s": t_s, "state": self.supervisor.state,
             "lean_deg": deg(self.lean_rad), "lean_rate_deg_s": deg(self.lean_rate_rad_s),
             "target_deg": deg(sp.lean_rad),
-            "wheel_speed_est_rad_s": getattr(ctl, "wheel_speed_rad_s", 0.0),
+            "wheel_speed_est_rad_s": getattr(self.controller, "wheel_speed_rad_s", 0.0),
             "pwm": self.pwm, "voltage_v": self.voltage_v,
         }
         if self.truth is not None:
             row.update(self.truth())
+        timing = self.timing
         row["t_us"] = t_us
         row["lateness_us"] = timing.last_lateness_us if timing is not None else None
         row["step_us"] = timing.last_step_us if timing is not None else None
         row["overruns"] = timing.overruns if timing is not None else None
-        sup.describe(row)
-        row.update({  # the rest in FIELDS order (a sink may keep the row's order: MCAP, the live view)
-            "gyr_raw_x_rad_s": g[0], "gyr_raw_y_rad_s": g[1], "gyr_raw_z_rad_s": g[2],
-            "acc_raw_x_m_s2": a[0], "acc_raw_y_m_s2": a[1], "acc_raw_z_m_s2": a[2],
-            "mag_raw_x_ut": mg[0], "mag_raw_y_ut": mg[1], "mag_raw_z_ut": mg[2],
-            "gyr_x_rad_s": c[0], "gyr_y_rad_s": c[1], "gyr_z_rad_s": c[2],
-            "acc_x_m_s2": ca[0], "acc_y_m_s2": ca[1], "acc_z_m_s2": ca[2],
-            "mag_x_ut": cm[0], "mag_y_ut": cm[1], "mag_z_ut": cm[2],
-            "wheel_speed_enc_rad_s": m.wheel_speed_rad_s if cal is not None else None,
-            "speed_m_s": m.speed_m_s,
-            "acc_lean_deg": deg(roll_from_acc(cal.acc)) if cal else None,
-            "qw": q[0], "qx": q[1], "qy": q[2], "qz": q[3],
-            "gyro_bias_x_rad_s": b[0] + eb[0], "gyro_bias_y_rad_s": b[1] + eb[1],
-            "gyro_bias_z_rad_s": b[2] + eb[2],
-            "steer_cmd_deg": deg(sp.steer_rad), "speed_cmd_m_s": sp.speed_m_s,
-        })
-        terms = getattr(ctl, "TERMS", ())
-        values = ctl.terms if self._stepped and terms else None
+        self.supervisor.describe(row)
+        _put3(row, ("gyr_raw_x_rad_s", "gyr_raw_y_rad_s", "gyr_raw_z_rad_s"), raw.gyr if raw else None)
+        _put3(row, ("acc_raw_x_m_s2", "acc_raw_y_m_s2", "acc_raw_z_m_s2"), raw.acc if raw else None)
+        _put3(row, ("mag_raw_x_ut", "mag_raw_y_ut", "mag_raw_z_ut"), raw.mag if raw else None)
+        calibrated = cal if self.calibration is not None else None  # else the same as raw: not repeated
+        _put3(row, ("gyr_x_rad_s", "gyr_y_rad_s", "gyr_z_rad_s"), calibrated.gyr if calibrated else None)
+        _put3(row, ("acc_x_m_s2", "acc_y_m_s2", "acc_z_m_s2"), calibrated.acc if calibrated else None)
+        _put3(row, ("mag_x_ut", "mag_y_ut", "mag_z_ut"), calibrated.mag if calibrated else None)
+        row["wheel_speed_enc_rad_s"] = m.wheel_speed_rad_s if cal is not None else None
+        row["speed_m_s"] = m.speed_m_s
+        row["acc_lean_deg"] = deg(roll_from_acc(cal.acc)) if cal else None
+        q = est.quaternion
+        row["qw"], row["qx"], row["qy"], row["qz"] = q[0], q[1], q[2], q[3]
+        b, eb = self.gyro_bias, est.gyro_bias
+        row["gyro_bias_x_rad_s"] = b[0] + eb[0]
+        row["gyro_bias_y_rad_s"] = b[1] + eb[1]
+        row["gyro_bias_z_rad_s"] = b[2] + eb[2]
+        row["steer_cmd_deg"] = deg(sp.steer_rad)
+        row["speed_cmd_m_s"] = sp.speed_m_s
+        terms = getattr(self.controller, "TERMS", ())
+        values = self.controller.terms if self._stepped and terms else None
         for i in range(len(terms)):
             row[terms[i]] = values[i] if values is not None else None
+        drive = self.board.drive_motor
         row["drive_pwm"] = getattr(drive, "pwm", None) if drive is not None else None
-        row["steer_deg"] = deg(steer if steer is not None else sp.steer_rad)
-        row["drive_voltage_v"] = ride.drive_voltage_v if ride is not None else None
+        steer = self.steer_cmd_rad if self.steer_cmd_rad is not None else sp.steer_rad
+        row["steer_deg"] = deg(steer)
+        row["drive_voltage_v"] = self.ride.drive_voltage_v if self.ride is not None else None
         row["param_change"] = CHANGE_SEPARATOR.join(self._changes)
         for sink in self.sinks:
             sink.write(row)
+
 
 def _due(t_us, at_s):
     """True when t_us [us] is at or after at_s [s] (inf: never, -inf: always)."""
@@ -360,5 +359,8 @@ def _due(t_us, at_s):
     return t_us >= int(round(at_s * 1e6))
 
 
-
-_NONE3 = (None, None, None)
+def _put3(row, names, values):
+    if values is None:
+        row[names[0]] = row[names[1]] = row[names[2]] = None
+    else:
+        row[names[0]], row[names[1]], row[names[2]] = values[0], values[1], values[2]

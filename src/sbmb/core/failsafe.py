@@ -70,7 +70,8 @@ class ImuMonitor:
     def check(self, now_us, sample):
         """`now_us`: the board's clock [us] when the sample was read."""
         gyr, acc, mag = sample.gyr, sample.acc, sample.mag
-        if not (all_finite(gyr, acc) and sample.t_us is not None and (mag is None or all_finite(mag))):
+        if (not (all_finite(gyr) and all_finite(acc) and sample.t_us is not None)
+            or (mag is not None and not all_finite(mag))):
             return ("imu_nonfinite", "IMU sample holds a non-finite value: gyr %r, acc %r, mag %r"
                     % (gyr, acc, mag))
         flags = sample.flags

@@ -11,16 +11,11 @@ def is_finite(x):
         return False
 
 
-def all_finite(values, more=()):
-    """True when every number in values and more is finite. Their sum first: NaN or inf anywhere makes it
-    NaN or inf; only a sum that is not finite (that, or finite values overflowing) is checked value by
-    value."""
-    try:
-        if math.isfinite(sum(values) + sum(more)):
-            return True
-    except Exception:  # not numbers, or finite ones too large for a float: each value says
-        pass
-    return all(map(is_finite, values)) and all(map(is_finite, more))
+def all_finite(values):
+    for v in values:
+        if not is_finite(v):
+            return False
+    return True
 
 
 def clamp(value, limit):

@@ -208,7 +208,7 @@ class Supervisor:
         """True when the calibrated sample is finite and within twice the IMU's ranges (a calibration
         cannot make more of a reading than that); reports imu_nonfinite or imu_calibrated_range."""
         gyr, acc = sample.gyr, sample.acc
-        if not all_finite(gyr, acc):  # the concatenation only to report: none per step
+        if not (all_finite(gyr) and all_finite(acc)):  # the concatenation only to report: none per step
             return self.check_values("imu_nonfinite", "calibrated IMU sample", gyr + acc)
         g2, a2 = self._calibrated_gyr_max, self._calibrated_acc_max
         for i in range(3):

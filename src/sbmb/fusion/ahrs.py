@@ -154,11 +154,12 @@ class ErrorStateAhrs:
             return
         rot = self._predict(gyr, dt)
         correction = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # dtheta (world), db (body)
-        if acc_ok(acc):
+        gravity = acc_ok(acc)
+        if gravity:
             self._gravity_update(rot, self._acc_for_gravity(acc, gyr, rot, dt), dt, correction)
         if self._use_mag and mag_ok(mag):
             self._heading_update(rot, mag, dt, correction)
-        if acc_ok(acc) and self._detect_rest(gyr, acc, dt):
+        if gravity and self._detect_rest(gyr, acc, dt):
             self._rest_bias_update(dt, correction)
         self._inject(correction)
         self._publish()

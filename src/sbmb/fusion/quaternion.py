@@ -7,6 +7,7 @@ import math
 
 # |sin(pitch)| at or above this counts as gimbal lock (pitch within ~0.08 deg of +-90 deg).
 GIMBAL_LOCK_SIN = 0.999999
+_INF = float("inf")  # made once, not in every normalize
 
 
 def multiply(a, b):
@@ -27,7 +28,7 @@ def conjugate(q):
 def normalize(q):
     """q scaled to unit norm; the identity for a zero or non-finite quaternion."""
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    if not (n > 0.0) or n == float("inf"):
+    if not (n > 0.0) or n == _INF:
         return (1.0, 0.0, 0.0, 0.0)
     return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
 
