@@ -61,3 +61,40 @@ def test_a_board_that_is_not_a_pico_is_refused(tmp_path):
 
     with pytest.raises(UserError, match="not a pico board"):
         write_bundle(str(tmp_path / "b"), board="pi")
+
+
+def _numbers(estimator):
+    """The estimator's state: its attributes that are numbers or sequences of numbers."""
+    return dict((k, v) for k, v in vars(estimator).items()
+                if isinstance(v, (int, float)) or isinstance(v, (tuple, list))
+                and all(isinstance(x, (int, float)) for x in v))
+
+
+def _after_100_samples(name, params, mag):
+    import random
+
+    from sbmb.fusion.sources import make_bike_estimator
+
+    estimator, rnd = make_bike_estimator(name, params), random.Random(1)
+    for _ in range(100):
+        estimator.update((rnd.gauss(0, 0.1), rnd.gauss(0, 0.1), rnd.gauss(0, 0.1)),
+                         (rnd.gauss(0, 0.3), rnd.gauss(0, 0.3), -9.81 + rnd.gauss(0, 0.3)), mag, 0.01, 0.5)
+    return _numbers(estimator)
+
+
+def test_the_magnetometer_is_off_only_for_estimators_that_never_read_it(tmp_path):
+    from sbmb.params import load_params
+    from sbmb.pico.bundle import MAG_FREE
+
+    params = load_params(None)
+    mags = ((20.0, 5.0, -40.0), (-30.0, 10.0, 35.0), None)
+    for name in MAG_FREE:  # the same state whatever the magnetometer says, or with none
+        states = [_after_100_samples(name, params, mag) for mag in mags]
+        assert states[0] and states[0] == states[1] == states[2], name
+    states = [_after_100_samples("ahrs9", params, mag) for mag in mags]  # the comparison sees a reader
+    assert states[0] != states[1]
+    for estimator, mag in (("kalman2", False), ("bike", True)):
+        folder = tmp_path / estimator
+        write_bundle(str(folder), estimator=estimator)
+        board = json.loads((folder / "board.json").read_text())
+        assert board["imu"]["mag"] is mag, estimator

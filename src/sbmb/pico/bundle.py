@@ -33,6 +33,10 @@ SRC = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # the sbmb pa
 ROOT_MODULE = "sbmb.pico.runtime"
 MAIN_PY = "import sbmb.pico.runtime\nsbmb.pico.runtime.main()\n"
 MPY_ARCH = "armv6m"
+# The estimators that never read the magnetometer: their bundles turn the AK8963 off ([imu] mag = false in
+# board.json), so that no period spends its part of the IMU read on it (~0.4 ms of the ~2.9 ms the
+# emulated RP2040 takes for the read), nor faults on a magnetometer nothing uses.
+MAG_FREE = ("accel", "complementary", "kalman2")
 
 
 def _bike_data(params):
@@ -108,6 +112,8 @@ def write_bundle(out_dir, controller="lqr-fast", estimator="kalman2", config=Non
         raise UserError("%s is not a pico board file (factory = %r)"
                         % (board_config["_path"], board_config.get("factory")))
     read_sections(board_config)
+    if estimator in MAG_FREE:
+        board_config = dict(board_config, imu=dict(board_config.get("imu", {}), mag=False))
     run = {"controller": controller, "filter": estimator, "duration_s": duration_s}
     if calibration:
         from sbmb.calibration.apply import load_calibration
