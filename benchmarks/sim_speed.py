@@ -158,6 +158,8 @@ def measure(params, duration_s, short_s, repeat, with_shares=True):
                                   "startup_cpu_s": cpu_short
                                   - short_s * (cpu_long - cpu_short) / (long_s - short_s),
                                   "x_real_time": x, "target": TARGETS[name],
+                                  # CPU time of one loop period, start-up subtracted
+                                  "us_per_period": 1e6 / (x * params.loop.rate_hz) if x else None,
                                   "met": None if TARGETS[name] is None else x is not None
                                   and x >= TARGETS[name]}
         out["ride"] = {"scenario": RIDE[0], "speed_m_s": RIDE[1], "duration_s": min(duration_s, ride_s)}
@@ -231,14 +233,15 @@ def _print(m, label):
           "of %d, start-up subtracted (%.0f s minus %.0f s simulated)"
           % (label, m["loop_hz"], m["physics_hz"], m["driver"],
              m["supply"], args_repeat, duration, short))
-    print("%-34s %12s %12s %12s %8s" % ("case", "CPU [s]", "start-up [s]", "x real time", "target"))
+    print("%-34s %12s %12s %12s %12s %8s" % ("case", "CPU [s]", "start-up [s]", "us a period", "x real time",
+                                              "target"))
     labels = {"sim": "sbmb sim, configured bike, CSV", "sim_idealized": "sbmb sim, idealized twin, CSV",
               "ride": "sbmb ride %s %.0f m/s, CSV" % RIDE, "loop_alone": "the loop alone (still board), CSV"}
     for name, c in m["cases"].items():
         target = "%7.0fx %s" % (c["target"], "met" if c["met"] else "NOT met") if c["target"] else "(ceiling)"
-        print("%-34s %12.3f %12.3f %12.0f %s"
-              % (labels[name], c["cpu_s"], c["startup_cpu_s"], c["x_real_time"],
-                 target))
+        print("%-34s %12.3f %12.3f %12.1f %12.0f %s"
+              % (labels[name], c["cpu_s"], c["startup_cpu_s"], c.get("us_per_period") or 0.0,
+                 c["x_real_time"], target))
     for name in ("sim", "ride"):
         print("\neach part's share of the CPU time (%s, cProfile's own time):" % labels[name])
         for row in m["shares_" + name]:
