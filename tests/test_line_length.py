@@ -12,7 +12,6 @@ TOP_LEVEL = ("pyproject.toml", "mkdocs.yml", ".ci/run")
 KINDS = {".py", ".js", ".html", ".css", ".c", ".cpp", ".h", ".ino", ".toml", ".sh", ".service", "Makefile"}
 SKIPPED = {  # a path under one of these, or through a directory of that name: why it is not checked
     "node_modules": "npm's installed packages (vendored)",
-    "firmware/pico": "being rewritten by other engineers; checked once they land",
 }
 
 

@@ -5,7 +5,8 @@
 // Commands (stdin, one per line):
 //   watch N...      the GPIO pins reported after each step
 //   step US         run the RP2040 for US microseconds of its clock; answered with
-//                   "at T_US CYCLES PIN..." (PIN: N:h, N:l, N:z (not an output) or N:p:DUTY:PERIOD_US, a PWM pin)
+//                   "at T_US CYCLES PIN..." (PIN: N:h, N:l, N:z (not an output) or N:p:DUTY:PERIOD_US,
+//                   a PWM pin)
 //   uart N HEX      bytes into UARTn's RX (the HC-05's TX)
 //   scratch N VALUE WATCHDOG SCRATCHn := VALUE (the emulated test stand's requests, sbmb.pico.runtime)
 //   quit
@@ -78,7 +79,8 @@ cdc.onSerialData = (data) => {
 const UARTDR = 0x0;
 const UART_TXINTR = 1 << 5;
 mcu.uart.forEach((uart, n) => {
-  uart.onByte = (value) => out('uart ' + n + ' ' + value.toString(16).padStart(2, '0') + ' ' + nowUs().toFixed(3));
+  uart.onByte = (value) =>
+    out('uart ' + n + ' ' + value.toString(16).padStart(2, '0') + ' ' + nowUs().toFixed(3));
   uart.interruptStatus &= ~UART_TXINTR;
   uart.checkInterrupts = function checkInterrupts() {
     this.rp2040.setInterrupt(this.irq, !!(this.interruptStatus & this.interruptMask));
@@ -134,7 +136,8 @@ mcu.i2c.forEach((i2c, bus) => {
 
 let resetHeld = false;
 const watchdog = mcu.peripherals[0x40058]; // rp2040js keeps it in its peripheral table only
-// The emulated test stand's mark (sbmb.pico.runtime.EMULATED_MARK): WATCHDOG SCRATCH0/1 hold it from power-on.
+// The emulated test stand's mark (sbmb.pico.runtime.EMULATED_MARK): WATCHDOG SCRATCH0/1 hold it from
+// power-on.
 // A real Pico powers up with them zero and only a program writing them could fake it.
 watchdog.scratchData[0] = 0x53424d42; // "SBMB"
 watchdog.scratchData[1] = 0x53494d21; // "SIM!"
