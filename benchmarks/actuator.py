@@ -9,9 +9,6 @@
 `--json`: the figures as JSON on stdout, the tables on stderr.
 """
 
-import contextlib
-import json
-import sys
 import time
 
 from sbmb.control.actuator_model import DATASHEET_CURRENT_A, nano_frequencies_hz
@@ -21,6 +18,7 @@ from sbmb.sim.actuators import motor_drivers
 from sbmb.sim.battery import make_supply
 from sbmb.sim.hardware import ideal_actuator
 from sbmb.sim.pwm_edges import edge_mean_current
+from benchmarks.output import tables_or_json
 
 DATASHEET = (("source (high side)", 1.4, 1.8), ("sink (low side)", 1.2, 1.8), ("clamp diode", 1.3, None))
 GENERATORS = (("nano-phase-correct", nano_frequencies_hz("nano-phase-correct")[3], "analogWrite D3/D9-11"),
@@ -56,12 +54,7 @@ def _mean(wheel, duty, supply_v, back_emf_v, r_ohm):
 
 
 def run(args):
-    as_json = getattr(args, "json", False)
-    with contextlib.redirect_stdout(sys.stderr if as_json else sys.stdout):
-        figures = _run(args)
-    if as_json:
-        print(json.dumps(figures, indent=1))
-    return 0
+    return tables_or_json(args, _run, args)
 
 
 def _run(args):

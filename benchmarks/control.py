@@ -9,10 +9,7 @@ the L293D and battery, shipped), each controller believing the bike it runs on, 
 prints those figures as JSON on stdout (the table goes to stderr).
 """
 
-import contextlib
-import json
 import logging
-import sys
 
 from sbmb.commands.arguments import add_jobs
 from sbmb.control.controllers import CONTROLLERS
@@ -24,6 +21,7 @@ from sbmb.sim.hardware import ideal_actuator, ideal_hardware, ideal_timing, thes
 from sbmb.sim.parallel import run_calls
 from sbmb.sim.limits import dynamic_limit_deg, static_limit_deg
 from sbmb.sim.scenario import Scenario, simulate
+from benchmarks.output import tables_or_json
 
 
 THESIS_PID_RANGE_DEG = 5.0  # thesis 5.3.4: "the potential of the prototype to control is around 5 deg"
@@ -144,12 +142,8 @@ def run(args):
     if getattr(args, "bikes", False):
         if not getattr(args, "verbose", 0):  # a hundred runs: their arming and falls only with -v
             logging.getLogger("sbmb.supervisor").setLevel(logging.ERROR)
-        as_json = getattr(args, "json", False)
-        with contextlib.redirect_stdout(sys.stderr if as_json else sys.stdout):
-            figures = bikes_table(params, args.hold, args.tolerance, getattr(args, "jobs", None))
-        if as_json:
-            print(json.dumps(figures, indent=1))
-        return 0
+        return tables_or_json(args, bikes_table, params, args.hold, args.tolerance,
+                              getattr(args, "jobs", None))
     print("sbmb bench control: hold %.0f s after release, |steady lean| <= 0.3 deg, sensor noise and the "
           "config's gyro bias %s deg/s (calibrated at start) for 'noisy' (%s)"
           % (args.hold, list(params.sensor_model.gyro_bias_dps), params.source))

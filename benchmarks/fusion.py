@@ -13,14 +13,12 @@ Errors: RMS [deg] as sbmb.sim.fusion_metrics defines them; ratios ours / best pe
 figures as JSON on stdout, the tables on stderr.
 """
 
-import contextlib
-import json
-import sys
 import time
 
 from benchmarks import fusion_broad, fusion_peers
 from sbmb.sim import fusion_metrics, synthetic_imu
 from sbmb.errors import UserError
+from benchmarks.output import tables_or_json
 
 
 # (label, registry name, is 9D)
@@ -158,11 +156,7 @@ def ride_table(rate_hz, seconds):
 
 
 def run(args):
-    with contextlib.redirect_stdout(sys.stderr if args.json else sys.stdout):
-        figures = _run(args)
-    if args.json:
-        print(json.dumps(figures, indent=2))
-    return 0
+    return tables_or_json(args, _run, args)
 
 
 def _run(args):

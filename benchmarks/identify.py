@@ -240,33 +240,6 @@ def _changes_text(changes):
 
 
 def _bike(name, believed, gains, controller_belief, seed, hold_s, tolerance, envelope, driver_model):
-    """Prints one true bike's identification and envelopes (one process of the sweep)."""
-    truth = believed.replace(**BIKES[name])
-    true = groups_from_constants(PlantConstants(truth))
-    print("\n%s: %s" % (name, ", ".join("%s = %.6g" % (k.replace("__", "."), v) if isinstance(v, float) else
-                                        "%s = %s"
-                                        % (k.replace("__", "."), v) for k, v in BIKES[name].items())))
-    runs = {encoder: run_experiments("sim", [wheel_experiment(), balance_experiment()], controller_belief,
-                                     gains,
-                                     plant_params=truth, encoder=encoder,
-                                     seed=seed) for encoder in (True, False)}
-    idents = {}
-    for source, encoder in CASES:
-        records = [r for _, r, _ in runs[encoder] if r is not None]
-        idents[(source, encoder)] = identify(records, believed, source)
-    print("  groups (measured input, encoder):")
-    _groups_table(idents[("measured", True)], true)
-    print("    %-8s %-7s %-9s %-9s %-9s %-9s %-9s %-22s %s" % ("input", "encoder", "a", "b", "d", "e", "f",
-                                                               "cv gyro [rad/s] believed",
-                                                               "delays in/imu [ms]"))
-    for source, encoder in CASES:
-        _case_line(source, encoder, idents[(source, encoder)], true)
-    if envelope:
-        _envelope(believed, identified_params(believed, idents[("measured", True)]), truth, hold_s, tolerance,
-                  driver_model)
-
-
-def _bike(name, believed, gains, controller_belief, seed, hold_s, tolerance, envelope, driver_model):
     """One true bike's experiments, the cases' fits scored against its truth and the envelopes (one
     process of the sweep): the result dict `run` prints or puts in the JSON."""
     changes = true_changes(believed, name)

@@ -20,8 +20,6 @@ pi.toml's set-up, DLPF 250 Hz at 8 kHz, the newest sample read (its noise: the s
 `--json`: the figures as JSON on stdout, the tables on stderr.
 """
 
-import contextlib
-import json
 import math
 import os
 import random
@@ -37,6 +35,7 @@ from sbmb.core.clock import VirtualClock
 from sbmb.hal.imu_frames import accel_m_s2_per_count, gyro_rad_s_per_count
 from sbmb.hal.mpu9250 import MPU9250
 from sbmb.sim.emulated_mpu9250 import ACCEL_XOUT_H, FIFO_COUNTH, FIFO_R_W, GYRO_XOUT_H, EmulatedMPU9250
+from benchmarks.output import tables_or_json
 
 NAME = "imu_read"
 HELP = "MPU-9250 read: cost beside the I2C wire time; DLPF/FIFO settings: noise, aliasing, delay, closed loop"
@@ -343,12 +342,7 @@ def add_arguments(parser):
 
 
 def run(args):
-    as_json = getattr(args, "json", False)
-    with contextlib.redirect_stdout(sys.stderr if as_json else sys.stdout):
-        figures = _run(args)
-    if as_json:
-        print(json.dumps(figures, indent=1))
-    return 0
+    return tables_or_json(args, _run, args)
 
 
 def _run(args):

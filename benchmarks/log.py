@@ -15,7 +15,6 @@ import time
 
 from sbmb.control.controllers import make_controller
 from sbmb.control.gain_design import gains_for
-from sbmb.core.telemetry import CsvLog
 from sbmb.fusion.registry import make_bike_estimator
 from sbmb.logs.reader import read_log
 from sbmb.logs.replay import compare, replay

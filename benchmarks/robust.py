@@ -17,11 +17,8 @@ and a frictionless motor (sim.hardware.without_driver_model), the simulated bike
 `--json`: the figures as JSON on stdout, the tables on stderr.
 """
 
-import contextlib
-import json
 import logging
 import random
-import sys
 
 from sbmb.control.gain_design import design_gains
 from sbmb.commands.arguments import add_jobs
@@ -31,6 +28,7 @@ from sbmb.sim.hardware import ideal_actuator, ideal_timing, without_driver_model
 from sbmb.sim.limits import dynamic_limit_deg
 from sbmb.sim.parallel import Usage, run_calls
 from sbmb.sim.scenario import Scenario, simulate
+from benchmarks.output import tables_or_json
 
 NOMINAL_FAST_LQR_Q = (1.0e5, 1.0, 1.0)
 CONTROLLERS = ("lqr-fast", "lqr-encoder", "lqr", "pid")
@@ -226,12 +224,7 @@ def add_arguments(parser):
 
 
 def run(args):
-    as_json = getattr(args, "json", False)
-    with contextlib.redirect_stdout(sys.stderr if as_json else sys.stdout):
-        figures = _run(args)
-    if as_json:
-        print(json.dumps(figures, indent=1))
-    return 0
+    return tables_or_json(args, _run, args)
 
 
 def _run(args):
@@ -334,8 +327,6 @@ def _print_summary(summary, n_test, limits):
             print("%-12s %-8s %8.3f %-13s %12s %7.3f / %6.3f %8.3f (%+.3f)"
                   % (controller, name, single[0], "(%s)" % single[1][:11], _fmt(min(test) if test else None),
                      dict(results)["corner"], stays_up, nominal, nominal - base))
-            singles = [(e, label) for label, e in results if label != "corner"
-                       and not label.startswith("random")]
             tests = [(e, label) for label, e in results if label.startswith("random")]
             worst_test = min(tests) if tests else None
             figures.setdefault(controller, {})[name] = {

@@ -3,7 +3,6 @@ Pi board (chip axes swapped and inverted): the fit in the body frame recovers th
 carried into the body frame."""
 
 import numpy as np
-import pytest
 
 from sbmb.calibration.collect import AccelCollector, MagCollector, collect
 from sbmb.sim.calibration_motion import DEMO_DISTORTION, SCRIPTS

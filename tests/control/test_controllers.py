@@ -3,7 +3,6 @@ import random
 
 import pytest
 
-from sbmb.control.model import derivatives_3state
 from sbmb.control.pid import ThesisPID
 from sbmb.control.plant_constants import PlantConstants
 from sbmb.control.state_feedback import StateFeedback

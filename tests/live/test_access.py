@@ -13,12 +13,12 @@ import pytest
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 
-from live_loop import SimLoop, shipped_k
+from live_loop import shipped_k
 from sbmb.errors import UserError
 from sbmb.live.access import own_names, refusal
 from sbmb.live.http_request import Request
 from sbmb.live.token import load_token, token_path
-from test_server import TOKEN, Live, get_json, request
+from test_server import TOKEN, Live, get_json
 
 SIGN_FLIPPED = json.dumps({"name": "controller.k_lean", "value": -shipped_k()[0]}).encode()
 

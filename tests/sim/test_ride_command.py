@@ -6,7 +6,6 @@ import json
 import pytest
 
 from sbmb.cli import main
-from sbmb.params import DEFAULT_CONFIG
 
 
 JSON_KEYS = ("stayed_up", "max_abs_lean_deg", "max_abs_wheel_speed_rad_s", "wheel_speed_limit_rad_s",

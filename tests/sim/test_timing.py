@@ -6,7 +6,7 @@ import pytest
 from sbmb.params import load_params
 from sbmb.sim.board import SimBoard
 from sbmb.sim.emulated_imu import use_emulated_imu
-from sbmb.sim.hardware import ideal_actuator, ideal_hardware, ideal_timing
+from sbmb.sim.hardware import ideal_actuator, ideal_hardware
 from sbmb.sim.scenario import Scenario, simulate
 from sbmb.sim.timing import Timing, i2c_read_us
 

@@ -32,7 +32,7 @@ latches what they report; the codes are stable names (telemetry, `sbmb faults`):
 import math
 
 from sbmb import checks
-from sbmb.core.finite import all_finite, is_finite
+from sbmb.core.finite import all_finite
 from sbmb.core.messages import ACC_CLIPPED, GYR_CLIPPED, STALE
 from sbmb.errors import ConfigError
 

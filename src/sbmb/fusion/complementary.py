@@ -7,7 +7,7 @@ alpha near 0 trusts the gyroscope; the accelerometer only corrects its drift.
 
 import math
 
-from sbmb.fusion.samples import acc_ok, dt_ok, finite3
+from sbmb.fusion.samples import acc_ok, finite3
 from sbmb.fusion.settings import resolve_settings
 from sbmb.fusion.tilt import pitch_from_acc, roll_from_acc
 

@@ -9,7 +9,7 @@ Update with the accelerometer tilt angle z [rad]:
 
 import math
 
-from sbmb.fusion.samples import acc_ok, dt_ok, finite3
+from sbmb.fusion.samples import acc_ok, finite3
 from sbmb.fusion.settings import resolve_settings
 from sbmb.fusion.tilt import pitch_from_acc, roll_from_acc
 

@@ -55,7 +55,6 @@ import math
 from sbmb.hal.imu_frames import (
     ACCEL_LSB_PER_G,
     COUNT_MAX,
-    COUNT_MIN,
     G_M_S2,
     GYRO_LSB_PER_DPS,
     MAG_MAX_COUNTS,
