@@ -120,19 +120,24 @@ def test_the_fast_csv_log_writes_the_bytes_of_the_plain_one(tmp_path):
          "acc_lean_deg": 12345678.9, "event": "plain", "overruns": 4},
     ]
     columns = tuple(rows[2])
-    texts = []
     rows += [dict(rows[3], t_s=0.04 + 0.01 * k, pwm=k) for k in range(4)]  # columns of one type each
-    for cls, every in ((CsvLog, 1), (FastCsvLog, 3), (FastCsvLog, 1)):
-        path = str(tmp_path / ("%s-%d.csv" % (cls.__name__, every)))
+    texts = _written(tmp_path, rows, columns, ((CsvLog, 1), (FastCsvLog, 3), (FastCsvLog, 1)))
+    assert texts[0] == texts[1] == texts[2] and len(texts[0].splitlines()) == 9
+    assert '"fell, ""hard"" at once"' in texts[1] and '"other, with a comma"' in texts[1]
+
+
+def _written(tmp_path, rows, columns, writers):
+    """The text each (log class, flush_every) in `writers` writes for `rows` in `columns`."""
+    texts = []
+    for cls, every in writers:
+        path = str(tmp_path / ("%s-%d-%d.csv" % (cls.__name__, every, len(columns))))
         log = cls(path, columns=columns, flush_every=every)
         for row in rows:
             log.write(row)
         log.close()
         with open(path) as f:
             texts.append(f.read())
-    assert texts[0] == texts[1] == texts[2] and len(texts[0].splitlines()) == 9
-    assert '"fell, ""hard"" at once"' in texts[1] and '"other, with a comma"' in texts[1]
-
+    return texts
 
 
 def test_the_fast_csv_log_writes_repeated_values_as_the_plain_one(tmp_path):
@@ -154,17 +159,10 @@ def test_the_fast_csv_log_writes_repeated_values_as_the_plain_one(tmp_path):
                      "acc_lean_deg": rng.random() if k < 1000 else rng.choice(levels),
                      "voltage_v": -0.0 if k % 3 else 0.0, "pwm": k % 7})
     for columns in (tuple(rows[0]), ("gyr_raw_x_rad_s",)):
-        texts = []
-        for cls, every in ((CsvLog, 1), (FastCsvLog, 50), (FastCsvLog, 7)):
-            path = str(tmp_path / ("%s-%d-%d.csv" % (cls.__name__, every, len(columns))))
-            log = cls(path, columns=columns, flush_every=every)
-            for row in rows:
-                log.write(row)
-            log.close()
-            with open(path) as f:
-                texts.append(f.read())
+        texts = _written(tmp_path, rows, columns, ((CsvLog, 1), (FastCsvLog, 50), (FastCsvLog, 7)))
         assert texts[0] == texts[1] == texts[2] and len(texts[0].splitlines()) == 2001
         assert "-0.0" in texts[0] and "nan" in texts[0] and "-inf" in texts[0]
+
 
 def test_a_run_log_is_on_disk_row_by_row_while_the_loop_runs(tmp_path):
     """sbmb run flushes every row: a kill loses at most the row being written."""
