@@ -284,8 +284,8 @@ def measure_filter(settings, reads=1000, seed=0):
     sa = ACCEL_DENSITY_M_S2 * math.sqrt(rate_hz / 2)
 
     def noise(t_s):
-        return (0.2 + sg * rng.gauss(0, 1), 0.0, 0.0), (1.0 + sa * rng.gauss(0, 1), 0.0,
-                                                        9.8), (20.0, 5.0, 40.0)
+        return ((0.2 + sg * rng.gauss(0, 1), 0.0, 0.0), (1.0 + sa * rng.gauss(0, 1), 0.0, 9.8),
+                (20.0, 5.0, 40.0))
 
     reader = _Reader(noise, settings)
     rows = [reader.read() for _ in range(reads)]

@@ -135,10 +135,9 @@ def run(args):
         row = dict(closed_loop(p), label=label, timing=timing, parts_ms=parts_ms(p))
         row["sum_ms"] = sum(v for k, v in row["parts_ms"].items() if k != "gyro_noise_dps")
         result["candidates"].append(row)
-        print("  %-48s %9.2f %9.2f %10.3f %8.3f° %8.3f" % (label, row["sum_ms"], row["latency_ms"],
-                                                         row["parts_ms"]["gyro_noise_dps"],
-                                                           row["max_abs_lean_deg"],
-                                                           row["rms_voltage_v"]), file=out)
+        print("  %-48s %9.2f %9.2f %10.3f %8.3f° %8.3f"
+              % (label, row["sum_ms"], row["latency_ms"], row["parts_ms"]["gyro_noise_dps"],
+                 row["max_abs_lean_deg"], row["rms_voltage_v"]), file=out)
     if not args.no_full:
         for name, p in configs.items():
             result[name] = full(p, args)

@@ -31,8 +31,8 @@ def test_the_written_file_gives_the_identified_groups_and_keeps_the_rest(tmp_pat
     for name in GROUP_NAMES:
         assert back[name] == pytest.approx(groups[name], rel=1e-5), name
     c, c0 = PlantConstants(written), PlantConstants(believed)
-    assert ((c.wheel_inertia_kg_m2, c.resistance_ohm) == (c0.wheel_inertia_kg_m2,
-                                                          pytest.approx(c0.resistance_ohm, rel=1e-6)))
+    assert ((c.wheel_inertia_kg_m2, c.resistance_ohm)
+            == (c0.wheel_inertia_kg_m2, pytest.approx(c0.resistance_ohm, rel=1e-6)))
     # one motor constant, k_t = k_e, from the identified gain with I2 and R kept
     assert c.k_t_n_m_a == pytest.approx(c.k_e_v_s, rel=1e-12)
     assert c.k_t_n_m_a == pytest.approx(CHANGED["wheel_gain_rad_s2_per_v"] * c0.k_t_n_m_a, rel=1e-6)

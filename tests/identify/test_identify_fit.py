@@ -37,8 +37,8 @@ def test_where_the_model_is_the_plant_the_fit_is_unbiased(ideal_runs, ideal_beli
     assert ident.identified == list(GROUP_NAMES)
     for name in GROUP_NAMES:
         error = ident.groups[name] - true[name]
-        assert (abs(error) < 4.0 * ident.std[name] + 1e-9), (name, ident.groups[name], true[name],
-                                                             ident.std[name])
+        assert abs(error) < 4.0 * ident.std[name] + 1e-9, (name, ident.groups[name], true[name],
+                                                           ident.std[name])
         # far closer than believed
         assert abs(error) < 0.05 * abs(true[name] - start[name]) + 2e-3 * true[name], name
     mine, theirs = letters(ident.groups), letters(true)

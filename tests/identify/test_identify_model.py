@@ -33,8 +33,8 @@ def test_viscous_friction_adds_to_the_wheels_damping():
     with_friction, without = letters(groups_from_constants(c)), c.letters()
     extra = params.motor.viscous_friction_n_m_s
     assert with_friction["b"] - without["b"] == pytest.approx(extra / c.lean_inertia_kg_m2, rel=1e-9)
-    assert (with_friction["d"] - without["d"] == pytest.approx(-extra / c.wheel_inertia_kg_m2
-                                                               - extra / c.lean_inertia_kg_m2, rel=1e-9))
+    assert (with_friction["d"] - without["d"]
+            == pytest.approx(-extra / c.wheel_inertia_kg_m2 - extra / c.lean_inertia_kg_m2, rel=1e-9))
 
 
 @pytest.mark.parametrize("held", [False, True])

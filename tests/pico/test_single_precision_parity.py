@@ -53,8 +53,8 @@ def _pico_lines(folder):
 
 
 def _cpython_lines():
-    code = "import closed_loop_script as s\ns.run('lqr-fast', %d, True)\ns.run('pid', %d, True)\n" % (PERIODS,
-                                                                                                   PERIODS)
+    code = ("import closed_loop_script as s\ns.run('lqr-fast', %d, True)\ns.run('pid', %d, True)\n"
+            % (PERIODS, PERIODS))
     env = dict(os.environ, PYTHONPATH=os.pathsep.join((SRC, os.path.dirname(SCRIPT))))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
                          check=True).stdout

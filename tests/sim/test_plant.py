@@ -2,7 +2,7 @@ import math
 
 import pytest
 
-from sbmb.control.model import derivatives_3state, derivatives_4state
+from sbmb.control.model import derivatives_3state, derivatives_4state, rk4_step
 from sbmb.control.plant_constants import PlantConstants
 from sbmb.params import load_params
 from sbmb.sim.plant import Plant
@@ -20,11 +20,7 @@ def generic_rk4(c, x, u, h, steps, push=0.0):
         return (d[0], d[1] + extra, d[2] - extra)
 
     for _ in range(steps):
-        k1 = f(x)
-        k2 = f(tuple(a + 0.5 * h * b for a, b in zip(x, k1)))
-        k3 = f(tuple(a + 0.5 * h * b for a, b in zip(x, k2)))
-        k4 = f(tuple(a + h * b for a, b in zip(x, k3)))
-        x = tuple(a + h / 6 * (p + 2 * q + 2 * r + s) for a, p, q, r, s in zip(x, k1, k2, k3, k4))
+        x = rk4_step(f, x, h)
     return x
 
 
@@ -50,13 +46,8 @@ def test_rk4_at_1_khz_is_converged(c):
 
 def rk4_4state(c, x, source_v, series_ohm, h, steps):
     """Classic RK4 on control.model.derivatives_4state (fine steps: the reference)."""
-    f = lambda x: derivatives_4state(c, x, source_v, series_ohm)
     for _ in range(steps):
-        k1 = f(x)
-        k2 = f(tuple(a + 0.5 * h * b for a, b in zip(x, k1)))
-        k3 = f(tuple(a + 0.5 * h * b for a, b in zip(x, k2)))
-        k4 = f(tuple(a + h * b for a, b in zip(x, k3)))
-        x = tuple(a + h / 6 * (q + 2 * r + 2 * s + t) for a, q, r, s, t in zip(x, k1, k2, k3, k4))
+        x = rk4_step(lambda x: derivatives_4state(c, x, source_v, series_ohm), x, h)
     return x
 
 

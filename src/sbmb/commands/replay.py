@@ -277,9 +277,9 @@ def _write_csv(path, rows, meta):
 
 
 def format_summary(s):
-    lines = ["sbmb replay: %s, %s controller, %s estimator%s" % (s["log"], s["controller"], s["filter"],
-                                                                ", " + " ".join(s["changes"]) if s["changes"]
-                                                                 else ""),
+    lines = ["sbmb replay: %s, %s controller, %s estimator%s"
+             % (s["log"], s["controller"], s["filter"],
+                ", " + " ".join(s["changes"]) if s["changes"] else ""),
              "  rows       %d replayed of %d recorded, %d recorded parameter change%s applied"
              % (s["replayed_rows"], s["recorded_rows"], s["param_changes"],
                 "" if s["param_changes"] == 1 else "s")]

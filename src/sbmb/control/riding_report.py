@@ -111,9 +111,9 @@ def format_riding_text(d):
         lines.append("riding-lqr closed loop (sampled, s = ln z / Ts; the table spans %g..%g m/s):"
                      % (d["schedule_speeds_m_s"][0], d["schedule_speeds_m_s"][-1]))
         for i, v in enumerate(d["speeds_m_s"]):
-            lines.append("  v = %5s m/s: max re %.4g; %s" % (_speed_label(v), d["closed_loop_max_real"][i],
-                                                             ", ".join("%.4g%+.4gi"
-                                                                       % tuple(e) for e in closed[i])))
+            lines.append("  v = %5s m/s: max re %.4g; %s"
+                         % (_speed_label(v), d["closed_loop_max_real"][i],
+                            ", ".join("%.4g%+.4gi" % tuple(e) for e in closed[i])))
         for k, s in d["standing_consistency"].items():
             lines.append("standing vs riding at v = 0: %s %.6g vs %.6g (%+.3f %%)"
                          % (k, s["standing"], s["riding_v0"], 100 * s["relative_difference"]))

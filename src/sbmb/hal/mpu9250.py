@@ -136,8 +136,8 @@ def check_settings(settings):
             raise ConfigError("imu: unknown setting %r; known: %s" % (key, ", ".join(sorted(SETTINGS))))
     for key in SETTINGS:
         default = SETTINGS[key][0]
-        merged[key] = (checks.typed_like(settings[key], default, "imu: %s"
-                                         % key) if key in settings else default)
+        merged[key] = (checks.typed_like(settings[key], default, "imu: %s" % key)
+                       if key in settings else default)
     for key, table in (("accel_range_g", ACCEL_LSB_PER_G), ("gyro_range_dps", GYRO_LSB_PER_DPS),
                        ("dlpf_hz", DLPF_CODE)):
         if merged[key] not in table:

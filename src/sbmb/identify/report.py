@@ -143,9 +143,9 @@ def summary_lines(ident, believed, runs, files, notes, board, plant_source):
     lines.append("  entries (value, interval of +-%g std):" % INTERVAL_SIGMAS)
     for entry, k in ENTRIES.items():
         low, high = interval(ident.letters[k], ident.std_letters[k])
-        lines.append("    %-4s %-3s %11.5g  [%.5g, %.5g]%s" % (entry, "(%s)" % k, ident.letters[k], low, high,
-                                                          "" if ident.letter_identified[k] else "  "
-                                                               + not_identified))
+        lines.append("    %-4s %-3s %11.5g  [%.5g, %.5g]%s"
+                     % (entry, "(%s)" % k, ident.letters[k], low, high,
+                        "" if ident.letter_identified[k] else "  " + not_identified))
     rms = ident.fit_rms
     parts = []
     if "gyro" in rms:

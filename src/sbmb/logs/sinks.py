@@ -74,13 +74,11 @@ class FastCsvLog(CsvLog):
         CsvLog.close(self)
 
 
-def _cells(values, exact, memo=None):
-    """One column's cells as CsvLog.write writes them; memo: the column's _Memo (None: none)."""
+def _cells(values, exact, memo):
+    """One column's cells as CsvLog.write writes them; memo: the column's _Memo."""
     kinds = set(map(type, values))
     if kinds == _FLOAT:
-        if memo is not None:
-            return memo.cells(values)
-        return list(map(repr if exact else "%.6g".__mod__, values))
+        return memo.cells(values)
     if kinds == _NONE:
         return [""] * len(values)
     if kinds == _INT:
@@ -89,8 +87,8 @@ def _cells(values, exact, memo=None):
     if "," not in text and '"' not in text and "\n" not in text:
         return values
     f = _exact if exact else _short
-    return ["" if v is None else (repr(v) if exact else "%.6g"
-                                  % v) if type(v) is float else f(v) for v in values]
+    return ["" if v is None else (repr(v) if exact else "%.6g" % v) if type(v) is float else f(v)
+            for v in values]
 
 
 _FLOAT, _NONE, _INT, _STR = {float}, {type(None)}, {int}, {str}

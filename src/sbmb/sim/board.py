@@ -552,8 +552,8 @@ def read_sim_board(board_config, params, overrides=None):
     for key, (lo, hi) in SIM_RANGES.items():
         if options[key] is not None:
             checks.number(options[key], "%s: [sim] %s" % (where, key), lo, hi)
-    return options, wiring_module.check_setup(read,
-                                              where), wiring_module.read_wiring(wiring_table, params, where)
+    return (options, wiring_module.check_setup(read, where),
+            wiring_module.read_wiring(wiring_table, params, where))
 
 
 def open_sim_board(board_config, params=None, **overrides):

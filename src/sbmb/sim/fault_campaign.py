@@ -479,8 +479,8 @@ def format_table(rows):
         lines.append("%-22s %-16s %8s %9s %7s %9s %9s %s" % (
             r["fault"], r["reaction"], s(r["deadline_s"], "%.2f s"), s(off, "%.3f s"),
             "yes" if r["latched"] else "no",
-            "-" if refused is None else refused if isinstance(refused,
-                                                              str) else "refused" if refused else "ALLOWED",
+            ("-" if refused is None else refused if isinstance(refused, str)
+             else "refused" if refused else "ALLOWED"),
             "re-armed" if r["rearm_after"] == "accepted" else r["rearm_after"][:9],
             "pass" if r["passed"] else "FAIL"))
     return "\n".join(lines)

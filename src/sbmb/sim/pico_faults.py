@@ -22,14 +22,17 @@ import json
 import math
 import os
 import tempfile
+import types
 
+from sbmb.core.clock import VirtualClock
 from sbmb.errors import ConfigError, UserError
+from sbmb.hal.servo import Servo
+from sbmb.pico.runtime import STALL_MARK
 from sbmb.sim.fault_campaign import rc_app_keys
 
 BALANCE_S = 0.5  # balancing after the release, before the injection
 CAMPAIGN_PERIOD_S = 0.01  # the period the campaign's deadlines in periods were measured at
 STALL_MS = 300  # the campaign's loop stall
-STALL_MARK = 0x5354414C  # sbmb.pico.runtime.STALL_MARK
 ARM_LIMIT_S = 3.0  # emulated time after the start line for the arm's answer
 
 
@@ -110,6 +113,8 @@ class PicoFaultRun:
         # watched past the deadline
         self.observe_s = max(fault.observe_s, (fault.deadline(self.period_s) or 0.0) + 0.3)
         self.t_inject_us = None
+        self.injected = False
+        self.desk_refusal = None
         self.arm_answer = None
         self.released = False
         self.last_byte_us = None
@@ -193,9 +198,6 @@ class PicoFaultRun:
         if t_us - self.t_inject_us > self.observe_s * 1e6 or pico.harness.wdt_us is not None and \
                 t_us - pico.harness.wdt_us > 0.05e6:
             raise _Done()
-
-    injected = False
-    desk_refusal = None
 
     def _inject(self, pico, t_us):
         self.injected = True
@@ -289,7 +291,8 @@ class PicoFaultRun:
                   if self.last_byte_us and self.drive_before else None)
         row["drive_off_s"] = (off_us - self.last_byte_us) * 1e-6 if off_us is not None else None
         servo = pico.pins["steer_servo"]
-        centre_us = 544.0 + servo["centre_deg"] * (2400.0 - 544.0) / 180.0  # sbmb.hal.servo's pulse
+        centre_us = Servo(types.SimpleNamespace(value=0.0), VirtualClock(), servo["min_deg"],
+                          servo["max_deg"], servo["centre_deg"]).pulse_us()
         row["servo_us"] = pico.servo_us
         row["bars_straight"] = pico.servo_us is not None and abs(pico.servo_us - centre_us) < 1.0
         row["balancing"] = (not faults and pico.harness.wdt_us is None
