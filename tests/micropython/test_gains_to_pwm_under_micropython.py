@@ -9,19 +9,20 @@ import os
 import subprocess
 import sys
 
-from micropython_runner import SRC, run_micropython
+from micropython_runner import ROOT, SRC, run_micropython
 from numbers_close import assert_close
 from sbmb.control.gains import SHIPPED_GAINS
 from sbmb.params import load_params
 from sbmb.pico.config import config_data
 
-HERE = os.path.dirname(os.path.abspath(__file__))
+HERE = os.path.relpath(os.path.dirname(os.path.abspath(__file__)), ROOT)
 # The unix port is a 64-bit build, its objects twice a Pico's 32-bit ones: the whole gains file and
-# configuration (capture and riding tables) need twice a Pico's 192 KB here.
+# configuration (capture and riding tables) need twice a Pico's 192 KB here (measured: runs in 320K,
+# not in 288K).
 HEAP_64_BIT = "384K"
 
 SCRIPT = """
-import json, math, sys
+import gc, json, math, sys
 sys.path.insert(0, %(here)r)
 from closed_loop_script import Board
 from sbmb.control.controllers import make_controller
@@ -36,8 +37,10 @@ with open(%(bike)r) as f:
 params.loop.calibration_s = 0.5  # the script board's hand lets go at 0.5 s
 gains = load_gains(%(gains)r)
 check_gains(gains, params, "gains.json")
+STEPS = 300
 out = {}
 for name in ("lqr-fast", "lqr", "pid"):
+    gc.collect()  # the previous controller's runner is garbage: its blocks free before this one's
     board = Board(3.0)
     # a noiseless IMU repeats itself held still: no stuck-sample check
     runner = assemble(params, board, make_controller(name, params, gains),
@@ -45,13 +48,15 @@ for name in ("lqr-fast", "lqr", "pid"):
                       supervisor_overrides={"imu_stuck_samples": 0})
     runner.request(Request(ARM, "test stand", at_s=0.0))
     sup = runner.supervisor
-    pwm = []
+    pwm = [0] * STEPS  # allocated before the run: no list growing into a fragmented heap
+    steps = [0]
     def step(t_us):
         going = runner.step(t_us)
-        pwm.append(board.wheel_motor.pwm)
+        pwm[steps[0]] = board.wheel_motor.pwm
+        steps[0] += 1
         return going
-    runner.loop.run(step, 300)
-    out[name] = {"state": sup.state, "pwm": pwm, "lean_deg": math.degrees(board.plant.x[0])}
+    runner.loop.run(step, STEPS)
+    out[name] = {"state": sup.state, "pwm": pwm[:steps[0]], "lean_deg": math.degrees(board.plant.x[0])}
 json.dump(out, sys.stdout)  # streamed: no one 4 kB string, which a fragmented heap may have no block for
 print()
 """
@@ -60,7 +65,7 @@ print()
 def test_gains_file_to_pwm_runs_under_micropython_as_under_cpython(tmp_path):
     bike = tmp_path / "bike.json"
     bike.write_text(json.dumps(config_data(load_params())))
-    script = SCRIPT % {"here": HERE, "bike": str(bike), "gains": SHIPPED_GAINS}
+    script = SCRIPT % {"here": HERE, "bike": str(bike), "gains": os.path.relpath(SHIPPED_GAINS, ROOT)}
     mpy = json.loads(run_micropython(script, heap=HEAP_64_BIT))
     cpy = json.loads(
         subprocess.run(
@@ -69,6 +74,7 @@ def test_gains_file_to_pwm_runs_under_micropython_as_under_cpython(tmp_path):
             text=True,
             check=True,
             env=dict(os.environ, PYTHONPATH=SRC),
+            cwd=ROOT,
         ).stdout
     )
     for name in ("lqr-fast", "lqr", "pid"):
