@@ -1,6 +1,9 @@
 """The bike configuration as the Pico reads it: the desk's checked `Params` written as JSON by the
 bundle (`config_data`), read back into attribute bags (`Config`) with the same `as_dict()`, so the gains
-check (sbmb.control.gains.check_gains) compares the same values on both. MicroPython-safe."""
+check (sbmb.control.gains.check_gains) compares the same values on both. MicroPython-safe.
+
+Only the attribute bags are kept, not the JSON's dicts: their keys are heap strings beside the attribute
+names, which would stay on the Pico's heap for every collection to scan."""
 
 
 class Section:
@@ -14,16 +17,17 @@ class Config:
 
     def __init__(self, data):
         self.source = data["source"]
-        self._sections = data["sections"]
-        for name in self._sections:
-            setattr(self, name, Section(self._sections[name]))
+        sections = data["sections"]
+        for name in sections:
+            setattr(self, name, Section(sections[name]))
 
     def as_dict(self):
         """As sbmb.params.Params.as_dict(): the values given or defaulted, None left out."""
         out = {}
-        for name in self._sections:
-            values = self._sections[name]
-            out[name] = dict((k, values[k]) for k in values if values[k] is not None)
+        for name, section in self.__dict__.items():
+            if isinstance(section, Section):
+                values = section.__dict__
+                out[name] = dict((k, values[k]) for k in values if values[k] is not None)
         return out
 
 

@@ -36,6 +36,8 @@ STALL_MARK = 0x5354414C  # "STAL"
 PARTS = ("imu", "estimator", "supervisor", "controller", "pwm", "ride")
 ALLOC_EVERY = 16  # periods from one whose allocation is measured to the next
 NOT_MEASURED = -2  # in StepRecord.alloc: a period whose allocation was not measured
+# The array type that holds this platform's floats exactly: "f" on the Pico (single precision), else "d".
+FLOAT_CODE = "d" if 1.0 + 2.0 ** -30 != 1.0 else "f"
 # Modules only the start uses (the files' loaders and checks, the factories): dropped from sys.modules
 # once the loop is built, so that the code nothing running refers to leaves the heap, which then has
 # that much more room and less for each collection to scan. None of them is imported again by the loop.
@@ -233,7 +235,7 @@ def profile_parts(record, board, estimator, controller, supervisor, ride):
 
 
 def main(root=""):
-    board = None
+    opened = []  # the board, once open: closed on every way out
     try:  # a file refused or a part that does not start is one "error" line too: the motors never ran
         run = read_json(root + "run.json")
         params = Config(read_json(root + "bike.json"))
@@ -243,30 +245,50 @@ def main(root=""):
         steps = (None if duration_s is None
                  else int(round((params.loop.calibration_s + duration_s) * params.loop.rate_hz)))
         record = StepRecord(steps if steps is not None else RING, run.get("profile", False))
-        from sbmb.control.gains import check_gains, load_gains
-        from sbmb.hal.pico_board import open_pico_board
-
-        gains = load_gains(root + "gains.json")
-        check_gains(gains, params, root + "gains.json")
-        calibration = None
-        if run.get("calibration"):
-            from sbmb.calibration.apply import load_calibration
-
-            calibration = load_calibration(root + run["calibration"])
-        board_config = read_json(root + "board.json")
-        board_config["_path"] = root + "board.json"
-        board = open_pico_board(board_config)
-        del check_gains, load_gains, open_pico_board  # their modules can go once the loop is built
-        _balance(run, params, gains, calibration, board, record, steps)
+        _balance(run, params, _load(root, run, params, opened), opened[0], record, steps)
     except BaseException as exc:
-        if board is not None:
-            board.close()
+        if opened:
+            opened[0].close()
         report("error", {"error": "%s: %s" % (type(exc).__name__, exc)})
         raise
-    board.close()
+    opened[0].close()
 
 
-def _balance(run, params, gains, calibration, board, record, steps):
+def _load(root, run, params, opened):
+    """The checked gains (their tables compact) and calibration, in a dict the loop's builder empties,
+    so that no frame keeps the files' data once the loop is built: only what the loop uses stays on the
+    heap. The board is opened last, into `opened`."""
+    from sbmb.control.gains import check_gains, load_gains
+    from sbmb.hal.pico_board import open_pico_board
+
+    gains = load_gains(root + "gains.json")
+    check_gains(gains, params, root + "gains.json")
+    calibration = None
+    if run.get("calibration"):
+        from sbmb.calibration.apply import load_calibration
+
+        calibration = load_calibration(root + run["calibration"])
+    board_config = read_json(root + "board.json")
+    board_config["_path"] = root + "board.json"
+    opened.append(open_pico_board(board_config))
+    return {"gains": compact(gains), "calibration": calibration}
+
+
+def compact(value):
+    """value with each list of floats in it an array(FLOAT_CODE) (in place in its dict or list): the same
+    numbers, in one block instead of one boxed float each, which every collection would mark."""
+    if isinstance(value, dict):
+        for key in value:
+            value[key] = compact(value[key])
+    elif isinstance(value, list) and value:
+        if all(type(v) is float for v in value):
+            return array(FLOAT_CODE, value)
+        for i in range(len(value)):
+            value[i] = compact(value[i])
+    return value
+
+
+def _balance(run, params, loaded, board, record, steps):
     import machine
 
     from sbmb.assembly import assemble
@@ -276,6 +298,7 @@ def _balance(run, params, gains, calibration, board, record, steps):
     from sbmb.errors import ConfigError
     from sbmb.fusion.sources import make_bike_estimator
 
+    gains, calibration = loaded.pop("gains"), loaded.pop("calibration")
     estimator = make_bike_estimator(run["filter"], params)
     controller = make_controller(run["controller"], params, gains)
     v_max, pwm_max = params.actuator.supply_voltage_v, params.actuator.pwm_max
@@ -299,7 +322,7 @@ def _balance(run, params, gains, calibration, board, record, steps):
         profile_parts(record, board, estimator, controller, supervisor, ride)
     status_every = int(round(run.get("status_s", 1.0) * 1e6 / period_us))
     ticks_us, ticks_diff, mem_alloc = time.ticks_us, time.ticks_diff, gc.mem_alloc
-    del assemble, make_controller, make_bike_estimator
+    del assemble, make_controller, make_bike_estimator, gains, calibration  # what the loop uses stays
     gc.collect()
     kept = gc.mem_free()
     forgotten = forget(STARTUP_ONLY)
