@@ -13,6 +13,11 @@ A fourth case, `loop_alone`, is the idealized twin's loop on a board whose plant
 whose drivers do nothing (no board, plant or actuator work at all): what the loop itself costs per
 period with its IMU model, estimator, controller, supervisor, telemetry row and CSV, so the ceiling any
 faster simulation can reach.
+
+`--compiled` (or `sbmb --compiled bench sim_speed`): the same as Python and on this checkout's compiled
+build (tools/build_fast.py), in turn, before -> after; with `--against DIR`, DIR as Python -> this
+checkout compiled. Each run says which modules ran compiled. cProfile does not see compiled functions,
+so the part shares are those of the runs in Python.
 """
 
 import cProfile
@@ -34,6 +39,11 @@ from sbmb.sim.board import SimBoard
 from sbmb.sim.hardware import ideal_hardware
 from sbmb.sim.rides import builtin, simulate_ride
 from sbmb.sim.scenario import Scenario, experiment, run_experiment, simulate
+
+try:
+    from sbmb import compiled
+except ImportError:  # `--against` an older tree, which has no compiled build
+    compiled = None
 
 TARGETS = {"sim": 200.0, "sim_idealized": 500.0, "ride": 100.0, "loop_alone": None}
 RIDE = ("figure8", 1.0)  # scenario, speed [m/s]
@@ -69,6 +79,10 @@ def add_arguments(parser):
                         help="runs per case (default 3; the best counts)")
     parser.add_argument("--against", metavar="DIR",
                         help="also measure the sbmb of this source tree (DIR/src), in turn with this one")
+    parser.add_argument("--compiled", action="store_true",
+                        help="measure this checkout as Python and on its compiled build "
+                        "(tools/build_fast.py), in turn: before -> after (with --against: DIR as Python -> "
+                        "this checkout compiled)")
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")
 
 
@@ -146,7 +160,10 @@ def measure(params, duration_s, short_s, repeat, with_shares=True):
     calibration = params.loop.calibration_s
     out = {"duration_s": duration_s, "short_s": short_s, "repeat": repeat, "loop_hz": params.loop.rate_hz,
            "physics_hz": params.loop.physics_rate_hz, "driver": params.actuator.driver,
-           "supply": params.battery.model, "targets": TARGETS, "cases": {}}
+           "supply": params.battery.model, "targets": TARGETS, "cases": {},
+           "compiled": {"modules": compiled.loaded() if compiled else [],
+                        "build": compiled.describe() if compiled else "pure Python"}}
+    with_shares = with_shares and not out["compiled"]["modules"]
     with tempfile.TemporaryDirectory() as tmp:
         runs, ride_s = _cases(params, gains, tmp)
         for name, run in runs.items():
@@ -172,15 +189,21 @@ def measure(params, duration_s, short_s, repeat, with_shares=True):
 CHECKOUT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def _measure_in(src, config, duration_s, short_s, with_shares):
-    """measure() with repeat 1 in a fresh interpreter on the sbmb under src (None: this checkout's)."""
+def _measure_in(src, config, duration_s, short_s, with_shares, on_compiled=False):
+    """measure() with repeat 1 in a fresh interpreter on the sbmb under src (None: this checkout's), on
+    this checkout's compiled build if on_compiled, else as Python."""
     path = [src or os.path.join(CHECKOUT, "src"), CHECKOUT]
-    code = ("import json, logging; logging.disable(logging.CRITICAL); from benchmarks import sim_speed; "
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(path))
+    env.pop("SBMB_COMPILED", None)
+    if on_compiled:
+        env["SBMB_COMPILED"] = compiled.finder().build_dir if compiled.finder() else "1"
+    code = ("import json, logging; logging.disable(logging.CRITICAL); "
+            + ("from sbmb import compiled; assert compiled.enable(); " if on_compiled else "")
+            + "from benchmarks import sim_speed; "
             "from sbmb.params import load_params; "
             "print(json.dumps(sim_speed.measure(load_params(%r), %r, %r, 1, %r)))"
             % (config, duration_s, short_s,
                with_shares))
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(path))
     out = subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True,
                          text=True).stdout
     return json.loads(out)
@@ -198,25 +221,33 @@ def _best(runs):
 
 
 def run(args):
-    if args.against:
-        src = os.path.join(os.path.abspath(args.against), "src")
+    on_compiled = args.compiled or bool(compiled and compiled.loaded())  # `sbmb --compiled bench ...`
+    if on_compiled and not (compiled.finder() or compiled.read_stamp(compiled.DEFAULT_DIR)):
+        print("sbmb bench sim_speed: --compiled: no compiled build in %s (build it: python "
+              "tools/build_fast.py)" % compiled.DEFAULT_DIR, file=sys.stderr)
+        return 2
+    if args.against or args.compiled:
+        src = os.path.join(os.path.abspath(args.against), "src") if args.against else None
         before, after = [], []
         rounds = max(1, args.repeat)
         for k in range(rounds):
             before.append(_measure_in(src, args.config, args.duration, args.short, k == rounds - 1))
-            after.append(_measure_in(None, args.config, args.duration, args.short, k == rounds - 1))
-        m = {"before": _best(before), "after": _best(after), "against": args.against}
+            after.append(_measure_in(None, args.config, args.duration, args.short, k == rounds - 1,
+                                     on_compiled))
+        m = {"before": _best(before), "after": _best(after),
+             "against": args.against or "this checkout as Python"}
+        m["gain"] = {name: c["x_real_time"] / m["before"]["cases"][name]["x_real_time"]
+                     for name, c in m["after"]["cases"].items()
+                     if c["x_real_time"] and m["before"]["cases"][name]["x_real_time"]}
         if args.json:
             print(json.dumps(m, indent=1))
             return 0
-        _print(m["before"], "before (%s)" % args.against)
-        _print(m["after"], "after (this checkout)")
+        _print(m["before"], "before (%s)" % m["against"])
+        _print(m["after"], "after (this checkout%s)" % (", compiled" if on_compiled else ""))
         print("\nbefore -> after, x real time (CPU time):")
-        for name, c in m["after"]["cases"].items():
+        for name, gain in m["gain"].items():
             print("  %-14s %6.0f -> %6.0f  (%.2fx)" % (name, m["before"]["cases"][name]["x_real_time"],
-                                                       c["x_real_time"],
-                                                       c["x_real_time"]
-                                                       / m["before"]["cases"][name]["x_real_time"]))
+                                                       m["after"]["cases"][name]["x_real_time"], gain))
         return 0
     params = load_params(args.config)
     m = measure(params, args.duration, args.short, args.repeat)
@@ -233,6 +264,7 @@ def _print(m, label):
           "of %d, start-up subtracted (%.0f s minus %.0f s simulated)"
           % (label, m["loop_hz"], m["physics_hz"], m["driver"],
              m["supply"], args_repeat, duration, short))
+    print("modules: %s" % m.get("compiled", {}).get("build", "pure Python"))
     print("%-34s %12s %12s %12s %12s %8s" % ("case", "CPU [s]", "start-up [s]", "us a period", "x real time",
                                               "target"))
     labels = {"sim": "sbmb sim, configured bike, CSV", "sim_idealized": "sbmb sim, idealized twin, CSV",
@@ -242,6 +274,10 @@ def _print(m, label):
         print("%-34s %12.3f %12.3f %12.1f %12.0f %s"
               % (labels[name], c["cpu_s"], c["startup_cpu_s"], c.get("us_per_period") or 0.0,
                  c["x_real_time"], target))
+    if "shares_sim" not in m:
+        print("\neach part's share: not measured (cProfile does not see compiled functions; run without "
+              "--compiled)")
+        return
     for name in ("sim", "ride"):
         print("\neach part's share of the CPU time (%s, cProfile's own time):" % labels[name])
         for row in m["shares_" + name]:

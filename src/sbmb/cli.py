@@ -5,10 +5,11 @@ Sub-commands are modules under `sbmb.commands`, imported only when used (sbmb.co
 
 import argparse
 import logging
+import os
 import signal
 import sys
 
-from sbmb import __version__
+from sbmb import __version__, compiled
 from sbmb.commands.loader import LoadError, add_parsers
 from sbmb.errors import SensorFault, UserError
 
@@ -46,6 +47,11 @@ COMMANDS = {
 }
 
 
+# Commands that may run on the compiled build (sbmb.compiled): the offline ones, never the bike's.
+OFFLINE = ("sim", "ride", "envelope", "design", "identify", "faults", "bench", "replay", "model", "fuse",
+           "plot")
+
+
 def build_parser(argv=()):
     """The parser; only the module of the command argv names is imported."""
     parser = argparse.ArgumentParser(
@@ -56,6 +62,10 @@ def build_parser(argv=()):
     parser.add_argument("-v", "--verbose", action="count", default=0,
                         help="more log output: -v info (each state change, arm, fault), -vv debug")
     parser.add_argument("-q", "--quiet", action="count", default=0, help="less log output: errors only")
+    parser.add_argument("--compiled", action="store_true",
+                        help="offline commands run the compiled build of the hot modules "
+                        "(tools/build_fast.py; a module whose .py changed since runs as Python); also "
+                        "SBMB_COMPILED=1")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     add_parsers(sub, COMMANDS, list(argv), "_run", "sbmb")
     return parser
@@ -72,8 +82,33 @@ def _interrupt(signum, _frame):
     raise KeyboardInterrupt("signal %d" % signum)
 
 
+def use_compiled(argv):
+    """Enables the compiled build when --compiled (before the command) or SBMB_COMPILED asks for it;
+    an error message when it cannot be used, else None."""
+    leading = []
+    for arg in argv:
+        if not arg.startswith("-"):
+            break
+        leading.append(arg)
+    if "--compiled" not in leading and not compiled.requested():
+        return None
+    command = argv[len(leading)] if len(leading) < len(argv) else None
+    if command not in OFFLINE:
+        return ("--compiled is for the offline commands (%s), not %s" % (", ".join(OFFLINE), command)
+                if "--compiled" in leading else None)
+    if compiled.enable() is None:
+        where = os.environ.get(compiled.ENV, "")
+        return ("--compiled: no compiled build for this Python in %s (build it: python tools/build_fast.py)"
+                % (where if os.path.isdir(where) else compiled.DEFAULT_DIR))
+    return None
+
+
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else list(argv)
+    refused = use_compiled(argv)
+    if refused:
+        print("sbmb: error: %s" % refused, file=sys.stderr)
+        return 2
     try:
         parser = build_parser(argv)
     except LoadError as exc:

@@ -19,6 +19,7 @@ import resource
 import sys
 import time
 
+from sbmb import compiled
 from sbmb.progress import Progress, command_label
 
 _in_worker = False
@@ -43,6 +44,7 @@ def _logging_config():
 def _init_worker(config):
     global _in_worker
     _in_worker = True
+    compiled.enable_if_requested()  # the parent's compiled build (SBMB_COMPILED), before any task's imports
     level, fmt, levels = config
     if fmt is not None:
         logging.basicConfig(level=level, format=fmt)

@@ -1,0 +1,135 @@
+"""The optional compiled build of the simulation's hot modules (tools/build_fast.py), for offline commands.
+
+The build compiles the same .py files with Cython into its own folder (default: the checkout's
+build/compiled), beside a stamp (stamp.json) that holds each module's source SHA-256. `enable()` puts
+a finder first on sys.meta_path that loads a module from that folder only when the .py the import
+system would load has exactly that hash, and only for this interpreter's extension suffix; any other
+module, an edited one above all, is imported from its .py as always. So a stale build can slow a run
+down, never change what it computes. The bike's runtime never calls this (`sbmb run`, the Pico).
+
+`SBMB_COMPILED=1` (or `sbmb --compiled`) turns it on for a command; `enable()` sets it, so that the
+worker processes a sweep spawns (sbmb.sim.parallel) use the same build.
+"""
+
+import hashlib
+import importlib.machinery
+import importlib.util
+import json
+import os
+import sys
+
+ENV = "SBMB_COMPILED"
+STAMP = "stamp.json"
+DEFAULT_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
+                           "build", "compiled")
+
+
+def source_hash(path):
+    """SHA-256 (hex) of a file's bytes."""
+    with open(path, "rb") as f:
+        return hashlib.sha256(f.read()).hexdigest()
+
+
+def ext_suffix():
+    """This interpreter's suffix for extension modules (".cpython-311-x86_64-linux-gnu.so")."""
+    return importlib.machinery.EXTENSION_SUFFIXES[0]
+
+
+class CompiledFinder:
+    """Meta-path finder: the build's module when its source is unchanged, else nothing (the normal
+    import goes on). `stale`: the modules refused because their .py changed since the build."""
+
+    def __init__(self, build_dir, modules):
+        self.build_dir = build_dir
+        self.modules = modules  # name -> {"file": path in build_dir, "sha256": of the .py}
+        self.stale = []
+
+    def find_spec(self, name, path=None, target=None):
+        entry = self.modules.get(name)
+        if entry is None:
+            return None
+        spec = importlib.machinery.PathFinder.find_spec(name, path)
+        if spec is None or not (spec.origin or "").endswith(".py"):
+            return None
+        if source_hash(spec.origin) != entry["sha256"]:
+            if name not in self.stale:
+                self.stale.append(name)
+            return None
+        so = os.path.join(self.build_dir, entry["file"])
+        if not os.path.isfile(so):
+            return None
+        loader = importlib.machinery.ExtensionFileLoader(name, so)
+        return importlib.util.spec_from_file_location(name, so, loader=loader)
+
+
+def read_stamp(build_dir):
+    """The build's stamp, or None when there is no build for this interpreter."""
+    try:
+        with open(os.path.join(build_dir, STAMP)) as f:
+            stamp = json.load(f)
+    except (OSError, ValueError):
+        return None
+    if stamp.get("ext_suffix") != ext_suffix() or not isinstance(stamp.get("modules"), dict):
+        return None
+    return stamp
+
+
+def finder():
+    """The installed CompiledFinder, or None."""
+    for f in sys.meta_path:
+        if isinstance(f, CompiledFinder):
+            return f
+    return None
+
+
+def enable(build_dir=None):
+    """Install the finder for the build in build_dir (default: $SBMB_COMPILED if it is a folder, else
+    the checkout's build/compiled). Returns it, or None when there is no usable build. Modules already
+    imported stay as they are."""
+    present = finder()
+    if present is not None:
+        return present
+    if build_dir is None:
+        value = os.environ.get(ENV, "")
+        build_dir = value if os.path.isdir(value) else DEFAULT_DIR
+    build_dir = os.path.abspath(build_dir)
+    stamp = read_stamp(build_dir)
+    if stamp is None:
+        return None
+    f = CompiledFinder(build_dir, stamp["modules"])
+    sys.meta_path.insert(0, f)
+    os.environ[ENV] = build_dir  # spawned workers (sbmb.sim.parallel) enable the same build
+    return f
+
+
+def requested():
+    """True when the environment asks for the compiled build ($SBMB_COMPILED set, not 0)."""
+    return os.environ.get(ENV, "0") not in ("", "0")
+
+
+def enable_if_requested():
+    """enable() when requested(); the finder or None."""
+    return enable() if requested() else None
+
+
+def loaded():
+    """The names of the sbmb modules imported from a compiled build, sorted."""
+    return sorted(name for name, m in list(sys.modules.items())
+                  if name.startswith("sbmb.")
+                  and isinstance(getattr(getattr(m, "__spec__", None), "loader", None),
+                                 importlib.machinery.ExtensionFileLoader))
+
+
+def describe():
+    """One line: whether this process runs compiled modules, how many, and which were stale."""
+    f = finder()
+    names = loaded()
+    if f is None and not names:
+        return "pure Python (no compiled build in use)"
+    where = f.build_dir if f else "?"
+    if f is not None and f.build_dir == DEFAULT_DIR:
+        where = os.path.join("build", "compiled")
+    text = "compiled build %s: %d modules compiled" % (where, len(names))
+    if f is not None and f.stale:
+        text += "; as Python (source changed since the build): %s" % ", ".join(sorted(f.stale))
+    return text

@@ -1,0 +1,116 @@
+"""The optional compiled build (tools/build_fast.py, sbmb.compiled): it computes what the .py files
+compute, bit for bit, and a module whose .py changed since the build is imported from its .py."""
+
+import hashlib
+import importlib.machinery
+import importlib.util
+import json
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+
+import pytest
+
+from sbmb import cli, compiled
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SRC = os.path.join(REPO, "src")
+MODULES = ["sbmb.sim.battery", "sbmb.sim.winding"]  # small, and on every period's path
+
+RUN = """
+import hashlib, sys
+from sbmb import compiled
+if sys.argv[1] != "-":
+    assert compiled.enable(sys.argv[1]) is not None
+from sbmb.params import load_params
+from sbmb.sim.scenario import Scenario, simulate
+simulate(load_params(None), Scenario(duration_s=1.5, lean_deg=4.0), csv_path=sys.argv[2])
+print(",".join(compiled.loaded()))
+"""
+
+
+def _sha(path):
+    with open(path, "rb") as f:
+        return hashlib.sha256(f.read()).hexdigest()
+
+
+def _can_compile():
+    if importlib.util.find_spec("Cython") is None:
+        return "Cython is not installed (pip install 'sbmb[compiled]')"
+    if not os.path.isfile(os.path.join(sysconfig.get_paths()["include"], "Python.h")):
+        return "Python's headers are not installed"
+    if shutil.which((sysconfig.get_config_var("CC") or "cc").split()[0]) is None:
+        return "no C compiler"
+    return None
+
+
+def _run(build, csv):
+    env = dict(os.environ, PYTHONPATH=SRC)
+    env.pop(compiled.ENV, None)
+    out = subprocess.run([sys.executable, "-c", RUN, build, csv], env=env, check=True, capture_output=True,
+                         text=True, cwd=REPO)
+    return out.stdout.split()[-1] if out.stdout.strip() else ""
+
+
+def test_a_compiled_sim_writes_the_csv_of_the_python_one(tmp_path):
+    reason = _can_compile()
+    if reason:
+        pytest.skip(reason)
+    build = str(tmp_path / "build")
+    subprocess.run([sys.executable, os.path.join(REPO, "tools", "build_fast.py"), "--out", build, "--jobs",
+                    "2", "--modules"] + MODULES, check=True, capture_output=True, cwd=REPO)
+    stamp = json.load(open(os.path.join(build, compiled.STAMP)))
+    assert sorted(stamp["modules"]) == MODULES
+    pure, fast = str(tmp_path / "pure.csv"), str(tmp_path / "fast.csv")
+    assert _run("-", pure) == ""
+    assert _run(build, fast).split(",") == MODULES  # the run did use them
+    with open(pure, "rb") as a, open(fast, "rb") as b:
+        pure_bytes, fast_bytes = a.read(), b.read()
+    assert pure_bytes.count(b"\n") > 100
+    assert fast_bytes == pure_bytes
+    # the build is current, and --check says when a source changed
+    check = [sys.executable, os.path.join(REPO, "tools", "build_fast.py"), "--out", build, "--check",
+             "--modules"] + MODULES
+    assert subprocess.run(check, capture_output=True, cwd=REPO).returncode == 0
+    stamp["modules"]["sbmb.sim.winding"]["key"] = "0" * 64
+    with open(os.path.join(build, compiled.STAMP), "w") as f:
+        json.dump(stamp, f)
+    assert subprocess.run(check, capture_output=True, cwd=REPO).returncode == 1
+
+
+def test_a_module_whose_source_changed_is_imported_from_its_py(tmp_path):
+    so = tmp_path / ("battery" + compiled.ext_suffix())
+    so.write_bytes(b"not a module")
+    source = os.path.join(SRC, "sbmb", "sim", "battery.py")
+    entry = {"file": so.name, "sha256": _sha(source)}
+    finder = compiled.CompiledFinder(str(tmp_path), {"sbmb.sim.battery": entry})
+    spec = finder.find_spec("sbmb.sim.battery", [os.path.join(SRC, "sbmb", "sim")])
+    assert isinstance(spec.loader, importlib.machinery.ExtensionFileLoader)
+    assert spec.origin == str(so)
+    stale = compiled.CompiledFinder(str(tmp_path), {"sbmb.sim.battery": dict(entry, sha256="0" * 64)})
+    assert stale.find_spec("sbmb.sim.battery", [os.path.join(SRC, "sbmb", "sim")]) is None
+    assert stale.stale == ["sbmb.sim.battery"]
+    missing = compiled.CompiledFinder(str(tmp_path), {"sbmb.sim.battery": dict(entry, file="gone.so")})
+    assert missing.find_spec("sbmb.sim.battery", [os.path.join(SRC, "sbmb", "sim")]) is None
+    assert finder.find_spec("sbmb.sim.board", [os.path.join(SRC, "sbmb", "sim")]) is None  # not in the build
+
+
+def test_a_stamp_of_another_interpreter_is_no_build(tmp_path):
+    (tmp_path / compiled.STAMP).write_text(json.dumps({"ext_suffix": ".cpython-27.so", "modules": {}}))
+    assert compiled.read_stamp(str(tmp_path)) is None
+    (tmp_path / compiled.STAMP).write_text("{")
+    assert compiled.read_stamp(str(tmp_path)) is None
+
+
+def test_compiled_is_refused_for_the_bike_and_without_a_build(tmp_path, monkeypatch, capsys):
+    monkeypatch.delenv(compiled.ENV, raising=False)
+    assert cli.main(["--compiled", "run", "--board", "sim"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "offline commands" in err[0] and "not run" in err[0]
+    monkeypatch.setenv(compiled.ENV, str(tmp_path))  # a folder with no build in it
+    assert cli.main(["--compiled", "sim", "--no-plot", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no compiled build" in err[0] and str(tmp_path) in err[0]
+    assert compiled.finder() is None
