@@ -129,7 +129,7 @@ def describe():
     where = f.build_dir if f else "?"
     if f is not None and f.build_dir == DEFAULT_DIR:
         where = os.path.join("build", "compiled")
-    text = "compiled build %s: %d modules compiled" % (where, len(names))
+    text = "%d modules compiled (the build in %s)" % (len(names), where)
     if f is not None and f.stale:
         text += "; as Python (source changed since the build): %s" % ", ".join(sorted(f.stale))
     return text
