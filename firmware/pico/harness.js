@@ -95,6 +95,28 @@ mcu.uart.forEach((uart, n) => {
   };
 });
 
+// GPIO pads: rp2040js reads a pin's input only from what the outside last set (setInputValue), so a pin
+// the chip releases reads low even with its pull-up on. On the RP2040 the input sees the pad (datasheet
+// 2.19.4): the chip's own level where it drives the pin, else the pull-up or pull-down that is on, else
+// whatever the outside holds there (the bus keeper's last level with both pulls on). It matters on the I2C
+// lines: MicroPython's read_mem ends a NACKed register write with a zero-length write, which the rp2 port
+// bit-bangs (SoftI2C: the hardware block cannot send one) and which waits for the released SCL to read high
+// (clock stretching) up to the I2C timeout; on the bike the pull-ups make that wait a few microseconds.
+// Nothing outside drives a pin in this harness (the I2C devices answer transfers, not pin levels).
+for (const pin of mcu.gpio) {
+  let outside = false;
+  Object.defineProperty(pin, 'rawInputValue', {
+    get() {
+      if (pin.outputEnable) return pin.outputValue;
+      if (pin.pullupEnabled !== pin.pulldownEnabled) return pin.pullupEnabled;
+      return outside;
+    },
+    set(value) {
+      outside = value;
+    },
+  });
+}
+
 // I2C: the address phase and each read byte ask the Python side; written bytes are sent in one line.
 mcu.i2c.forEach((i2c, bus) => {
   let address = null;
