@@ -1,6 +1,6 @@
 """`sbmb pico faults`: fault rows on the emulated Pico, outcomes only (the times to motor off are the
-command's figures). The loop runs at 10 Hz here: the step does not fit the configuration's 10 ms yet,
-and the supervisor refuses to arm a loop that overruns."""
+command's figures). The loop runs at 20 Hz here: the step does not fit the configuration's 10 ms yet,
+and the supervisor refuses to arm a loop that overruns (20 Hz is the fastest rate it arms at)."""
 
 import json
 
@@ -9,7 +9,7 @@ import pytest
 from sbmb.cli import main
 from sbmb.sim.pico_faults import FAULTS, NOT_ON_PICO
 
-RATE = ["--rate-hz", "10"]
+RATE = ["--rate-hz", "20"]
 
 
 def _rows(capsys, *names):
@@ -30,6 +30,16 @@ def test_a_stall_on_the_armed_pico_ends_in_a_watchdog_reset_and_bad_gains_never_
     assert gains["error_lines"] == 1 and gains["detail"].startswith("ConfigError: gains.json: ")
     assert "lqr_fast_discrete[0]" in gains["desk_refusal"]  # sbmb pico bundle refuses the file first
     assert code == (0 if all(r["passed"] for r in rows.values()) else 1)
+
+
+def test_an_imu_that_stops_answering_is_the_drivers_sensor_fault_within_the_rows_deadline(capsys):
+    # Each NACKed register read fails at once with EIO (tests/pico/test_pico_harness.py), so the driver's
+    # retries fit the period and its stale-read limit, not the watchdog, turns the motor off.
+    code, rows = _rows(capsys, "imu off")
+    row = rows["imu off"]
+    assert row["armed_before"] and row["reaction"] == "imu_io"
+    assert row["motor_off_s"] is not None and row["passed"]  # off at the pins within 6 periods
+    assert code == 0
 
 
 def test_the_list_names_every_row_and_why_the_others_are_not_run(capsys):
