@@ -22,6 +22,7 @@ import time
 from array import array
 
 from sbmb.pico.config import Config
+from sbmb.pico.heap import HeapPlan
 
 RING = 1000  # periods kept for the statistics of a run without an end
 # The emulated Pico of `sbmb pico sim` holds this in WATCHDOG SCRATCH0/1 from power-on
@@ -29,12 +30,9 @@ RING = 1000  # periods kept for the statistics of a run without an end
 # a real Pico powers up with them zero. Only there may a bundle's scripted test stand arm.
 SCRATCH0 = 0x4005800C
 EMULATED_MARK = (0x53424D42, 0x53494D21)
-# The slack's collection runs once less than this is free: more than a step and a status line allocate.
-GC_FREE_BYTES = 16384
 STALL_REQUEST = SCRATCH0 + 8  # SCRATCH2: STALL_MARK from the emulated Pico's harness, SCRATCH3: how long [ms]
 STALL_MARK = 0x5354414C  # "STAL"
 PARTS = ("imu", "estimator", "supervisor", "controller", "pwm", "ride")
-ALLOC_EVERY = 16  # periods from one whose allocation is measured to the next
 NOT_MEASURED = -2  # in StepRecord.alloc: a period whose allocation was not measured
 # The array type that holds this platform's floats exactly: "f" on the Pico (single precision), else "d".
 FLOAT_CODE = "d" if 1.0 + 2.0 ** -30 != 1.0 else "f"
@@ -112,9 +110,9 @@ def firmware():
 
 
 class StepRecord:
-    """Each period's step time [us], bytes allocated inside it (gc.mem_alloc before and after, on every
-    ALLOC_EVERY-th period and the one after a collection; -1 when a collection ran inside, NOT_MEASURED
-    on the others) and the time of the collection in the period's slack [us], in arrays of
+    """Each period's step time [us], bytes allocated inside it (gc.mem_alloc before and after, on the
+    periods sbmb.pico.heap.HeapPlan samples; -1 when a collection ran inside, NOT_MEASURED on the others)
+    and the time of the collection in the period's slack [us], in arrays of
     `size` (a ring when the run has no end); with `profile`, each part's time too."""
 
     def __init__(self, size, profile):
@@ -124,14 +122,11 @@ class StepRecord:
         self.gc_us = array("i", bytes(4 * size))
         self.parts = [array("i", bytes(4 * size)) for _ in PARTS] if profile else None
         self.n = 0
-        self.heap_used_max = 0  # the most gc.mem_alloc() seen after a step [bytes]
 
-    def put(self, took_us, alloc, heap_used):
+    def put(self, took_us, alloc):
         i = self.n % self.size
         self.step_us[i] = took_us
         self.alloc[i] = alloc
-        if heap_used > self.heap_used_max:
-            self.heap_used_max = heap_used
 
     def put_gc(self, took_us):
         """The slack's collection of this period; the period is complete."""
@@ -332,59 +327,52 @@ def _balance(run, params, loaded, board, record, steps):
     wdt = machine.WDT(timeout=board.watchdog) if board.watchdog is not None else None
     if test_stand and wdt is not None:
         wdt = StallGate(wdt, machine)
-    heap_bytes = gc.mem_free() + gc.mem_alloc()
+    t_walk = ticks_us()
+    used = mem_alloc()
+    walk_us = ticks_diff(ticks_us(), t_walk)
+    heap_bytes = gc.mem_free() + used
     report("start",
-           {"heap_free_bytes": gc.mem_free(), "heap_alloc_bytes": gc.mem_alloc(), "firmware": firmware(),
+           {"heap_free_bytes": heap_bytes - used, "heap_alloc_bytes": used, "firmware": firmware(),
             "startup_modules_dropped": forgotten, "startup_modules_freed_bytes": gc.mem_free() - kept,
-            "gc_us": gc_us,
+            "gc_us": gc_us, "mem_alloc_us": walk_us,
             "controller": run["controller"], "filter": run["filter"], "period_us": period_us})
 
     events = supervisor.events
-    collect, collect_above = gc.collect, heap_bytes - GC_FREE_BYTES
-    # The heap's use is measured on a sample of periods only (gc.mem_alloc() walks the whole heap:
-    # ~8.7 ms on the RP2040, twice a period would be most of it) and predicted between samples from
-    # the most it grew per period from one sample to the next; the collection runs in the slack once
-    # the prediction passes collect_above, and the next period is measured again.
-    heap = {"used": heap_bytes - gc.mem_free(), "at": 0, "growth": 0, "next": 0}
+    collect = gc.collect
+    heap = HeapPlan(heap_bytes, heap_bytes - gc.mem_free(), period_us, gc_us, walk_us)
+    last = [0]  # the last period's step [us]
 
     def step(t_us):
+        begun = ticks_us()
         if wdt is not None:
             wdt.feed()
         n = record.n
         record.begin()
-        measured = n >= heap["next"]
+        measured = heap.measure(n, last[0])
         if measured:
             a0 = mem_alloc()
         t0 = ticks_us()
         going = runner.step(t_us)
-        took = ticks_diff(ticks_us(), t0)
+        took = last[0] = ticks_diff(ticks_us(), t0)
         if measured:
             a1 = mem_alloc()
-            if heap["at"] is not None and n > heap["at"]:  # no collection since the last sample
-                heap["growth"] = max(heap["growth"], (a1 - heap["used"]) // (n - heap["at"]))
-            elif not heap["growth"]:  # the first sample: this step's own
-                heap["growth"] = a1 - a0
-            heap["used"], heap["at"], heap["next"] = a1, n, n + ALLOC_EVERY
-            record.put(took, a1 - a0 if a1 >= a0 else -1, a1)
+            record.put(took, heap.sampled(n, a0, a1))
         else:
-            record.put(took, NOT_MEASURED, 0)
+            record.put(took, NOT_MEASURED)
         if answers:
             report("arm", {"answer": answers.pop()})
         if status_every and n % status_every == 0:
-            _status(balance, supervisor, took, n, heap_bytes - heap["used"])
+            _status(balance, supervisor, took, n, heap_bytes - heap.used)
         if events:  # read by this period's row only: kept, up to 100 messages would hold ~15 kB of heap
             del events[:]
-        # The garbage collected here, in the period's slack, before less than GC_FREE_BYTES can be left:
-        # the heap never fills inside a step, so no collection runs there.
+        # The garbage collected here, in the period's slack (sbmb.pico.heap): the heap never fills inside
+        # a step, so no collection runs there.
         took = 0
-        at = heap["at"]
-        if at is None or heap["used"] + heap["growth"] * (n + 1 - at) > collect_above:
-            if at is not None:  # the most the heap held, as predicted: no sample saw it
-                record.heap_used_max = max(record.heap_used_max, heap["used"] + heap["growth"] * (n - at))
+        if heap.collect(n, ticks_diff(ticks_us(), begun)):
             t1 = ticks_us()
             collect()
             took = ticks_diff(ticks_us(), t1)
-            heap["at"], heap["next"] = None, n + 1  # unknown until the next period is measured
+            heap.collected(n, took)
         record.put_gc(took)
         return going
 
@@ -396,7 +384,7 @@ def _balance(run, params, loaded, board, record, steps):
     summary.update({"state": supervisor.state, "fault": supervisor.fault, "fault_code": supervisor.fault_code,
                     "reason": supervisor.reason, "overruns": runner.stats.overruns,
                     "heap_free_bytes": gc.mem_free(),
-                    "heap_free_min_bytes": heap_bytes - record.heap_used_max,
+                    "heap_free_min_bytes": heap_bytes - heap.used_max,
                     "firmware": firmware()})
     report("end", summary)
 
