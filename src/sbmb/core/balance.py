@@ -30,9 +30,8 @@ import math
 
 from sbmb.core.arming import ARM, DISARM, RESET, Request
 from sbmb.core.finite import is_finite, safe_pwm
-from sbmb.core.messages import ACC_CLIPPED, Measured, Setpoint
+from sbmb.core.messages import ACC_CLIPPED, CHANGE_SEPARATOR, Measured, Setpoint
 from sbmb.core.supervisor import FAULT, STOPPED
-from sbmb.core.tunables import CHANGE_SEPARATOR
 from sbmb.errors import SensorFault
 from sbmb.fusion.tilt import roll_from_acc
 

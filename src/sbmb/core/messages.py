@@ -11,6 +11,9 @@ ACC_CLIPPED = 1  # an accelerometer axis reached the configured full scale: acc 
 GYR_CLIPPED = 2  # a gyroscope axis reached the configured full scale: the rate is larger than gyr says
 STALE = 4  # no new sample since the last read: the values are the previous ones, held
 
+# Between the tuning changes of one period in a telemetry row's `param_change` (sbmb.core.tunables)
+CHANGE_SEPARATOR = "; "
+
 
 class ImuSample:
     """One IMU reading in the body frame FRD (x forward, y right, z down).

@@ -16,6 +16,7 @@ that `sbmb replay` reads back (`parse_changes`). This module only holds and chec
 """
 
 from sbmb import checks
+from sbmb.core.messages import CHANGE_SEPARATOR
 from sbmb.errors import ConfigError, UserError
 
 SAVED = "saved"
@@ -184,9 +185,6 @@ def parse_changes(text):
             raise ValueError("%r is not NAME=VALUE (was OLD, by SOURCE)" % part)
         out.append((name.strip(), float(rest.split(" ")[0])))
     return out
-
-
-CHANGE_SEPARATOR = "; "
 
 
 def same(a, b):
