@@ -26,8 +26,8 @@ def read_sections(board_config):
 
 def i2c_timeout_us(freq_hz):
     """machine.I2C's timeout [us] for one transfer: the driver's longest burst at this clock (9 bits a
-    byte) and 2 ms more. MicroPython's default, 50 ms, is what each read of an IMU that does not answer
-    would wait; the driver's retries of it would outlast the watchdog."""
+    byte) and 2 ms more, instead of MicroPython's 50 ms. A chip that NACKs fails at once (EIO); the
+    timeout bounds what a hung bus (SCL held low) costs a read."""
     return _LONGEST_BURST_BYTES * 9 * 1000000 // freq_hz + 2000
 
 
