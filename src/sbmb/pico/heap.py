@@ -1,19 +1,19 @@
 """When the Pico's runtime measures its heap and collects it, each in a period's slack (MicroPython-safe).
 
 On the RP2040 `gc.mem_alloc()` walks the whole heap (~8 ms) and a collection marks everything alive
-(~25 ms, the runtime's bytecode included): either inside a period that has no room for it makes the
-period overrun, which the supervisor counts against arming. So the heap is measured on a sample of
-periods only, and predicted between them from the most it grew per period between two known uses (a
-sample, or the use right after a collection: what was alive before the loop). The collection runs before
-less than GC_FREE_BYTES can be left; from GC_SLACK_FREE_BYTES on, in the first period whose slack holds
-it. A measured period collects only when it must.
+(~25 ms, the runtime's bytecode included): either in a period that has no room for it makes the period
+overrun, which the supervisor counts against arming. So the heap is measured after the step of a sample
+of periods only, when the period has room for the walk, and predicted between from the most it grew per
+period between two known uses (a sample, or the use right after a collection: what was alive before the
+loop). The collection runs before less than GC_FREE_BYTES can be left; from GC_SLACK_FREE_BYTES on, in the
+first period whose slack holds it.
 """
 
-GC_FREE_BYTES = 16384  # more than a step and a status line allocate
-GC_SLACK_FREE_BYTES = 32768
+GC_FREE_BYTES = 16384  # more than a period and a status line allocate
+GC_SLACK_FREE_BYTES = 49152
 GC_GUARD_US = 1000  # kept free of the period when a collection or a measurement is fitted into it
 ALLOC_EVERY = 16  # periods between samples once the growth is known (1, 2, 4, 8 ... periods apart before)
-LATE_SAMPLES = 3  # a sample that never fits a period is taken anyway this many ALLOC_EVERY late
+LATE_PERIODS = 8  # a sample that finds no period with room is taken anyway this many periods late
 
 
 class HeapPlan:
@@ -25,8 +25,11 @@ class HeapPlan:
         self.slack_above = heap_bytes - GC_SLACK_FREE_BYTES
         self.period_us, self.gc_us, self.walk_us = period_us, gc_us, walk_us
         self.live = used  # what a collection leaves
-        self.used, self.at = used, 0  # the last known use [bytes] and the period it is from
+        self.used, self.at = used, -1  # the last known use [bytes] and the period it ends (-1: before)
+        self.sample = None  # (use, period) of the last sample since the last collection
         self.growth = 0  # the most the use grew per period between two known uses [bytes]
+        self.alloc_bytes = self.alloc_periods = 0  # allocated in the periods between samples
+        self.collected_inside = 0  # times the heap shrank between samples without the runtime collecting
         self.next = 0  # the next period to measure
         self.used_max = used  # the most in use, measured or predicted [bytes]
 
@@ -34,27 +37,34 @@ class HeapPlan:
         """In use at the end of period n [bytes]."""
         return self.used + self.growth * (n - self.at)
 
-    def measure(self, n, last_step_us):
-        """Whether period n measures its step's allocation (gc.mem_alloc() before and after): once it is
-        due, in a period that will not collect and has room for the last period's step and two walks."""
+    def measure(self, n, elapsed_us):
+        """Whether period n, elapsed_us into it, measures the heap (one walk): once due, when the period
+        has room for it (else later, at most LATE_PERIODS), and always until the growth is known."""
         if n < self.next:
             return False
-        if not self.growth or n >= self.next + LATE_SAMPLES * ALLOC_EVERY:  # nothing known, or long late
-            return True
-        return (self.predicted(n + 1) <= self.slack_above
-                and last_step_us + 2 * self.walk_us + GC_GUARD_US <= self.period_us)
+        return (not self.growth or n >= self.next + LATE_PERIODS
+                or elapsed_us + self.walk_us + GC_GUARD_US <= self.period_us)
 
-    def sampled(self, n, before, after):
-        """Period n's step began with `before` and ended with `after` bytes in use; returns its
-        allocation, or -1 when a collection ran inside it."""
-        if n > self.at and after >= self.used:  # the use grew since the last known one
-            self.growth = max(self.growth, (after - self.used) // (n - self.at))
-        elif not self.growth:  # the first sample: this step's own
-            self.growth = max(0, after - before)
-        self.used, self.at = after, n
+    def sampled(self, n, used):
+        """`used` bytes in use at the end of period n."""
+        if self.sample is not None:
+            last, at = self.sample
+            if used >= last:
+                self.alloc_bytes += used - last
+                self.alloc_periods += n - at
+            else:  # a collection ran inside a step
+                self.collected_inside += 1
+        if used >= self.used:
+            self.growth = max(self.growth, (used - self.used) // (n - self.at))
+        self.used, self.at, self.sample = used, n, (used, n)
         self.next = n + min(ALLOC_EVERY, n + 1)
-        self.used_max = max(self.used_max, after)
-        return after - before if after >= before else -1
+        self.used_max = max(self.used_max, used)
+
+    def summary(self):
+        """The allocation per period between samples [bytes], the periods it is from, and how often a
+        collection ran inside a step."""
+        return {"alloc_bytes_per_step": self.alloc_bytes / self.alloc_periods if self.alloc_periods else None,
+                "alloc_steps_measured": self.alloc_periods, "steps_with_gc": self.collected_inside}
 
     def collect(self, n, elapsed_us):
         """Whether to collect at the end of period n, elapsed_us into it."""
@@ -65,4 +75,4 @@ class HeapPlan:
     def collected(self, n, took_us):
         """The collection at the end of period n took took_us."""
         self.used_max = max(self.used_max, self.predicted(n))
-        self.used, self.at, self.gc_us = self.live, n, took_us
+        self.used, self.at, self.sample, self.gc_us = self.live, n, None, took_us

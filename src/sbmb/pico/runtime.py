@@ -33,7 +33,6 @@ EMULATED_MARK = (0x53424D42, 0x53494D21)
 STALL_REQUEST = SCRATCH0 + 8  # SCRATCH2: STALL_MARK from the emulated Pico's harness, SCRATCH3: how long [ms]
 STALL_MARK = 0x5354414C  # "STAL"
 PARTS = ("imu", "estimator", "supervisor", "controller", "pwm", "ride")
-NOT_MEASURED = -2  # in StepRecord.alloc: a period whose allocation was not measured
 # The array type that holds this platform's floats exactly: "f" on the Pico (single precision), else "d".
 FLOAT_CODE = "d" if 1.0 + 2.0 ** -30 != 1.0 else "f"
 # Modules only the start uses (the files' loaders and checks, the factories): dropped from sys.modules
@@ -110,23 +109,18 @@ def firmware():
 
 
 class StepRecord:
-    """Each period's step time [us], bytes allocated inside it (gc.mem_alloc before and after, on the
-    periods sbmb.pico.heap.HeapPlan samples; -1 when a collection ran inside, NOT_MEASURED on the others)
-    and the time of the collection in the period's slack [us], in arrays of
+    """Each period's step time [us] and the time of the collection in the period's slack [us], in arrays of
     `size` (a ring when the run has no end); with `profile`, each part's time too."""
 
     def __init__(self, size, profile):
         self.size = size
         self.step_us = array("i", bytes(4 * size))
-        self.alloc = array("i", bytes(4 * size))
         self.gc_us = array("i", bytes(4 * size))
         self.parts = [array("i", bytes(4 * size)) for _ in PARTS] if profile else None
         self.n = 0
 
-    def put(self, took_us, alloc):
-        i = self.n % self.size
-        self.step_us[i] = took_us
-        self.alloc[i] = alloc
+    def put(self, took_us):
+        self.step_us[self.n % self.size] = took_us
 
     def put_gc(self, took_us):
         """The slack's collection of this period; the period is complete."""
@@ -143,16 +137,6 @@ class StepRecord:
     def summary(self):
         k = min(self.n, self.size)
         out = {"steps": self.n, "step_us": _stats(self.step_us, k), "gc_us": _stats(self.gc_us, k)}
-        total = clean = with_gc = 0
-        for i in range(k):  # no list of them: the heap may hold no block that large
-            if self.alloc[i] >= 0:
-                total += self.alloc[i]
-                clean += 1
-            elif self.alloc[i] == -1:
-                with_gc += 1
-        out["alloc_bytes_per_step"] = total / clean if clean else None
-        out["alloc_steps_measured"] = clean + with_gc
-        out["steps_with_gc"] = with_gc
         if self.parts is not None:
             parts = {}
             for j in range(len(PARTS)):
@@ -340,7 +324,6 @@ def _balance(run, params, loaded, board, record, steps):
     events = supervisor.events
     collect = gc.collect
     heap = HeapPlan(heap_bytes, heap_bytes - gc.mem_free(), period_us, gc_us, walk_us)
-    last = [0]  # the last period's step [us]
 
     def step(t_us):
         begun = ticks_us()
@@ -348,25 +331,20 @@ def _balance(run, params, loaded, board, record, steps):
             wdt.feed()
         n = record.n
         record.begin()
-        measured = heap.measure(n, last[0])
-        if measured:
-            a0 = mem_alloc()
         t0 = ticks_us()
         going = runner.step(t_us)
-        took = last[0] = ticks_diff(ticks_us(), t0)
-        if measured:
-            a1 = mem_alloc()
-            record.put(took, heap.sampled(n, a0, a1))
-        else:
-            record.put(took, NOT_MEASURED)
+        took = ticks_diff(ticks_us(), t0)
         if answers:
             report("arm", {"answer": answers.pop()})
         if status_every and n % status_every == 0:
             _status(balance, supervisor, took, n, heap_bytes - heap.used)
         if events:  # read by this period's row only: kept, up to 100 messages would hold ~15 kB of heap
             del events[:]
-        # The garbage collected here, in the period's slack (sbmb.pico.heap): the heap never fills inside
-        # a step, so no collection runs there.
+        # The heap measured and the garbage collected here, in the period's slack (sbmb.pico.heap): the
+        # heap never fills inside a step, so no collection runs there.
+        record.put(took)
+        if heap.measure(n, ticks_diff(ticks_us(), begun)):
+            heap.sampled(n, mem_alloc())
         took = 0
         if heap.collect(n, ticks_diff(ticks_us(), begun)):
             t1 = ticks_us()
@@ -381,6 +359,7 @@ def _balance(run, params, loaded, board, record, steps):
     runner.loop.run(step, steps)
     runner.finish("duration reached")
     summary = record.summary()
+    summary.update(heap.summary())
     summary.update({"state": supervisor.state, "fault": supervisor.fault, "fault_code": supervisor.fault_code,
                     "reason": supervisor.reason, "overruns": runner.stats.overruns,
                     "heap_free_bytes": gc.mem_free(),
