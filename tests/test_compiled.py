@@ -31,6 +31,35 @@ print(",".join(compiled.loaded()))
 """
 
 
+KERNEL = """
+import math, random, sys
+from sbmb import compiled
+if sys.argv[1] != "-":
+    assert compiled.enable(sys.argv[1]) is not None
+from sbmb.sim import winding
+assert (sys.argv[1] != "-") == ("sbmb.sim.winding" in compiled.loaded())
+rnd = random.Random(7)
+k = (1.2, 0.011, 1.9e-4, 0.012, 0.012, 5.1, 1.0 / 2.3e-3, 1.1e-5, 2.0e-3, 0.5)
+cases = [(k, (rnd.uniform(-0.5, 0.5), rnd.uniform(-3, 3), rnd.uniform(-900, 900), rnd.uniform(-2, 2)),
+          rnd.uniform(-8, 8), rnd.uniform(0, 2), rnd.uniform(-0.2, 0.2), rnd.choice((1e-3, 3.7e-4)),
+          rnd.randint(1, 3)) for _ in range(300)]
+nan, inf = float("nan"), float("inf")
+cases += [(k, (0.1, 0.0, 0.0, 0.0), 0, 0, 0, 1e-3, 2),  # ints where floats go
+          (tuple(int(v) if v > 1 else v for v in k), (0.1, 0.2, 3.0, 0.1), 6, 1, 0, 1e-3, 1),
+          (k, (nan, 0.0, 0.0, 0.0), 1.0, 0.0, 0.0, 1e-3, 1),
+          (k, (0.1, inf, 0.0, 0.0), 1.0, 0.0, 0.0, 1e-3, 1),
+          (k, (inf, 0.0, 0.0, 0.0), 1.0, 0.0, 0.0, 1e-3, 1),
+          (k, (0.1, 0.0, 1e308, 0.0), 1e308, 0.0, 0.0, 1e-3, 1),
+          (k, (0.1, 0.0, 0.0, 0.0), 1.0, -5.1, 0.0, 1e-3, 1),  # no resistance left: division by zero
+          (k, (0.1, 0.0, 0.0, 0.0), 1.0, 0.0, 0.0, -1e3, 1)]  # exp overflows
+for case in cases:
+    try:
+        print(repr(winding.split_4state(*case)))
+    except Exception as exc:
+        print(type(exc).__name__)
+"""
+
+
 def _sha(path):
     with open(path, "rb") as f:
         return hashlib.sha256(f.read()).hexdigest()
@@ -46,12 +75,16 @@ def _can_compile():
     return None
 
 
-def _run(build, csv):
+def _python(script, *args):
     env = dict(os.environ, PYTHONPATH=SRC)
     env.pop(compiled.ENV, None)
-    out = subprocess.run([sys.executable, "-c", RUN, build, csv], env=env, check=True, capture_output=True,
-                         text=True, cwd=REPO)
-    return out.stdout.split()[-1] if out.stdout.strip() else ""
+    return subprocess.run([sys.executable, "-c", script] + list(args), env=env, check=True,
+                          capture_output=True, text=True, cwd=REPO).stdout
+
+
+def _run(build, csv):
+    out = _python(RUN, build, csv)
+    return out.split()[-1] if out.strip() else ""
 
 
 def test_a_compiled_sim_writes_the_csv_of_the_python_one(tmp_path):
@@ -70,6 +103,10 @@ def test_a_compiled_sim_writes_the_csv_of_the_python_one(tmp_path):
         pure_bytes, fast_bytes = a.read(), b.read()
     assert pure_bytes.count(b"\n") > 100
     assert fast_bytes == pure_bytes
+    # the typed kernel (tools/fast_pxd/sbmb/sim/winding.pxd) answers as the Python one, edge cases included
+    pure_kernel, fast_kernel = _python(KERNEL, "-"), _python(KERNEL, build)
+    assert len(pure_kernel.splitlines()) == 308 and "nan" in pure_kernel and "Error" in pure_kernel
+    assert fast_kernel == pure_kernel
     # the build is current, and --check says when a source changed
     check = [sys.executable, os.path.join(REPO, "tools", "build_fast.py"), "--out", build, "--check",
              "--modules"] + MODULES

@@ -1,0 +1,137 @@
+#!/usr/bin/env python3
+"""Builds the optional compiled build of the simulation's hot modules: the same src/sbmb .py files,
+compiled by Cython in pure-Python mode (types only from the augmenting .pxd files in tools/fast_pxd, if
+any), into build/compiled with a stamp of each source's SHA-256 (sbmb.compiled loads a module only
+while its .py still has that hash). Offline only: the bike's runtime never loads it.
+
+Usage: .venv/bin/python tools/build_fast.py [--out DIR] [--jobs N] [--modules NAME ...] [--check]
+Then: `sbmb --compiled sim ...` (or SBMB_COMPILED=1). Needs Cython (pip install 'sbmb[compiled]'), a C
+compiler and Python's headers. Only changed modules are rebuilt.
+"""
+
+import argparse
+import hashlib
+import json
+import os
+import sys
+import sysconfig
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SRC = os.path.join(REPO, "src")
+PXD = os.path.join(REPO, "tools", "fast_pxd")
+sys.path.insert(0, SRC)
+
+from sbmb import compiled  # noqa: E402  (this checkout's, not an installed one)
+
+# The modules a simulated period runs through, measured one group at a time with `sbmb bench
+# sim_speed` (docs/simulation.md). sbmb.fusion is left out: compiled, it made `sbmb ride` slower.
+MODULES = (
+    # the simulated board, plant, actuators, battery and IMU model
+    "sbmb.sim.board", "sbmb.sim.timing", "sbmb.core.clock", "sbmb.sim.plant", "sbmb.sim.winding",
+    "sbmb.control.model", "sbmb.sim.riding_plant", "sbmb.control.whipple", "sbmb.sim.actuators",
+    "sbmb.sim.battery", "sbmb.control.actuator_model", "sbmb.sim.imu_model", "sbmb.sim.kinematics",
+    "sbmb.hal.saturation",
+    # the loop: controllers, supervisor, failsafes, telemetry row, CSV
+    "sbmb.control.driver_model", "sbmb.control.state_feedback", "sbmb.control.pid", "sbmb.control.riding",
+    "sbmb.control.ride", "sbmb.control.wheel_speed", "sbmb.control.speed_estimate", "sbmb.control.drive",
+    "sbmb.control.steer_servo", "sbmb.control.controllers",
+    "sbmb.core.supervisor", "sbmb.core.failsafe", "sbmb.core.watchdog", "sbmb.core.arming",
+    "sbmb.core.finite", "sbmb.core.stop", "sbmb.core.balance", "sbmb.core.telemetry", "sbmb.core.loop",
+    "sbmb.core.messages", "sbmb.assembly", "sbmb.logs.sinks",
+)
+# Python's semantics kept: annotations are not types, ** and / as in Python; no fused multiply-add,
+# so each float operation rounds as CPython's does (bit for bit, on any machine).
+DIRECTIVES = {"language_level": 3, "annotation_typing": False, "binding": True}
+CFLAGS = ["-Os", "-ffp-contract=off"]
+
+
+def source_of(name):
+    return os.path.join(SRC, *name.split(".")) + ".py"
+
+
+def pxd_of(name):
+    path = os.path.join(PXD, *name.split(".")) + ".pxd"
+    return path if os.path.isfile(path) else None
+
+
+def build_key(name, source_sha256, cython_version):
+    """What the compiled module depends on: its .py, its .pxd, Cython, the directives and flags."""
+    h = hashlib.sha256()
+    for part in (source_sha256,
+                 compiled.source_hash(pxd_of(name)) if pxd_of(name) else "",
+                 cython_version, json.dumps(DIRECTIVES, sort_keys=True), " ".join(CFLAGS)):
+        h.update(part.encode() + b"\0")
+    return h.hexdigest()
+
+
+def _stamp(out):
+    return compiled.read_stamp(out) or {"modules": {}}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", default=compiled.DEFAULT_DIR, help="build folder (default: build/compiled)")
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="parallel compilers")
+    ap.add_argument("--modules", nargs="+", metavar="NAME", default=list(MODULES),
+                    help="modules to build (default: the hot modules)")
+    ap.add_argument("--check", action="store_true",
+                    help="only say whether the build is current (exit 1 if not)")
+    args = ap.parse_args(argv)
+    for name in args.modules:
+        if not os.path.isfile(source_of(name)):
+            print("build_fast: --modules: %s: no such module under %s" % (name, SRC), file=sys.stderr)
+            return 2
+    try:
+        import Cython
+        from Cython.Build import cythonize
+        from setuptools import Distribution, Extension
+    except ImportError as exc:
+        print("build_fast: needs %s: pip install 'sbmb[compiled]'" % exc.name, file=sys.stderr)
+        return 2
+    if not os.path.isfile(os.path.join(sysconfig.get_paths()["include"], "Python.h")):
+        print("build_fast: Python.h not found in %s (install the Python development headers)"
+              % sysconfig.get_paths()["include"], file=sys.stderr)
+        return 2
+    out = os.path.abspath(args.out)
+    stamp = _stamp(out)
+    hashes = {name: compiled.source_hash(source_of(name)) for name in args.modules}
+    keys = {name: build_key(name, hashes[name], Cython.__version__) for name in args.modules}
+    todo = [n for n in args.modules if stamp["modules"].get(n, {}).get("key") != keys[n]
+            or not os.path.isfile(os.path.join(out, stamp["modules"][n]["file"]))]
+    if args.check:
+        print("build_fast: %s" % ("current (%d modules)" % len(args.modules) if not todo
+                                  else "%d of %d modules to build: %s" % (len(todo), len(args.modules),
+                                                                          ", ".join(todo))))
+        return 1 if todo else 0
+    if todo:
+        print("build_fast: compiling %d modules into %s" % (len(todo), out), file=sys.stderr)
+        os.chdir(REPO)  # relative sources: the C files go to OUT/c/src/sbmb/...
+        extensions = [Extension(n, [os.path.relpath(source_of(n), REPO)], extra_compile_args=CFLAGS)
+                      for n in todo]
+        modules = cythonize(extensions, compiler_directives=DIRECTIVES, include_path=[PXD],
+                            build_dir=os.path.join(out, "c"), nthreads=args.jobs, quiet=True,
+                            force=True)
+        dist = Distribution({"ext_modules": modules, "script_args": ["build_ext"]})
+        cmd = dist.get_command_obj("build_ext")
+        cmd.build_lib = os.path.join(out, "lib")
+        cmd.build_temp = os.path.join(out, "tmp")
+        cmd.parallel = args.jobs
+        cmd.ensure_finalized()
+        cmd.run()
+    for name in args.modules:
+        rel = os.path.join("lib", *name.split(".")) + compiled.ext_suffix()
+        stamp["modules"][name] = {"file": rel, "sha256": hashes[name],
+                                  "key": keys[name]}
+    stamp.update({"ext_suffix": compiled.ext_suffix(), "cython": Cython.__version__,
+                  "python": sys.version.split()[0]})
+    tmp = os.path.join(out, compiled.STAMP + ".tmp")
+    with open(tmp, "w") as f:
+        json.dump(stamp, f, indent=1, sort_keys=True)
+    os.replace(tmp, os.path.join(out, compiled.STAMP))
+    print("build_fast: %d modules current in %s (%d compiled now); use: sbmb --compiled COMMAND"
+          % (len(args.modules), out, len(todo)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
