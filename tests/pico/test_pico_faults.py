@@ -1,6 +1,6 @@
 """`sbmb pico faults`: fault rows on the emulated Pico, outcomes only (the times to motor off are the
 command's figures). The loop runs at 20 Hz here: the step does not fit the configuration's 10 ms yet,
-and the supervisor refuses to arm a loop that overruns (20 Hz is the fastest rate it arms at)."""
+and the supervisor refuses to arm a loop that overruns."""
 
 import json
 
