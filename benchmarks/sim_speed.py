@@ -155,14 +155,20 @@ def part_shares(run):
     return [(label, own[label] / total) for label, _ in PARTS] + [("other", own["other"] / total)]
 
 
+def _compiled():
+    """Which modules run compiled: {"modules": names, "build": one line}."""
+    if compiled is None:
+        return {"modules": [], "build": "pure Python (no compiled build in use)"}
+    return {"modules": compiled.loaded(), "build": compiled.describe()}
+
+
 def measure(params, duration_s, short_s, repeat, with_shares=True):
     gains = gains_for(params)
     calibration = params.loop.calibration_s
     out = {"duration_s": duration_s, "short_s": short_s, "repeat": repeat, "loop_hz": params.loop.rate_hz,
            "physics_hz": params.loop.physics_rate_hz, "driver": params.actuator.driver,
            "supply": params.battery.model, "targets": TARGETS, "cases": {},
-           "compiled": {"modules": compiled.loaded() if compiled else [],
-                        "build": compiled.describe() if compiled else "pure Python"}}
+           "compiled": _compiled()}
     with_shares = with_shares and not out["compiled"]["modules"]
     with tempfile.TemporaryDirectory() as tmp:
         runs, ride_s = _cases(params, gains, tmp)
@@ -180,6 +186,7 @@ def measure(params, duration_s, short_s, repeat, with_shares=True):
                                   "met": None if TARGETS[name] is None else x is not None
                                   and x >= TARGETS[name]}
         out["ride"] = {"scenario": RIDE[0], "speed_m_s": RIDE[1], "duration_s": min(duration_s, ride_s)}
+        out["compiled"] = _compiled()  # the modules the cases imported too (the 4-state plant's kernel)
         for name in ("sim", "ride") if with_shares else ():
             shares = part_shares(lambda: runs[name](duration_s if name != "ride" else ride_s))
             out["shares_" + name] = [{"part": label, "share": share} for label, share in shares]
