@@ -11,7 +11,8 @@ first period whose slack holds it.
 
 GC_FREE_BYTES = 16384  # more than a period and a status line allocate
 GC_SLACK_FREE_BYTES = 49152
-GC_GUARD_US = 1000  # kept free of the period when a collection or a measurement is fitted into it
+GC_GUARD_US = 2000  # kept free of the period when a collection or a walk is fitted into it: the rest
+# of the period's work after it and the variation of its time
 ALLOC_EVERY = 16  # periods between samples once the growth is known (1, 2, 4, 8 ... periods apart before)
 LATE_PERIODS = 8  # a sample that finds no period with room is taken anyway this many periods late
 

@@ -321,7 +321,7 @@ def _balance(run, params, loaded, board, record, steps):
             "gc_us": gc_us, "mem_alloc_us": walk_us,
             "controller": run["controller"], "filter": run["filter"], "period_us": period_us})
 
-    events = supervisor.events
+    events, stats = supervisor.events, runner.stats
     collect = gc.collect
     heap = HeapPlan(heap_bytes, heap_bytes - gc.mem_free(), period_us, gc_us, walk_us)
 
@@ -343,10 +343,11 @@ def _balance(run, params, loaded, board, record, steps):
         # The heap measured and the garbage collected here, in the period's slack (sbmb.pico.heap): the
         # heap never fills inside a step, so no collection runs there.
         record.put(took)
-        if heap.measure(n, ticks_diff(ticks_us(), begun)):
+        late = stats.last_lateness_us  # the period began this long after its deadline
+        if heap.measure(n, late + ticks_diff(ticks_us(), begun)):
             heap.sampled(n, mem_alloc())
         took = 0
-        if heap.collect(n, ticks_diff(ticks_us(), begun)):
+        if heap.collect(n, late + ticks_diff(ticks_us(), begun)):
             t1 = ticks_us()
             collect()
             took = ticks_diff(ticks_us(), t1)
