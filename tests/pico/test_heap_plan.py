@@ -37,7 +37,7 @@ def test_samples_come_1_2_4_8_periods_apart_then_every_alloc_every_and_count_wha
             plan.sampled(n, used)
     assert taken[:6] == [0, 1, 3, 7, 15, 31] and taken[6] == 31 + ALLOC_EVERY
     s = plan.summary()
-    assert s["alloc_bytes_per_step"] == 100 and s["alloc_steps_measured"] == taken[-1]
+    assert s["alloc_bytes_per_step"] == 100 and s["alloc_steps_measured"] == taken[-1]  # from period 0
     assert s["steps_with_gc"] == 0
 
 
@@ -64,5 +64,9 @@ def test_a_collection_waits_for_a_period_with_room_until_the_heap_must_be_collec
     plan.collected(slack_n, 24000)
     assert plan.used == LIVE and plan.at == slack_n and plan.gc_us == 24000
     assert plan.used_max == LIVE + 1000 * (slack_n + 1)  # the most it held, as predicted
-    plan.sampled(slack_n + 5, LIVE + 5000)
-    assert plan.summary()["alloc_steps_measured"] == 0  # nothing counted across a collection
+    assert plan.summary()["alloc_steps_measured"] == 0  # the first period's use counts from before the loop
+    plan.sampled(slack_n + 5, LIVE + 5000)  # counted from what the collection left
+    assert plan.summary()["alloc_steps_measured"] == 5 and plan.summary()["alloc_bytes_per_step"] == 1000
+    plan.collected(slack_n + 6, 24000)
+    plan.sampled(slack_n + 7, LIVE - 500)  # below what the collection left (an estimate): not one inside
+    assert plan.summary()["steps_with_gc"] == 0

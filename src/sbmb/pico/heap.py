@@ -27,9 +27,9 @@ class HeapPlan:
         self.period_us, self.gc_us, self.walk_us = period_us, gc_us, walk_us
         self.live = used  # what a collection leaves
         self.used, self.at = used, -1  # the last known use [bytes] and the period it ends (-1: before)
-        self.sample = None  # (use, period) of the last sample since the last collection
+        self.sample = None  # (use, period) of the last sample since the last collection, if any
         self.growth = 0  # the most the use grew per period between two known uses [bytes]
-        self.alloc_bytes = self.alloc_periods = 0  # allocated in the periods between samples
+        self.alloc_bytes = self.alloc_periods = 0  # allocated in the periods up to each sample
         self.collected_inside = 0  # times the heap shrank between samples without the runtime collecting
         self.next = 0  # the next period to measure
         self.used_max = used  # the most in use, measured or predicted [bytes]
@@ -48,13 +48,11 @@ class HeapPlan:
 
     def sampled(self, n, used):
         """`used` bytes in use at the end of period n."""
-        if self.sample is not None:
-            last, at = self.sample
-            if used >= last:
-                self.alloc_bytes += used - last
-                self.alloc_periods += n - at
-            else:  # a collection ran inside a step
-                self.collected_inside += 1
+        if used >= self.used and self.at >= 0:  # since the last known use (a collection's: what it leaves)
+            self.alloc_bytes += used - self.used
+            self.alloc_periods += n - self.at
+        elif used < self.used and self.sample is not None:  # a collection ran inside a step
+            self.collected_inside += 1
         if used >= self.used:
             self.growth = max(self.growth, (used - self.used) // (n - self.at))
         self.used, self.at, self.sample = used, n, (used, n)
@@ -62,8 +60,8 @@ class HeapPlan:
         self.used_max = max(self.used_max, used)
 
     def summary(self):
-        """The allocation per period between samples [bytes], the periods it is from, and how often a
-        collection ran inside a step."""
+        """The allocation per period up to the samples (from the last sample or collection) [bytes], the
+        periods it is from, and how often a collection ran inside a step."""
         return {"alloc_bytes_per_step": self.alloc_bytes / self.alloc_periods if self.alloc_periods else None,
                 "alloc_steps_measured": self.alloc_periods, "steps_with_gc": self.collected_inside}
 
