@@ -141,11 +141,16 @@ def test_a_stamp_of_another_interpreter_is_no_build(tmp_path):
     assert compiled.read_stamp(str(tmp_path)) is None
 
 
-def test_compiled_is_refused_for_the_bike_and_without_a_build(tmp_path, monkeypatch, capsys):
+def test_compiled_is_refused_for_the_bike(monkeypatch, capsys):
     monkeypatch.delenv(compiled.ENV, raising=False)
     assert cli.main(["--compiled", "run", "--board", "sim"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "offline commands" in err[0] and "not run" in err[0]
+
+
+def test_compiled_without_a_build_is_refused(tmp_path, monkeypatch, capsys):
+    if compiled.finder() is not None:
+        pytest.skip("this test process runs on a compiled build (SBMB_COMPILED)")
     monkeypatch.setenv(compiled.ENV, str(tmp_path))  # a folder with no build in it
     assert cli.main(["--compiled", "sim", "--no-plot", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()

@@ -81,6 +81,11 @@ def main(argv=None):
         if not os.path.isfile(source_of(name)):
             print("build_fast: --modules: %s: no such module under %s" % (name, SRC), file=sys.stderr)
             return 2
+        with open(source_of(name)) as f:
+            if "__file__" in f.read():  # compiled, __file__ is the .so in the build, not the package
+                print("build_fast: --modules: %s uses __file__, which a compiled build moves" % name,
+                      file=sys.stderr)
+                return 2
     try:
         import Cython
         from Cython.Build import cythonize

@@ -31,9 +31,8 @@ def test_full_scale_tables_and_the_asa_formula_live_in_imu_frames_only():
             continue
         assert not re.search(r"\b16384\b|\b131\.0\b|\b8192\.0\b|\b65\.5\b", text), name
         assert "- 128) / 256" not in text, name
-    import sbmb.sim.emulated_mpu9250 as chip
-    import sbmb.sim.imu_model as model
+    import sbmb.sim
 
-    for module in (chip, model):
-        text = open(module.__file__).read()
-        assert not re.search(r"\b16384\.0\b|\b131\.0\b", text) and "- 128) / 256" not in text, module.__name__
+    for name in ("emulated_mpu9250", "imu_model"):  # the sources (on a compiled build __file__ is its .so)
+        text = open(os.path.join(os.path.dirname(sbmb.sim.__file__), name + ".py")).read()
+        assert not re.search(r"\b16384\.0\b|\b131\.0\b", text) and "- 128) / 256" not in text, name
