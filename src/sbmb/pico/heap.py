@@ -39,12 +39,15 @@ class HeapPlan:
         return self.used + self.growth * (n - self.at)
 
     def measure(self, n, elapsed_us):
-        """Whether period n, elapsed_us into it, measures the heap (one walk): once due, when the period
-        has room for it (else later, at most LATE_PERIODS), and always until the growth is known."""
+        """Whether period n, elapsed_us into it, measures the heap (one walk): once due, in a period with
+        room for it that need not collect (else later, at most LATE_PERIODS), always until the growth is
+        known."""
         if n < self.next:
             return False
-        return (not self.growth or n >= self.next + LATE_PERIODS
-                or elapsed_us + self.walk_us + GC_GUARD_US <= self.period_us)
+        if not self.growth or n >= self.next + LATE_PERIODS:
+            return True
+        return (self.predicted(n + 1) <= self.slack_above  # not where a collection is to be fitted
+                and elapsed_us + self.walk_us + GC_GUARD_US <= self.period_us)
 
     def sampled(self, n, used):
         """`used` bytes in use at the end of period n."""
