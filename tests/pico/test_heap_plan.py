@@ -61,8 +61,8 @@ def test_a_collection_waits_for_a_period_with_room_until_the_heap_must_be_collec
     assert plan.collect(slack_n, room) and not plan.collect(slack_n, room + 1)
     must_n = (HEAP - GC_FREE_BYTES - LIVE) // 1000
     assert not plan.collect(must_n - 3, PERIOD) and plan.collect(must_n, PERIOD)
-    plan.next = slack_n  # due, not late, with room for a walk: not in a period that may collect
-    assert not plan.measure(slack_n, 0) and plan.measure(slack_n - 3, 0)
+    plan.next = slack_n - 3  # due, not late, with room for a walk: not in a period that may collect
+    assert plan.measure(slack_n - 3, 0) and not plan.measure(slack_n, 0)
     plan.collected(slack_n, 24000)
     assert plan.used == LIVE and plan.at == slack_n and plan.gc_us == 24000
     assert plan.used_max == LIVE + 1000 * (slack_n + 1)  # the most it held, as predicted
