@@ -17,7 +17,7 @@ from sbmb import cli, compiled
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SRC = os.path.join(REPO, "src")
-MODULES = ["sbmb.sim.battery", "sbmb.sim.winding"]  # small, and on every period's path
+MODULES = ["sbmb.sim.battery", "sbmb.sim.riding_plant", "sbmb.sim.winding"]  # typed or small
 
 RUN = """
 import hashlib, sys
@@ -57,6 +57,73 @@ for case in cases:
         print(repr(winding.split_4state(*case)))
     except Exception as exc:
         print(type(exc).__name__)
+"""
+
+RIDING_KERNELS = """
+import random, sys
+from sbmb import compiled
+if sys.argv[1] != "-":
+    assert compiled.enable(sys.argv[1]) is not None
+from sbmb.params import load_params
+from sbmb.sim import riding_plant as rp
+assert (sys.argv[1] != "-") == ("sbmb.sim.riding_plant" in compiled.loaded())
+rnd = random.Random(11)
+nan, inf = float("nan"), float("inf")
+plants = [rp.RidingPlant(load_params(None), 100.0)]
+four = rp.RidingPlant(load_params(None), 100.0)
+four.four_state = True
+plants.append(four)
+cases = []
+for _ in range(150):
+    plant = rnd.choice(plants)
+    plant.set_steer_command_rad(rnd.uniform(-0.4, 0.4))
+    plant.set_wheel_drive(rnd.uniform(-8, 8), rnd.uniform(0, 2))
+    plant.set_drive_drive(rnd.uniform(-6, 6), rnd.uniform(0, 1))
+    plant.push(rnd.choice((0.0, rnd.uniform(-0.1, 0.1))), 1.0)
+    q, motor = plant._rates_now()
+    s = (rnd.uniform(-0.4, 0.4), rnd.uniform(-0.05, 0.05), rnd.uniform(-900, 900), rnd.uniform(-0.4, 0.4),
+         rnd.uniform(-2, 3), rnd.uniform(-7, 7))
+    x = s[:5] + (rnd.uniform(0, 9), rnd.uniform(-9, 9), rnd.uniform(-9, 9), s[5], rnd.uniform(-3, 3))
+    inputs = (plant.steer_cmd_rad, plant.source_v, plant.series_ohm, rnd.uniform(-0.1, 0.1),
+              plant.drive_source_v, plant.drive_series_ohm)
+    cases += [(rp.free_rates, (q,) + s), (rp.free_wheel_speed, (q, s[1], s[2], s[3])),
+              (rp.rk4_free, (q, motor, plant.four_state, x, rnd.choice((1e-3, 2.5e-3)), rnd.randint(1, 3),
+                             False)),
+              (rp.rk4_free, (q, motor, plant.four_state, x, 1e-3, 1, True)),
+              (rp.motion, (plant._motion_constants, rnd.random() < 0.2) + inputs + s + (0.09,))]
+q, motor = plants[1]._rates_now()
+k = plants[1]._motion_constants
+x = (0.1, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+ints = (0, 0, 0, 0, 1, 0, 0, 0, 0, 0)
+def swap(t, i, value):
+    return t[:i] + (value,) + t[i + 1:]
+for bad in (nan, inf, -inf, 1e308):
+    for i in range(6):
+        s = swap(x[:5] + (x[8],), i, bad)
+        cases += [(rp.free_rates, (q,) + s),
+                  (rp.motion, (k, False) + (0.1, 3.0, 1.0, 0.0, 2.0, 0.5) + s + (0.09,))]
+    for i in (0, 1, 2, 3, 4, 8, 9):
+        cases += [(rp.rk4_free, (q, motor, True, swap(x, i, bad), 1e-3, 1, True))]
+cases += [(rp.free_rates, (q,) + ints[:5] + (0,)),  # ints where floats go
+          (rp.rk4_free, (q, motor, False, ints, 1e-3, 2, False)),  # the current passes through, an int
+          (rp.rk4_free, (q, motor, 1, ints, 1, 1, True)),
+          (rp.motion, (k, 0, 0, 3, 1, 0, 2, 0) + ints[:5] + (0, 0)),
+          (rp.free_rates, (swap(q, 1, 0.0),) + x[:5] + (0.0,)),  # servo time constant 0: division by zero
+          (rp.free_wheel_speed, (swap(q, 4, 0.0), 0.0, 0.0, 0.0)),  # no frame inertia
+          (rp.rk4_free, (q, swap(motor, 2, 0.0), True, x, 1e-3, 1, False)),  # no resistance
+          (rp.rk4_free, (q, swap(motor, 4, 0.0), True, x, 1e-3, 1, False)),  # no inductance
+          (rp.motion, (swap(k, 17, -plants[1].drive_series_ohm), False, 0.1, 3.0, 1.0, 0.0, 2.0, 0.0)
+           + x[:5] + (0.0, 0.09)),  # the drive's resistance cancelled
+          (rp.rk4_free, (q, motor, True, x, -1e3, 1, False))]  # exp overflows
+def floats(r):  # the typed kernels' ints come back as floats (the same values); the rest as they are
+    if isinstance(r, tuple):
+        return tuple(floats(v) for v in r)
+    return float(r) if type(r) is int else r
+for f, args in cases:
+    try:
+        print(f.__name__, repr(floats(f(*args))))
+    except Exception as exc:
+        print(f.__name__, type(exc).__name__)
 """
 
 
@@ -106,6 +173,10 @@ def test_a_compiled_sim_writes_the_csv_of_the_python_one(tmp_path):
     # the typed kernel (tools/fast_pxd/sbmb/sim/winding.pxd) answers as the Python one, edge cases included
     pure_kernel, fast_kernel = _python(KERNEL, "-"), _python(KERNEL, build)
     assert len(pure_kernel.splitlines()) == 308 and "nan" in pure_kernel and "Error" in pure_kernel
+    assert fast_kernel == pure_kernel
+    # so do the riding plant's (tools/fast_pxd/sbmb/sim/riding_plant.pxd)
+    pure_kernel, fast_kernel = _python(RIDING_KERNELS, "-"), _python(RIDING_KERNELS, build)
+    assert len(pure_kernel.splitlines()) == 836 and "nan" in pure_kernel and "Error" in pure_kernel
     assert fast_kernel == pure_kernel
     # the build is current, and --check says when a source changed
     check = [sys.executable, os.path.join(REPO, "tools", "build_fast.py"), "--out", build, "--check",

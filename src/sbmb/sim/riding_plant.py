@@ -96,6 +96,11 @@ class RidingPlant:
             self.cos_lambda / self.wheelbase_m, dr.k_v_s / dr.wheel_radius_m, dr.resistance_ohm,
             dr.effective_mass_kg,
             dr.resist_force_n / dr.effective_mass_kg, 1.0 / V_STICTION_M_S, c.inductance_h)
+        self._motion_constants = (  # what motion() needs of the bike
+            sv.time_constant_s, sv.max_rate_rad_s, self.frame_inertia_kg_m2, self.m12, self.c1_12,
+            self.g_k0_11, self.g_k0_12, self.k2_12, c.k_t_n_m_a, c.resistance_ohm, c.k_e_v_s,
+            self.viscous_n_m_s, self.static_n_m, self.trail_m, self._k_psi, dr.k_v_s, dr.wheel_radius_m,
+            dr.resistance_ohm, dr.resist_force_n, dr.effective_mass_kg, c.g_m_s2)
         self.source_v = self.series_ohm = 0.0
         self.drive_source_v = self.drive_series_ohm = 0.0
         self.steer_cmd_rad = 0.0
@@ -208,55 +213,12 @@ class RidingPlant:
 
     def imu_motion(self, height_m):
         """True (gyr [rad/s], specific force [m/s^2], both body FRD, at an IMU height_m above the rear
-        contact point; attitude quaternion body->NED). Body = heading, then lean (no pitch). Written out
-        (the board asks at every remembered instant): the terms of steer_rate_rad_s, lean_rate_rad_s,
-        _lean_momentum_rate and the drive's acceleration, in their order."""
+        contact point; attitude quaternion body->NED). Body = heading, then lean (no pitch): the kernel
+        motion() at the state and inputs now."""
         x = self.x
-        return self._motion(x[0], x[1], x[2], x[3], x[4], x[8], self.t_s, height_m)
-
-    def _motion(self, lean, p, w_abs, steer, v, psi, t_s, height_m):
-        """imu_motion at this state (lean, lean momentum, rotor's rate, steer, speed, heading) and time."""
-        sin, cos, tanh = math.sin, math.cos, math.tanh
-        (tc, lim, mf, mls, c1, gk11, gk12, k2, k_t, r_w, ke, visc, stat, _, _, _, trail, _, _, _, _, _, _,
-         _) = self._constants
-        steer_rate = (self.steer_cmd_rad - steer) / tc
-        if steer_rate > lim:
-            steer_rate = lim
-        elif steer_rate < -lim:
-            steer_rate = -lim
-        cl, sl = cos(lean), sin(lean)
-        tan_steer = math.tan(steer)
-        k = self._k_psi
-        psi_rate = (v * tan_steer / cl + trail * steer_rate) * k
-        # lean'' from p' = Mf lean'' + M_ls steer''; steer'' of the lag (0 while the rate limit holds)
-        steer_acc = 0.0 if abs(steer_rate) >= lim else -steer_rate / tc
-        if self.held:
-            rate = lean_acc = v_dot = 0.0
-        else:
-            rate = (p - mls * steer_rate) / mf
-            w = w_abs - rate
-            tau = k_t * ((self.source_v - ke * w) / (r_w + self.series_ohm)) - visc * w
-            if stat:
-                tau -= stat * tanh(w / W_STICTION_RAD_S)
-            push = self._push_torque_n_m if t_s < self.push_until_s else 0.0
-            dp = push - tau - v * c1 * steer_rate - gk11 * sl - gk12 * steer - k2 * v * v * tan_steer
-            lean_acc = (dp - mls * steer_acc) / mf
-            dr = self.drive
-            traction = dr.k_v_s * ((self.drive_source_v - dr.k_v_s * v / dr.wheel_radius_m)
-                                   / (dr.resistance_ohm + self.drive_series_ohm)) / dr.wheel_radius_m
-            v_dot = (traction - dr.resist_force_n * tanh(v / V_STICTION_M_S)) / dr.effective_mass_kg
-        psi_acc = k * (v_dot * tan_steer / cl + v * steer_rate / (cos(steer) ** 2 * cl)
-                       + v * tan_steer * sl * rate / (cl * cl) + trail * steer_acc)
-        wx, wy, wz = rate, psi_rate * sl, psi_rate * cl
-        ax, ay = lean_acc, psi_acc * sl + psi_rate * cl * rate
-        h = height_m
-        g = self.c.g_m_s2
-        lateral = v * psi_rate  # the rear contact point's centripetal acceleration
-        acc = (v_dot - h * (ay + wx * wz),
-               cl * lateral + h * (ax - wy * wz) - sl * g,
-               -sl * lateral + h * (wx * wx + wy * wy) - cl * g)
-        ch, sh, cr, sr = cos(0.5 * psi), sin(0.5 * psi), cos(0.5 * lean), sin(0.5 * lean)
-        return (wx, wy, wz), acc, (ch * cr, ch * sr, sh * sr, sh * cr)
+        return motion(self._motion_constants, self.held, self.steer_cmd_rad, self.source_v, self.series_ohm,
+                      self._push_torque_n_m if self.t_s < self.push_until_s else 0.0, self.drive_source_v,
+                      self.drive_series_ohm, x[0], x[1], x[2], x[3], x[4], x[8], height_m)
 
     def _wheel_torque_n_m(self, w):
         """The reaction-wheel motor's torque at wheel speed w, its current settled."""
@@ -311,6 +273,9 @@ class RidingPlant:
         steps = max(1, int(math.ceil(duration_s / self.max_dt_s - 1e-9)))
         h = duration_s / steps
         t_start, t_end, motions = self.t_s, self.t_s + duration_s, []
+        kc, cmd, u, series = self._motion_constants, self.steer_cmd_rad, self.source_v, self.series_ohm
+        u_d, series_d = self.drive_source_v, self.drive_series_ohm
+        push, push_until = self._push_torque_n_m, self.push_until_s
         for k in range(steps):
             t0 = t_start + k * h
             if not instants or instants[0] >= t_end - 1e-9 or instants[0] >= t0 + h and k < steps - 1:
@@ -331,11 +296,12 @@ class RidingPlant:
                 s3 = s2 * s
                 a0, a1 = 2.0 * s3 - 3.0 * s2 + 1.0, 3.0 * s2 - 2.0 * s3
                 b0, b1 = h * (s3 - 2.0 * s2 + s), h * (s3 - s2)
-                motions.append((t,) + self._motion(
+                motions.append((t,) + motion(
+                    kc, False, cmd, u, series, push if t < push_until else 0.0, u_d, series_d,
                     a0 * l0 + b0 * dl0 + a1 * l1 + b1 * dl1, a0 * p0 + b0 * dp0 + a1 * p1 + b1 * dp1,
                     a0 * w0 + b0 * dw0 + a1 * w1 + b1 * dw1, a0 * d0 + b0 * dd0 + a1 * d1 + b1 * dd1,
                     a0 * v0 + b0 * dv0 + a1 * v1 + b1 * dv1, a0 * psi0 + b0 * dpsi0 + a1 * psi1 + b1 * dpsi1,
-                    t, height_m))
+                    height_m))
             self.x, self.t_s = x1, t0 + h
         self.t_s = t_end
         return motions
@@ -375,15 +341,13 @@ class RidingPlant:
         return tuple(xi + h6 * (a + 2.0 * (b + cc) + d) for xi, a, b, cc, d in zip(x, k1, k2, k3, k4))
 
     def _rates_now(self):
-        """(f, wheel_speed, 4-state constants) for the inputs held now: f(lean, p, W, steer, v, psi) is
-        _derivatives' six coupled rates with the frame free, wheel_speed(p, W, steer) the wheel's speed
-        relative to the frame; built once per change of the inputs (a loop period's pieces share them)."""
+        """(free_rates' constants q, rk4_free's motor constants) for the inputs held now; built once per
+        change of the inputs (a loop period's pieces share them)."""
         push = self._push_torque_n_m if self.t_s < self.push_until_s else 0.0
         key = (self.steer_cmd_rad, self.series_ohm, self.source_v, push, self.drive_source_v,
                self.drive_series_ohm)
         if key == self._rates_key:
             return self._rates
-        sin, cos, tan, tanh = math.sin, math.cos, math.tan, math.tanh
         (tc, lim, mf, mls, c1, gk11, gk12, k2, k_t, r_w, ke, visc, stat, inv_ws, i2, inv_i2, trail, kpsi,
          kd, r_d, m_eff, a_f, inv_vs, inductance) = self._constants
         cmd, series, u = self.steer_cmd_rad, self.series_ohm, self.source_v
@@ -391,79 +355,152 @@ class RidingPlant:
         per_ohm = 1.0 / (r_d + self.drive_series_ohm)
         a_u = kd * self.drive_source_v * per_ohm / m_eff
         a_v = kd * kd * per_ohm / m_eff
-
-        def f(lean, p, w_abs, d, v, psi):
-            sr = (cmd - d) / tc
-            if sr > lim:
-                sr = lim
-            elif sr < -lim:
-                sr = -lim
-            rate = (p - mls * sr) / mf
-            w = w_abs - rate
-            tau = kr * (u - ke * w) - visc * w
-            if stat:
-                tau -= stat * tanh(w * inv_ws)
-            ts = tan(d)
-            return (rate, push - tau - v * c1 * sr - gk11 * sin(lean) - gk12 * d - k2 * v * v * ts,
-                    tau * inv_i2, sr,
-                    a_u - a_v * v - a_f * tanh(v * inv_vs), (v * ts / cos(lean) + trail * sr) * kpsi)
-
-        def wheel_speed(p, w_abs, d):
-            sr = (cmd - d) / tc
-            if sr > lim:
-                sr = lim
-            elif sr < -lim:
-                sr = -lim
-            return w_abs - (p - mls * sr) / mf
-
         self._rates_key = key
-        self._rates = f, wheel_speed, (u, ke, r_w + series, k_t, inductance / (r_w + series), i2)
+        self._rates = ((cmd, tc, lim, mls, mf, kr, u, ke, visc, stat, inv_ws, push, c1, gk11, gk12, k2,
+                        inv_i2, a_u, a_v, a_f, inv_vs, trail, kpsi),
+                       (u, ke, r_w + series, k_t, inductance / (r_w + series), i2))
         return self._rates
 
     def _rk4_fast(self, h, steps, ends=False):
-        """RK4 of _derivatives with the frame free, written out (the ride's hot path); with the 4-state
-        motor, each step starts with _electrical_transient's impulse and ends with its current. `ends`
-        (one step): also the first nine states after the impulse and their rates there and at the end."""
-        sin, cos = math.sin, math.cos
-        f, wheel_speed, (u, ke, r_total, k_t, tau_e, i2) = self._rates_now()
-        if self.four_state:
-            decay = math.exp(-h / tau_e)
-            undecayed = 1.0 - decay
-        lean, p, w_abs, d, v, dist, north, east, psi, current = self.x
-        h2, h6 = 0.5 * h, h / 6.0
-        for _ in range(steps):
-            if self.four_state:
-                difference = current - (u - ke * wheel_speed(p, w_abs, d)) / r_total
-                impulse = k_t * difference * tau_e * undecayed  # [N m s]
-                p -= impulse
-                w_abs += impulse / i2
-            a1, b1, c1_, d1, e1, f1 = f(lean, p, w_abs, d, v, psi)
-            v1, n1, s1 = v, v * cos(psi), v * sin(psi)
-            if ends:
-                start = (lean, p, w_abs, d, v, dist, north, east, psi)
-                start_rates = (a1, b1, c1_, d1, e1, v1, n1, s1, f1)
-            x2 = (lean + h2 * a1, p + h2 * b1, w_abs + h2 * c1_, d + h2 * d1, v + h2 * e1, psi + h2 * f1)
-            a2, b2, c2, d2, e2, f2 = f(*x2)
-            v2, n2, s2 = x2[4], x2[4] * cos(x2[5]), x2[4] * sin(x2[5])
-            x3 = (lean + h2 * a2, p + h2 * b2, w_abs + h2 * c2, d + h2 * d2, v + h2 * e2, psi + h2 * f2)
-            a3, b3, c3, d3, e3, f3 = f(*x3)
-            v3, n3, s3 = x3[4], x3[4] * cos(x3[5]), x3[4] * sin(x3[5])
-            x4 = (lean + h * a3, p + h * b3, w_abs + h * c3, d + h * d3, v + h * e3, psi + h * f3)
-            a4, b4, c4, d4, e4, f4 = f(*x4)
-            v4, n4, s4 = x4[4], x4[4] * cos(x4[5]), x4[4] * sin(x4[5])
-            lean += h6 * (a1 + 2.0 * (a2 + a3) + a4)
-            p += h6 * (b1 + 2.0 * (b2 + b3) + b4)
-            w_abs += h6 * (c1_ + 2.0 * (c2 + c3) + c4)
-            d += h6 * (d1 + 2.0 * (d2 + d3) + d4)
-            v += h6 * (e1 + 2.0 * (e2 + e3) + e4)
-            psi += h6 * (f1 + 2.0 * (f2 + f3) + f4)
-            dist += h6 * (v1 + 2.0 * (v2 + v3) + v4)
-            north += h6 * (n1 + 2.0 * (n2 + n3) + n4)
-            east += h6 * (s1 + 2.0 * (s2 + s3) + s4)
-            if self.four_state:
-                current = (u - ke * wheel_speed(p, w_abs, d)) / r_total + difference * decay
-        x = (lean, p, w_abs, d, v, dist, north, east, psi, current)
-        if not ends:
-            return x
-        a, b, c, dd, e, f_ = f(lean, p, w_abs, d, v, psi)
-        return x, start, start_rates, (a, b, c, dd, e, v, v * cos(psi), v * sin(psi), f_)
+        """rk4_free from the state now, with the inputs held now."""
+        q, motor = self._rates_now()
+        return rk4_free(q, motor, self.four_state, self.x, h, steps, ends)
+
+
+# The numeric kernels of the riding plant's hot path: module-level functions on plain floats (the
+# compiled build types them: tools/fast_pxd/sbmb/sim/riding_plant.pxd), which the plant calls.
+
+def free_rates(q, lean, p, w_abs, d, v, psi):
+    """RidingPlant._derivatives' six coupled rates with the frame free: (lean' [rad/s], p' [N m],
+    W' [rad/s^2], steer' [rad/s], v' [m/s^2], heading' [rad/s]) at lean [rad], lean momentum p
+    [kg m^2/s], rotor's absolute rate W [rad/s], steer d [rad], speed v [m/s] and heading psi [rad];
+    q: the constants of the inputs held (RidingPlant._rates_now)."""
+    (cmd, tc, lim, mls, mf, kr, u, ke, visc, stat, inv_ws, push, c1, gk11, gk12, k2, inv_i2, a_u, a_v, a_f,
+     inv_vs, trail, kpsi) = q
+    sr = (cmd - d) / tc
+    if sr > lim:
+        sr = lim
+    elif sr < -lim:
+        sr = -lim
+    rate = (p - mls * sr) / mf
+    w = w_abs - rate
+    tau = kr * (u - ke * w) - visc * w
+    if stat:
+        tau -= stat * math.tanh(w * inv_ws)
+    ts = math.tan(d)
+    return (rate, push - tau - v * c1 * sr - gk11 * math.sin(lean) - gk12 * d - k2 * v * v * ts,
+            tau * inv_i2, sr, a_u - a_v * v - a_f * math.tanh(v * inv_vs),
+            (v * ts / math.cos(lean) + trail * sr) * kpsi)
+
+
+def free_wheel_speed(q, p, w_abs, d):
+    """The reaction wheel's speed relative to the frame [rad/s] at lean momentum p [kg m^2/s], rotor's
+    absolute rate W [rad/s] and steer d [rad], the frame free; q as free_rates'."""
+    cmd, tc, lim, mls, mf = q[0], q[1], q[2], q[3], q[4]
+    sr = (cmd - d) / tc
+    if sr > lim:
+        sr = lim
+    elif sr < -lim:
+        sr = -lim
+    return w_abs - (p - mls * sr) / mf
+
+
+def rk4_free(q, motor, four_state, x, h, steps, ends):
+    """`steps` RK4 steps of h [s] of free_rates from the plant's state x (RidingPlant's ten states), the
+    inputs held (q as free_rates'); with the 4-state motor (four_state), each step starts with the
+    winding's impulse (RidingPlant._electrical_transient) and ends with its current; motor: (source [V],
+    k_e [V s], total resistance [ohm], k_t [N m/A], L / R [s], I2 [kg m^2]). Returns the new state; with
+    `ends` (one step) also the first nine states after the impulse and their rates there and at the end."""
+    sin, cos = math.sin, math.cos
+    u, ke, r_total, k_t, tau_e, i2 = motor
+    if four_state:
+        decay = math.exp(-h / tau_e)
+        undecayed = 1.0 - decay
+    lean, p, w_abs, d, v, dist, north, east, psi, current = x
+    h2, h6 = 0.5 * h, h / 6.0
+    for _ in range(steps):
+        if four_state:
+            difference = current - (u - ke * free_wheel_speed(q, p, w_abs, d)) / r_total
+            impulse = k_t * difference * tau_e * undecayed  # [N m s]
+            p -= impulse
+            w_abs += impulse / i2
+        a1, b1, c1, d1, e1, f1 = free_rates(q, lean, p, w_abs, d, v, psi)
+        v1, n1, s1 = v, v * cos(psi), v * sin(psi)
+        if ends:
+            start = (lean, p, w_abs, d, v, dist, north, east, psi)
+            start_rates = (a1, b1, c1, d1, e1, v1, n1, s1, f1)
+        v2, psi2 = v + h2 * e1, psi + h2 * f1
+        a2, b2, c2, d2, e2, f2 = free_rates(q, lean + h2 * a1, p + h2 * b1, w_abs + h2 * c1, d + h2 * d1,
+                                            v2, psi2)
+        n2, s2 = v2 * cos(psi2), v2 * sin(psi2)
+        v3, psi3 = v + h2 * e2, psi + h2 * f2
+        a3, b3, c3, d3, e3, f3 = free_rates(q, lean + h2 * a2, p + h2 * b2, w_abs + h2 * c2, d + h2 * d2,
+                                            v3, psi3)
+        n3, s3 = v3 * cos(psi3), v3 * sin(psi3)
+        v4, psi4 = v + h * e3, psi + h * f3
+        a4, b4, c4, d4, e4, f4 = free_rates(q, lean + h * a3, p + h * b3, w_abs + h * c3, d + h * d3,
+                                            v4, psi4)
+        n4, s4 = v4 * cos(psi4), v4 * sin(psi4)
+        lean += h6 * (a1 + 2.0 * (a2 + a3) + a4)
+        p += h6 * (b1 + 2.0 * (b2 + b3) + b4)
+        w_abs += h6 * (c1 + 2.0 * (c2 + c3) + c4)
+        d += h6 * (d1 + 2.0 * (d2 + d3) + d4)
+        v += h6 * (e1 + 2.0 * (e2 + e3) + e4)
+        psi += h6 * (f1 + 2.0 * (f2 + f3) + f4)
+        dist += h6 * (v1 + 2.0 * (v2 + v3) + v4)
+        north += h6 * (n1 + 2.0 * (n2 + n3) + n4)
+        east += h6 * (s1 + 2.0 * (s2 + s3) + s4)
+        if four_state:
+            current = (u - ke * free_wheel_speed(q, p, w_abs, d)) / r_total + difference * decay
+    x = (lean, p, w_abs, d, v, dist, north, east, psi, current)
+    if not ends:
+        return x
+    a, b, c, dd, e, f = free_rates(q, lean, p, w_abs, d, v, psi)
+    return x, start, start_rates, (a, b, c, dd, e, v, v * cos(psi), v * sin(psi), f)
+
+
+def motion(k, held, cmd, u, series, push, u_d, series_d, lean, p, w_abs, steer, v, psi, height_m):
+    """The true IMU motion (RidingPlant.imu_motion): gyr [rad/s], specific force [m/s^2] (both body FRD,
+    at an IMU height_m [m] above the rear contact point) and attitude quaternion body->NED, at lean [rad],
+    lean momentum p [kg m^2/s], rotor's absolute rate W [rad/s], steer [rad], speed v [m/s] and heading
+    psi [rad]; held: the frame held by hand; the inputs: steer command cmd [rad], the wheel motor's source
+    u [V] and series_ohm, the push [N m], the drive's source u_d [V] and series_d [ohm]; k: the bike's
+    constants (RidingPlant._motion_constants). The terms of steer_rate_rad_s, lean_rate_rad_s,
+    _lean_momentum_rate and the drive's acceleration, in their order."""
+    sin, cos, tanh = math.sin, math.cos, math.tanh
+    (tc, lim, mf, mls, c1, gk11, gk12, k2, k_t, r_w, ke, visc, stat, trail, kpsi, k_v_s, radius, r_d,
+     resist_n, m_eff, g) = k
+    steer_rate = (cmd - steer) / tc
+    if steer_rate > lim:
+        steer_rate = lim
+    elif steer_rate < -lim:
+        steer_rate = -lim
+    cl, sl = cos(lean), sin(lean)
+    tan_steer = math.tan(steer)
+    psi_rate = (v * tan_steer / cl + trail * steer_rate) * kpsi
+    # lean'' from p' = Mf lean'' + M_ls steer''; steer'' of the lag (0 while the rate limit holds)
+    steer_acc = 0.0 if abs(steer_rate) >= lim else -steer_rate / tc
+    if held:
+        rate = lean_acc = v_dot = 0.0
+    else:
+        rate = (p - mls * steer_rate) / mf
+        w = w_abs - rate
+        tau = k_t * ((u - ke * w) / (r_w + series)) - visc * w
+        if stat:
+            tau -= stat * tanh(w / W_STICTION_RAD_S)
+        dp = push - tau - v * c1 * steer_rate - gk11 * sl - gk12 * steer - k2 * v * v * tan_steer
+        lean_acc = (dp - mls * steer_acc) / mf
+        traction = k_v_s * ((u_d - k_v_s * v / radius) / (r_d + series_d)) / radius
+        v_dot = (traction - resist_n * tanh(v / V_STICTION_M_S)) / m_eff
+    cs = cos(steer)
+    psi_acc = kpsi * (v_dot * tan_steer / cl + v * steer_rate / (cs ** 2 * cl)
+                      + v * tan_steer * sl * rate / (cl * cl) + trail * steer_acc)
+    wx, wy, wz = rate, psi_rate * sl, psi_rate * cl
+    ax, ay = lean_acc, psi_acc * sl + psi_rate * cl * rate
+    h = height_m
+    lateral = v * psi_rate  # the rear contact point's centripetal acceleration
+    acc = (v_dot - h * (ay + wx * wz),
+           cl * lateral + h * (ax - wy * wz) - sl * g,
+           -sl * lateral + h * (wx * wx + wy * wy) - cl * g)
+    ch, sh, cr, sr = cos(0.5 * psi), sin(0.5 * psi), cos(0.5 * lean), sin(0.5 * lean)
+    return (wx, wy, wz), acc, (ch * cr, ch * sr, sh * sr, sh * cr)

@@ -1,0 +1,55 @@
+# Types for the compiled build only (tools/build_fast.py): src/sbmb/sim/riding_plant.py's kernels (free_rates,
+# free_wheel_speed, rk4_free, motion) with their floats as C doubles; the RidingPlant class stays a Python
+# class. Their arithmetic is the same operations in the same order (+ - * / round as CPython's; the one **
+# stays on Python floats, math.sin/cos/tan/tanh/exp are still Python's), so the ride is the same bit for
+# bit; the arguments become doubles at the call (the plant passes floats) and the results are floats.
+# Ints passed in come back as floats of the same values (the plant passes floats); rk4_free's current
+# is left a Python object: without the 4-state motor it passes through untouched.
+import cython
+
+@cython.locals(cmd=cython.double, tc=cython.double, lim=cython.double, mls=cython.double,
+               mf=cython.double, kr=cython.double, u=cython.double, ke=cython.double, visc=cython.double,
+               stat=cython.double, inv_ws=cython.double, push=cython.double, c1=cython.double,
+               gk11=cython.double, gk12=cython.double, k2=cython.double, inv_i2=cython.double,
+               a_u=cython.double, a_v=cython.double, a_f=cython.double, inv_vs=cython.double,
+               trail=cython.double, kpsi=cython.double, sr=cython.double, rate=cython.double,
+               w=cython.double, tau=cython.double, ts=cython.double)
+cpdef (double, double, double, double, double, double) free_rates(
+    tuple q, double lean, double p, double w_abs, double d, double v, double psi)
+
+@cython.locals(cmd=cython.double, tc=cython.double, lim=cython.double, mls=cython.double,
+               mf=cython.double, sr=cython.double)
+cpdef double free_wheel_speed(tuple q, double p, double w_abs, double d)
+
+@cython.locals(u=cython.double, ke=cython.double, r_total=cython.double, k_t=cython.double,
+               tau_e=cython.double, i2=cython.double, decay=cython.double, undecayed=cython.double,
+               lean=cython.double, p=cython.double, w_abs=cython.double, d=cython.double, v=cython.double,
+               dist=cython.double, north=cython.double, east=cython.double, psi=cython.double,
+               h2=cython.double, h6=cython.double, difference=cython.double, impulse=cython.double,
+               a1=cython.double, b1=cython.double, c1=cython.double, d1=cython.double, e1=cython.double,
+               f1=cython.double, a2=cython.double, b2=cython.double, c2=cython.double, d2=cython.double,
+               e2=cython.double, f2=cython.double, a3=cython.double, b3=cython.double, c3=cython.double,
+               d3=cython.double, e3=cython.double, f3=cython.double, a4=cython.double, b4=cython.double,
+               c4=cython.double, d4=cython.double, e4=cython.double, f4=cython.double,
+               v1=cython.double, v2=cython.double, v3=cython.double, v4=cython.double,
+               n1=cython.double, n2=cython.double, n3=cython.double, n4=cython.double,
+               s1=cython.double, s2=cython.double, s3=cython.double, s4=cython.double,
+               psi2=cython.double, psi3=cython.double, psi4=cython.double, a=cython.double,
+               b=cython.double, c=cython.double, dd=cython.double, e=cython.double, f=cython.double)
+cpdef rk4_free(tuple q, tuple motor, bint four_state, x, double h, Py_ssize_t steps, bint ends)
+
+@cython.locals(tc=cython.double, lim=cython.double, mf=cython.double, mls=cython.double,
+               c1=cython.double, gk11=cython.double, gk12=cython.double, k2=cython.double,
+               k_t=cython.double, r_w=cython.double, ke=cython.double, visc=cython.double,
+               stat=cython.double, trail=cython.double, kpsi=cython.double, k_v_s=cython.double,
+               radius=cython.double, r_d=cython.double, resist_n=cython.double, m_eff=cython.double,
+               g=cython.double, steer_rate=cython.double, cl=cython.double, sl=cython.double,
+               tan_steer=cython.double, psi_rate=cython.double, steer_acc=cython.double,
+               rate=cython.double, lean_acc=cython.double, v_dot=cython.double, w=cython.double,
+               tau=cython.double, dp=cython.double, traction=cython.double, psi_acc=cython.double,
+               wx=cython.double, wy=cython.double, wz=cython.double, ax=cython.double, ay=cython.double,
+               h=cython.double, lateral=cython.double, ch=cython.double, sh=cython.double,
+               cr=cython.double, sr=cython.double)
+cpdef motion(tuple k, bint held, double cmd, double u, double series, double push, double u_d,
+             double series_d, double lean, double p, double w_abs, double steer, double v, double psi,
+             double height_m)
