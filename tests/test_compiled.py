@@ -91,6 +91,11 @@ for _ in range(150):
                              False)),
               (rp.rk4_free, (q, motor, plant.four_state, x, 1e-3, 1, True)),
               (rp.motion, (plant._motion_constants, rnd.random() < 0.2) + inputs + s + (0.09,))]
+    x1, x0, f0, f1 = rp.rk4_free(q, motor, plant.four_state, x, 2.5e-3, 1, True)
+    instants, motions = sorted(rnd.uniform(-1e-3, 3e-3) for _ in range(3)), []
+    rp.hermite_motions(plant._motion_constants, inputs, rnd.choice((0.0, 1.0)), x0, f0, x1, f1, 0.0, 2.5e-3,
+                       2.5e-3 - 1e-9, instants, 0.09, motions)
+    cases.append((tuple, (motions + instants,)))  # the motions, and the instants left in the list
 q, motor = plants[1]._rates_now()
 k = plants[1]._motion_constants
 x = (0.1, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0)
@@ -115,6 +120,10 @@ cases += [(rp.free_rates, (q,) + ints[:5] + (0,)),  # ints where floats go
           (rp.motion, (swap(k, 17, -plants[1].drive_series_ohm), False, 0.1, 3.0, 1.0, 0.0, 2.0, 0.0)
            + x[:5] + (0.0, 0.09)),  # the drive's resistance cancelled
           (rp.rk4_free, (q, motor, True, x, -1e3, 1, False))]  # exp overflows
+x1, x0, f0, f1 = rp.rk4_free(q, motor, True, x, 1e-3, 1, True)
+inputs = (0.1, 3.0, 1.0, 0.0, 2.0, 0.5)
+cases += [(rp.hermite_motions, (k, inputs, 0.0, x0, f0, x1, f1, 0.0, 0.0, 1.0, [0.5], 0.09, [])),  # h = 0
+          (rp.hermite_motions, (k, inputs, 0.0, x0, f0, x1, f1, 0.0, 1e-3, 1.0, [nan, 0.5], 0.09, []))]
 def floats(r):  # the typed kernels' ints come back as floats (the same values); the rest as they are
     if isinstance(r, tuple):
         return tuple(floats(v) for v in r)
@@ -176,7 +185,7 @@ def test_a_compiled_sim_writes_the_csv_of_the_python_one(tmp_path):
     assert fast_kernel == pure_kernel
     # so do the riding plant's (tools/fast_pxd/sbmb/sim/riding_plant.pxd)
     pure_kernel, fast_kernel = _python(RIDING_KERNELS, "-"), _python(RIDING_KERNELS, build)
-    assert len(pure_kernel.splitlines()) == 836 and "nan" in pure_kernel and "Error" in pure_kernel
+    assert len(pure_kernel.splitlines()) == 988 and "nan" in pure_kernel and "Error" in pure_kernel
     assert fast_kernel == pure_kernel
     # the build is current, and --check says when a source changed
     check = [sys.executable, os.path.join(REPO, "tools", "build_fast.py"), "--out", build, "--check",

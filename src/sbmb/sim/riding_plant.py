@@ -273,9 +273,8 @@ class RidingPlant:
         steps = max(1, int(math.ceil(duration_s / self.max_dt_s - 1e-9)))
         h = duration_s / steps
         t_start, t_end, motions = self.t_s, self.t_s + duration_s, []
-        kc, cmd, u, series = self._motion_constants, self.steer_cmd_rad, self.source_v, self.series_ohm
-        u_d, series_d = self.drive_source_v, self.drive_series_ohm
-        push, push_until = self._push_torque_n_m, self.push_until_s
+        inputs = (self.steer_cmd_rad, self.source_v, self.series_ohm, self._push_torque_n_m,
+                  self.drive_source_v, self.drive_series_ohm)
         for k in range(steps):
             t0 = t_start + k * h
             if not instants or instants[0] >= t_end - 1e-9 or instants[0] >= t0 + h and k < steps - 1:
@@ -285,23 +284,8 @@ class RidingPlant:
                 self._sample_by_side_steps(t_start, k, h, instants, motions, height_m)
                 continue
             x1, x0, f0, f1 = self._rk4_fast(h, 1, ends=True)
-            l0, p0, w0, d0, v0, _, _, _, psi0 = x0
-            dl0, dp0, dw0, dd0, dv0, _, _, _, dpsi0 = f0
-            l1, p1, w1, d1, v1, _, _, _, psi1 = x1[:9]
-            dl1, dp1, dw1, dd1, dv1, _, _, _, dpsi1 = f1
-            while instants and instants[0] < t0 + h - 1e-9 and instants[0] < t_end - 1e-9:
-                t = instants.pop(0)
-                s = (t - t0) / h
-                s2 = s * s
-                s3 = s2 * s
-                a0, a1 = 2.0 * s3 - 3.0 * s2 + 1.0, 3.0 * s2 - 2.0 * s3
-                b0, b1 = h * (s3 - 2.0 * s2 + s), h * (s3 - s2)
-                motions.append((t,) + motion(
-                    kc, False, cmd, u, series, push if t < push_until else 0.0, u_d, series_d,
-                    a0 * l0 + b0 * dl0 + a1 * l1 + b1 * dl1, a0 * p0 + b0 * dp0 + a1 * p1 + b1 * dp1,
-                    a0 * w0 + b0 * dw0 + a1 * w1 + b1 * dw1, a0 * d0 + b0 * dd0 + a1 * d1 + b1 * dd1,
-                    a0 * v0 + b0 * dv0 + a1 * v1 + b1 * dv1, a0 * psi0 + b0 * dpsi0 + a1 * psi1 + b1 * dpsi1,
-                    height_m))
+            hermite_motions(self._motion_constants, inputs, self.push_until_s, x0, f0, x1, f1, t0, h,
+                            min(t0 + h, t_end) - 1e-9, instants, height_m, motions)
             self.x, self.t_s = x1, t0 + h
         self.t_s = t_end
         return motions
@@ -504,3 +488,29 @@ def motion(k, held, cmd, u, series, push, u_d, series_d, lean, p, w_abs, steer, 
            -sl * lateral + h * (wx * wx + wy * wy) - cl * g)
     ch, sh, cr, sr = cos(0.5 * psi), sin(0.5 * psi), cos(0.5 * lean), sin(0.5 * lean)
     return (wx, wy, wz), acc, (ch * cr, ch * sr, sh * sr, sh * cr)
+
+
+def hermite_motions(k, inputs, push_until, x0, f0, x1, f1, t0, h, before, instants, height_m, motions):
+    """The IMU motions (motion(), the frame free) at the instants [s] at the front of the sorted list
+    `instants` that come before `before` [s], popped from it and appended to `motions` as (t, gyr, acc,
+    q): the state at each is the cubic Hermite interpolant of an RK4 step of h [s] from t0 [s], from the
+    states x0 to x1 (RidingPlant's first nine states, at least) with the rates f0 and f1 there (as rk4_free's
+    `ends`); inputs: motion's (cmd, u, series, push, u_d, series_d), the push until push_until [s]."""
+    cmd, u, series, push, u_d, series_d = inputs
+    l0, p0, w0, d0, v0, _, _, _, psi0 = x0
+    dl0, dp0, dw0, dd0, dv0, _, _, _, dpsi0 = f0
+    l1, p1, w1, d1, v1, _, _, _, psi1 = x1[:9]
+    dl1, dp1, dw1, dd1, dv1, _, _, _, dpsi1 = f1
+    while instants and instants[0] < before:
+        t = instants.pop(0)
+        s = (t - t0) / h
+        s2 = s * s
+        s3 = s2 * s
+        a0, a1 = 2.0 * s3 - 3.0 * s2 + 1.0, 3.0 * s2 - 2.0 * s3
+        b0, b1 = h * (s3 - 2.0 * s2 + s), h * (s3 - s2)
+        motions.append((t,) + motion(
+            k, False, cmd, u, series, push if t < push_until else 0.0, u_d, series_d,
+            a0 * l0 + b0 * dl0 + a1 * l1 + b1 * dl1, a0 * p0 + b0 * dp0 + a1 * p1 + b1 * dp1,
+            a0 * w0 + b0 * dw0 + a1 * w1 + b1 * dw1, a0 * d0 + b0 * dd0 + a1 * d1 + b1 * dd1,
+            a0 * v0 + b0 * dv0 + a1 * v1 + b1 * dv1, a0 * psi0 + b0 * dpsi0 + a1 * psi1 + b1 * dpsi1,
+            height_m))

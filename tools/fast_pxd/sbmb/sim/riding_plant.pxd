@@ -1,10 +1,10 @@
-# Types for the compiled build only (tools/build_fast.py): src/sbmb/sim/riding_plant.py's kernels (free_rates,
-# free_wheel_speed, rk4_free, motion) with their floats as C doubles; the RidingPlant class stays a Python
-# class. Their arithmetic is the same operations in the same order (+ - * / round as CPython's; the one **
-# stays on Python floats, math.sin/cos/tan/tanh/exp are still Python's), so the ride is the same bit for
-# bit; the arguments become doubles at the call (the plant passes floats) and the results are floats.
-# Ints passed in come back as floats of the same values (the plant passes floats); rk4_free's current
-# is left a Python object: without the 4-state motor it passes through untouched.
+# Types for the compiled build only (tools/build_fast.py): src/sbmb/sim/riding_plant.py's kernels
+# (free_rates, free_wheel_speed, rk4_free, motion, hermite_motions) with their floats as C doubles; the
+# RidingPlant class stays a Python class. Their arithmetic is the same operations in the same order
+# (+ - * / round as CPython's; the one ** stays on Python floats, math.sin/cos/tan/tanh/exp are still
+# Python's), so the ride is the same bit for bit; the arguments become doubles at the call (the plant
+# passes floats) and the results are floats. Ints passed in come back as floats of the same values;
+# rk4_free's current is left a Python object: without the 4-state motor it passes through untouched.
 import cython
 
 @cython.locals(cmd=cython.double, tc=cython.double, lim=cython.double, mls=cython.double,
@@ -53,3 +53,16 @@ cpdef rk4_free(tuple q, tuple motor, bint four_state, x, double h, Py_ssize_t st
 cpdef motion(tuple k, bint held, double cmd, double u, double series, double push, double u_d,
              double series_d, double lean, double p, double w_abs, double steer, double v, double psi,
              double height_m)
+
+@cython.locals(cmd=cython.double, u=cython.double, series=cython.double, push=cython.double,
+               u_d=cython.double, series_d=cython.double, l0=cython.double, p0=cython.double,
+               w0=cython.double, d0=cython.double, v0=cython.double, psi0=cython.double,
+               dl0=cython.double, dp0=cython.double, dw0=cython.double, dd0=cython.double,
+               dv0=cython.double, dpsi0=cython.double, l1=cython.double, p1=cython.double,
+               w1=cython.double, d1=cython.double, v1=cython.double, psi1=cython.double,
+               dl1=cython.double, dp1=cython.double, dw1=cython.double, dd1=cython.double,
+               dv1=cython.double, dpsi1=cython.double, t=cython.double, s=cython.double,
+               s2=cython.double, s3=cython.double, a0=cython.double, a1=cython.double, b0=cython.double,
+               b1=cython.double)
+cpdef hermite_motions(tuple k, tuple inputs, double push_until, tuple x0, tuple f0, tuple x1, tuple f1,
+                      double t0, double h, double before, instants, double height_m, list motions)
