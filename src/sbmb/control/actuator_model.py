@@ -180,22 +180,27 @@ class L293DBridge:
     def clamp_diode_v(self, current_a):
         return self.diode_v0 + self.slope_ohm * current_a
 
-    def period_mean(self, duty, period_s, back_emf_v, supply_v, motor_resistance_ohm, inductance_h, decay):
-        """The motor's mean current over one PWM period at this duty, in the driven direction, with the
-        back-EMF back_emf_v [V] in that direction: (on_a, off_a, peak_a) as chopper_mean_current, the
-        series resistance [ohm] the drops add around it, and the voltage the circuit sees between pulses
-        ("fast" decay: outputs off, the clamp diodes to the supply and ground, -(supply + 2 diodes);
-        "slow": both low sides on, one sink transistor and one clamp diode)."""
+    def circuit(self, duty, supply_v, motor_resistance_ohm, decay):
+        """What the motor sees at this duty whatever its back-EMF: (on_v, on_ohm, off_v, off_ohm) as
+        chopper_mean_current takes them, and the series resistance [ohm] the drops add around it."""
         s = self.slope_ohm
         if decay == "fast":
             off_v, off_extra_ohm = supply_v + 2.0 * self.diode_v0, 2.0 * s
         else:
             off_v, off_extra_ohm = self.low_side_v0 + self.diode_v0, 2.0 * s
         on_v = supply_v - self.high_side_v0 - self.low_side_v0
-        on_q, off_q, peak = chopper_mean_current(duty, period_s, back_emf_v, on_v,
-                                                 motor_resistance_ohm + 2.0 * s,
-                                                 off_v, motor_resistance_ohm + off_extra_ohm, inductance_h)
         series = 2.0 * s if duty >= 1.0 else duty * 2.0 * s + (1.0 - duty) * off_extra_ohm
+        return on_v, motor_resistance_ohm + 2.0 * s, off_v, motor_resistance_ohm + off_extra_ohm, series
+
+    def period_mean(self, duty, period_s, back_emf_v, supply_v, motor_resistance_ohm, inductance_h, decay):
+        """The motor's mean current over one PWM period at this duty, in the driven direction, with the
+        back-EMF back_emf_v [V] in that direction: (on_a, off_a, peak_a) as chopper_mean_current, the
+        series resistance [ohm] the drops add around it, and the voltage the circuit sees between pulses
+        ("fast" decay: outputs off, the clamp diodes to the supply and ground, -(supply + 2 diodes);
+        "slow": both low sides on, one sink transistor and one clamp diode)."""
+        on_v, on_ohm, off_v, off_ohm, series = self.circuit(duty, supply_v, motor_resistance_ohm, decay)
+        on_q, off_q, peak = chopper_mean_current(duty, period_s, back_emf_v, on_v, on_ohm, off_v, off_ohm,
+                                                 inductance_h)
         return on_q, off_q, peak, series, off_v
 
 

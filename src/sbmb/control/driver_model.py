@@ -20,7 +20,8 @@ its configured state of charge (or [actuator] supply_voltage_v with [battery] mo
 its sag under load (at most 0.15 V on the shipped pack), the dead time and the PWM's update wait.
 """
 
-from sbmb.control.actuator_model import cell_open_circuit_v, l293d_drops, L293DBridge, pwm_generator
+from sbmb.control.actuator_model import (cell_open_circuit_v, chopper_mean_current, l293d_drops, L293DBridge,
+                                         pwm_generator)
 from sbmb.core.finite import clamp, is_finite
 
 
@@ -56,32 +57,46 @@ class L293DDriverModel:
         self._duties = [generator.duty(step) for step in range(pwm_max + 1)]  # of each whole PWM step
         self._last_step = 0  # where command_v's search starts: the commands change little period to period
         self._slope = 0.0  # the current's growth per PWM step there [A]; 0: not known yet
-        # The period mean of command_v's answer (its duty, the back-EMF in its direction, the mean): the
-        # wheel-speed estimate asks source() for the same command at the same back-EMF in that period.
+        # The period mean of command_v's answer (its duty, the back-EMF in its direction, the mean current
+        # and series resistance): the wheel-speed estimate asks source() for the same command at the same
+        # back-EMF in that period.
         self._kept_duty = self._kept_emf = self._kept_mean = self._mean = None
+        self._pwm = self._d = self._duty = self._circuit = None  # source()'s last command and its circuit
 
     def _step_current(self, step, d, back_emf_v):
-        """The mean current [A] of PWM d x step (a whole step > 0) in the direction d, >= 0."""
-        mean = self._mean = self.bridge.period_mean(self._duties[step], self.generator.period_s,
-                                                    d * back_emf_v, self.supply_v, self.resistance_ohm,
-                                                    self.inductance_h, self.decay)
-        return mean[0] + mean[1]
-
-    def _current(self, pwm, back_emf_v):
-        """(mean current [A], series resistance [ohm]) of a signed PWM at the back-EMF back_emf_v [V]."""
-        d = 1 if pwm > 0 else -1 if pwm < 0 else 0
-        kept, self._kept_mean = self._kept_mean, None  # this period's only
-        if not d:
-            return 0.0, 0.0  # outputs off: no current flows (fast decay) or the wheel coasts (slow)
-        duty, emf = self.generator.duty(d * pwm), d * back_emf_v
-        if kept is None or duty != self._kept_duty or emf != self._kept_emf:
-            kept = self.bridge.period_mean(duty, self.generator.period_s, emf, self.supply_v,
-                                           self.resistance_ohm, self.inductance_h, self.decay)
-        return d * (kept[0] + kept[1]), kept[3]
+        """The mean current [A] of PWM d x step (a whole step > 0) in the direction d, >= 0 (with its
+        series resistance in _mean)."""
+        duty = self._duties[step]
+        on_v, on_ohm, off_v, off_ohm, series = self.bridge.circuit(duty, self.supply_v, self.resistance_ohm,
+                                                                   self.decay)
+        on_q, off_q, _ = chopper_mean_current(duty, self.generator.period_s, d * back_emf_v, on_v, on_ohm,
+                                              off_v, off_ohm, self.inductance_h)  # the bridge's period_mean
+        current = on_q + off_q
+        self._mean = current, series
+        return current
 
     def source(self, command_v, wheel_speed_rad_s):
         back_emf = self.k_e_v_s * wheel_speed_rad_s
-        current, series = self._current(command_v * self.pwm_max / self.voltage_max_v, back_emf)
+        pwm = command_v * self.pwm_max / self.voltage_max_v
+        kept, self._kept_mean = self._kept_mean, None  # this period's only
+        if pwm != self._pwm:  # the direction, duty and circuit of a command: the speed estimate's steps
+            self._pwm = pwm   # ask for one command several times a period
+            d = self._d = 1 if pwm > 0 else -1 if pwm < 0 else 0
+            if d:
+                duty = self._duty = self.generator.duty(d * pwm)
+                self._circuit = self.bridge.circuit(duty, self.supply_v, self.resistance_ohm, self.decay)
+        d = self._d
+        if not d:
+            current = series = 0.0  # outputs off: no current flows (fast decay) or the wheel coasts (slow)
+        else:
+            duty, emf = self._duty, d * back_emf
+            if kept is None or duty != self._kept_duty or emf != self._kept_emf:
+                on_v, on_ohm, off_v, off_ohm, series = self._circuit  # period_mean's, by parts
+                on_q, off_q, _ = chopper_mean_current(duty, self.generator.period_s, emf, on_v, on_ohm,
+                                                      off_v, off_ohm, self.inductance_h)
+                current = d * (on_q + off_q)
+            else:
+                current, series = d * kept[0], kept[1]
         return back_emf + (self.resistance_ohm + series) * current, series
 
     def command_v(self, terminal_v, wheel_speed_rad_s):
