@@ -156,6 +156,34 @@ def test_l293d_source_after_command_v_is_a_fresh_models_bit_for_bit(shipped):
     model.command_v(float("nan"), 1.0)
     assert model.source(3.0, 1.0) == fresh.source(3.0, 1.0)
 
+def test_l293d_source_of_a_repeated_command_is_the_bridges_period_mean_bit_for_bit(shipped):
+    """source() keeps a command's duty and circuit while the command repeats (the speed estimate asks
+    one command at each Euler step's speed): each answer is the bridge's period_mean of that duty and
+    back-EMF, for the wheel (with inductance) and the drive, across command changes and signed zeros."""
+    from sbmb.control.drive import DriveConstants
+    from sbmb.control.driver_model import drive_driver_model
+
+    rng = random.Random(11)
+    for model in (driver_model(shipped), drive_driver_model(shipped, DriveConstants(shipped))):
+        def period_mean(command_v, w):
+            back_emf = model.k_e_v_s * w
+            pwm = command_v * model.pwm_max / model.voltage_max_v
+            d = 1 if pwm > 0 else -1 if pwm < 0 else 0
+            if not d:
+                return back_emf + (model.resistance_ohm + 0.0) * 0.0, 0.0
+            mean = model.bridge.period_mean(model.generator.duty(d * pwm), model.generator.period_s,
+                                            d * back_emf, model.supply_v, model.resistance_ohm,
+                                            model.inductance_h, model.decay)
+            current = d * (mean[0] + mean[1])
+            return back_emf + (model.resistance_ohm + mean[3]) * current, mean[3]
+
+        for _ in range(60):
+            command = rng.choice((0.0, -0.0, 6.0, -6.0, rng.uniform(-7.0, 7.0)))
+            for _ in range(rng.randint(1, 12)):
+                w = rng.choice((0.0, -0.0, rng.uniform(-60.0, 60.0)))
+                assert model.source(command, w) == period_mean(command, w), (command, w)
+
+
 def test_thesis_lqr_settles_behind_the_l293d(shipped):
     """The thesis-weight LQR from 2 deg on the shipped bike (L293D, battery, friction, timing, noisy IMU):
     upright within 0.3 deg at the end; the same gains believing an ideal, frictionless driver keep
