@@ -61,10 +61,10 @@ def chopper_mean_current(duty, period_s, back_emf_v, on_v, on_ohm, off_v, off_oh
         return i, 0.0, i
     if i_on <= 0.0:
         return 0.0, 0.0, 0.0  # the back-EMF exceeds the pulse's voltage: no current starts
-    t_on, t_off = duty * period_s, (1.0 - duty) * period_s
-    i_off = (-off_v - back_emf_v) / off_ohm  # where it heads between pulses (< 0: it decays to zero)
     if inductance_h <= 0.0:
         return duty * i_on, 0.0, i_on
+    t_on, t_off = duty * period_s, (1.0 - duty) * period_s
+    i_off = (-off_v - back_emf_v) / off_ohm  # where it heads between pulses (< 0: it decays to zero)
     tau_on, tau_off = inductance_h / on_ohm, inductance_h / off_ohm
     a, b = math.exp(-t_on / tau_on), math.exp(-t_off / tau_off)
     # Discontinuous: from zero, up during the pulse, down to zero before the next one.

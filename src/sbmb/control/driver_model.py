@@ -112,9 +112,6 @@ class L293DDriverModel:
         d = 1 if wanted > 0.0 else -1
         wanted *= d
 
-        def current(step):  # the mean current of PWM d x step in the direction d: >= 0, growing with step
-            return self._step_current(step, d, back_emf) if step else 0.0
-
         # The whole step where the current crosses wanted: current(lo) <= wanted < current(hi = lo + 1),
         # unique as the current grows with the step. Found from the last answer by the current's slope
         # per step there (it is nearly linear in the step: two or three evaluations), then interpolating
@@ -125,7 +122,8 @@ class L293DDriverModel:
         c = min(self._last_step, top - 1)
         tries = 0
         while True:
-            i_c = current(c)
+            # the mean current of PWM d x c in the direction d: >= 0, growing with c
+            i_c = self._step_current(c, d, back_emf) if c else 0.0
             tries += 1
             if i_c <= wanted:
                 if c == top:
