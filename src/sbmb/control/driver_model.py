@@ -61,7 +61,7 @@ class L293DDriverModel:
         # and series resistance): the wheel-speed estimate asks source() for the same command at the same
         # back-EMF in that period.
         self._kept_duty = self._kept_emf = self._kept_mean = self._mean = None
-        self._pwm = self._d = self._duty = self._circuit = None  # source()'s last command and its circuit
+        self._command = self._d = self._duty = self._circuit = None  # source()'s last command, its circuit
 
     def _step_current(self, step, d, back_emf_v):
         """The mean current [A] of PWM d x step (a whole step > 0) in the direction d, >= 0 (with its
@@ -77,10 +77,10 @@ class L293DDriverModel:
 
     def source(self, command_v, wheel_speed_rad_s):
         back_emf = self.k_e_v_s * wheel_speed_rad_s
-        pwm = command_v * self.pwm_max / self.voltage_max_v
         kept, self._kept_mean = self._kept_mean, None  # this period's only
-        if pwm != self._pwm:  # the direction, duty and circuit of a command: the speed estimate's steps
-            self._pwm = pwm   # ask for one command several times a period
+        if command_v != self._command:  # its direction, duty and circuit: the speed estimate's steps ask
+            self._command = command_v   # for one command several times a period
+            pwm = command_v * self.pwm_max / self.voltage_max_v
             d = self._d = 1 if pwm > 0 else -1 if pwm < 0 else 0
             if d:
                 duty = self._duty = self.generator.duty(d * pwm)
