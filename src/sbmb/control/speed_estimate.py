@@ -57,7 +57,7 @@ class SpeedEstimator:
         """Advances over dt_s with the drive's command command_v [V] (PWM x voltage_max / pwm_max) held;
         returns the estimate [m/s]."""
         v = self.speed_m_s
-        if v == 0.0 and command_v == 0.0 and self._rest_holds and dt_s == dt_s:
+        if v == 0.0 and command_v == 0.0 and self._rest_holds and dt_s == dt_s:  # a NaN dt_s integrates
             v = 0.0  # what every step of the integration below would give (-0.0 too becomes 0.0)
         else:
             drive, source = self.drive, self.driver.source

@@ -337,7 +337,7 @@ def _balance(run, params, loaded, board, record, steps):
         if answers:
             report("arm", {"answer": answers.pop()})
         if status_every and n % status_every == 0:
-            _status(balance, supervisor, took, n, heap_bytes - heap.used)
+            _status(balance, supervisor, took, n, heap_bytes - heap.used)  # free at the last measurement
         if events:  # read by this period's row only: kept, up to 100 messages would hold ~15 kB of heap
             del events[:]
         # The heap measured and the garbage collected here, in the period's slack (sbmb.pico.heap): the

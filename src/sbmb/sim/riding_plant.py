@@ -134,9 +134,7 @@ class RidingPlant:
     def steer_rate_rad_s(self, steer_rad):
         """The servo's steer rate [rad/s] at this steer angle (lag toward the command, rate-limited)."""
         s = self.servo
-        rate = (self.steer_cmd_rad - steer_rad) / s.time_constant_s
-        limit = s.max_rate_rad_s
-        return limit if rate > limit else -limit if rate < -limit else rate
+        return servo_rate(self.steer_cmd_rad, steer_rad, s.time_constant_s, s.max_rate_rad_s)
 
     def lean_rate_rad_s(self):
         """lean' [rad/s] now (the board asks for it and the wheel speed many times per step: kept until
@@ -354,6 +352,17 @@ class RidingPlant:
 # The numeric kernels of the riding plant's hot path: module-level functions on plain floats (the
 # compiled build types them: tools/fast_pxd/sbmb/sim/riding_plant.pxd), which the plant calls.
 
+def servo_rate(cmd_rad, steer_rad, time_constant_s, max_rate_rad_s):
+    """The steering servo's rate [rad/s]: a first-order lag from steer_rad toward cmd_rad, limited to
+    +-max_rate_rad_s (a NaN passes through)."""
+    rate = (cmd_rad - steer_rad) / time_constant_s
+    if rate > max_rate_rad_s:
+        return max_rate_rad_s
+    if rate < -max_rate_rad_s:
+        return -max_rate_rad_s
+    return rate
+
+
 def free_rates(q, lean, p, w_abs, d, v, psi):
     """RidingPlant._derivatives' six coupled rates with the frame free: (lean' [rad/s], p' [N m],
     W' [rad/s^2], steer' [rad/s], v' [m/s^2], heading' [rad/s]) at lean [rad], lean momentum p
@@ -361,11 +370,7 @@ def free_rates(q, lean, p, w_abs, d, v, psi):
     q: the constants of the inputs held (RidingPlant._rates_now)."""
     (cmd, tc, lim, mls, mf, kr, u, ke, visc, stat, inv_ws, push, c1, gk11, gk12, k2, inv_i2, a_u, a_v, a_f,
      inv_vs, trail, kpsi) = q
-    sr = (cmd - d) / tc
-    if sr > lim:
-        sr = lim
-    elif sr < -lim:
-        sr = -lim
+    sr = servo_rate(cmd, d, tc, lim)
     rate = (p - mls * sr) / mf
     w = w_abs - rate
     tau = kr * (u - ke * w) - visc * w
@@ -381,12 +386,7 @@ def free_wheel_speed(q, p, w_abs, d):
     """The reaction wheel's speed relative to the frame [rad/s] at lean momentum p [kg m^2/s], rotor's
     absolute rate W [rad/s] and steer d [rad], the frame free; q as free_rates'."""
     cmd, tc, lim, mls, mf = q[0], q[1], q[2], q[3], q[4]
-    sr = (cmd - d) / tc
-    if sr > lim:
-        sr = lim
-    elif sr < -lim:
-        sr = -lim
-    return w_abs - (p - mls * sr) / mf
+    return w_abs - (p - mls * servo_rate(cmd, d, tc, lim)) / mf
 
 
 def rk4_free(q, motor, four_state, x, h, steps, ends):
@@ -454,11 +454,7 @@ def motion(k, held, cmd, u, series, push, u_d, series_d, lean, p, w_abs, steer, 
     sin, cos, tanh = math.sin, math.cos, math.tanh
     (tc, lim, mf, mls, c1, gk11, gk12, k2, k_t, r_w, ke, visc, stat, trail, kpsi, k_v_s, radius, r_d,
      resist_n, m_eff, g) = k
-    steer_rate = (cmd - steer) / tc
-    if steer_rate > lim:
-        steer_rate = lim
-    elif steer_rate < -lim:
-        steer_rate = -lim
+    steer_rate = servo_rate(cmd, steer, tc, lim)
     cl, sl = cos(lean), sin(lean)
     tan_steer = math.tan(steer)
     psi_rate = (v * tan_steer / cl + trail * steer_rate) * kpsi

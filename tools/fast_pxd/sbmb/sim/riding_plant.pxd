@@ -1,11 +1,14 @@
 # Types for the compiled build only (tools/build_fast.py): src/sbmb/sim/riding_plant.py's kernels
-# (free_rates, free_wheel_speed, rk4_free, motion, hermite_motions) with their floats as C doubles; the
+# (servo_rate, free_rates, free_wheel_speed, rk4_free, motion, hermite_motions) with their floats as C doubles; the
 # RidingPlant class stays a Python class. Their arithmetic is the same operations in the same order
 # (+ - * / round as CPython's; the one ** stays on Python floats, math.sin/cos/tan/tanh/exp are still
 # Python's), so the ride is the same bit for bit; the arguments become doubles at the call (the plant
 # passes floats) and the results are floats. Ints passed in come back as floats of the same values;
 # rk4_free's current is left a Python object: without the 4-state motor it passes through untouched.
 import cython
+
+@cython.locals(rate=cython.double)
+cpdef double servo_rate(double cmd_rad, double steer_rad, double time_constant_s, double max_rate_rad_s)
 
 @cython.locals(cmd=cython.double, tc=cython.double, lim=cython.double, mls=cython.double,
                mf=cython.double, kr=cython.double, u=cython.double, ke=cython.double, visc=cython.double,
@@ -18,7 +21,7 @@ cpdef (double, double, double, double, double, double) free_rates(
     tuple q, double lean, double p, double w_abs, double d, double v, double psi)
 
 @cython.locals(cmd=cython.double, tc=cython.double, lim=cython.double, mls=cython.double,
-               mf=cython.double, sr=cython.double)
+               mf=cython.double)
 cpdef double free_wheel_speed(tuple q, double p, double w_abs, double d)
 
 @cython.locals(u=cython.double, ke=cython.double, r_total=cython.double, k_t=cython.double,
