@@ -3,6 +3,8 @@
 import math
 import os
 import random
+import select
+import threading
 import time
 
 import pytest
@@ -177,6 +179,39 @@ def test_fuzz_over_the_pty_matches_direct_parsing(pty_port):
     assert got.bytes_seen == 20000
     assert (got.direction, got.speed, got.steer_deg, got.switches, got.unknown_bytes) == \
         (direct.direction, direct.speed, direct.steer_deg, direct.switches, direct.unknown_bytes)
+
+
+def test_answers_from_any_thread_go_out_whole_at_the_next_poll(pty_port):
+    """The tuner's worker answers `save` while the loop answers other lines: two writers on a pty that
+    fills split a line inside another. Answers wait for the loop's poll, its only writer."""
+    master, port = pty_port
+    link = RcLink(port, VirtualClock(), RcProtocol())
+    sent = {w: ["%s %d %s" % (w, i, "x" * 300) for i in range(40)] for w in ("loop", "worker")}
+    threads = [threading.Thread(target=lambda w=w: [link.reply(t) for t in sent[w]], daemon=True)
+               for w in sent]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(5)
+    assert not any(t.is_alive() for t in threads)  # a reply never waits on the port
+    assert not select.select([master], [], [], 0.05)[0]  # nothing written outside the poll
+    received = bytearray()
+    reader = threading.Thread(target=lambda: read_until(master, received, 80 * 307))
+    reader.start()
+    link.poll()
+    reader.join(10)
+    lines = bytes(received).decode().split("\r\n")
+    assert lines[-1] == "" and sorted(lines[:-1]) == sorted(sent["loop"] + sent["worker"])
+    for w in sent:
+        assert [line for line in lines if line.startswith(w)] == sent[w]  # each writer's order kept
+    assert link.poll() == [] and not select.select([master], [], [], 0.05)[0]  # written once
+
+
+def read_until(fd, into, n, timeout_s=10.0):
+    deadline = time.monotonic() + timeout_s
+    while len(into) < n and time.monotonic() < deadline:
+        if select.select([fd], [], [], 0.1)[0]:
+            into.extend(os.read(fd, 4096))
 
 
 @pytest.fixture

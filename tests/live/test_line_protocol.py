@@ -5,6 +5,7 @@ import math
 import os
 import re
 import select
+import time
 import tomllib
 
 import pytest
@@ -82,18 +83,18 @@ def test_get_set_save_list_from_a_terminal_reach_the_loop_and_the_overlay(pty_po
     answered = bytearray()
 
     class UntilSaved(StopFlag):
-        """Ends the loop once the save's answer is on the pty (the redesign and the save run in the tuner's
-        thread, however slowly the machine lets them), or after 60 s simulated."""
+        """Ends the loop once the save's answer is on the pty, or after 60 s of wall time: the redesign and
+        the save run in the tuner's thread at the machine's pace while the simulated loop may run many
+        times faster than real time."""
 
-        periods = 0
+        deadline_s = time.monotonic() + 60.0
 
         @property
         def reason(self):
-            self.periods += 1
             if select.select([master], [], [], 0)[0]:
                 answered.extend(os.read(master, 4096))
             return ("answered" if re.search(rb"saved [^\r]*\r\n", answered) else "no answer in 60 s"
-                    if self.periods > 6000 else None)
+                    if time.monotonic() > self.deadline_s else None)
 
         @reason.setter
         def reason(self, value):

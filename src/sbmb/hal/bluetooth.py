@@ -224,7 +224,9 @@ class RcProtocol:
 class RcLink:
     """The board's `commands`: drains the serial port and returns the protocol's events. A MicroPython
     UART is asked `any()` first and read only for what it holds: its `read` on an empty port costs
-    ~1 ms of a Pico's period (measured on the emulated RP2040), `any()` ~20 us."""
+    ~1 ms of a Pico's period (measured on the emulated RP2040), `any()` ~20 us. Answers to text lines
+    (`reply`, from any thread) are written by `poll`, so the port has one writer and a line from the
+    tuner's worker never lands inside a line from the loop."""
 
     def __init__(self, port, clock, protocol, chunk=64):
         self.port = port
@@ -232,8 +234,12 @@ class RcLink:
         self.protocol = protocol
         self.chunk = chunk
         self._waiting = getattr(port, "any", None)
+        self._answers = []
 
     def poll(self):
+        answers = self._answers
+        while answers:
+            self.port.write(answers.pop(0))
         events = []
         waiting, chunk = self._waiting, self.chunk
         while True:
@@ -253,5 +259,5 @@ class RcLink:
         return events
 
     def reply(self, text):
-        """Answers a text line over the link (CR LF ended, for phone terminal apps)."""
-        self.port.write((text + "\r\n").encode())
+        """Queues an answer to a text line (CR LF ended, for phone terminal apps) for the next poll."""
+        self._answers.append((text + "\r\n").encode())
