@@ -17,7 +17,11 @@ from sbmb import cli, compiled
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SRC = os.path.join(REPO, "src")
-MODULES = ["sbmb.sim.battery", "sbmb.sim.riding_plant", "sbmb.sim.winding"]  # typed or small
+PXD = os.path.join(REPO, "tools", "fast_pxd")
+# every module the build types (a .pxd in tools/fast_pxd), and sim.battery (small)
+MODULES = sorted(set(["sbmb.sim.battery"] + [
+    os.path.relpath(os.path.join(d, f), PXD)[:-4].replace(os.sep, ".")
+    for d, _, files in os.walk(PXD) for f in files if f.endswith(".pxd")]))
 
 RUN = """
 import hashlib, sys
@@ -26,7 +30,12 @@ if sys.argv[1] != "-":
     assert compiled.enable(sys.argv[1]) is not None
 from sbmb.params import load_params
 from sbmb.sim.scenario import Scenario, simulate
-simulate(load_params(None), Scenario(duration_s=1.5, lean_deg=4.0), csv_path=sys.argv[2])
+from sbmb.sim.rides import builtin, simulate_ride
+params = load_params(None)
+simulate(params, Scenario(duration_s=1.5, lean_deg=4.0), csv_path=sys.argv[2])
+ride = builtin("figure8", params, 1.0)
+ride.duration_s = 1.5
+simulate_ride(params, ride, csv_path=sys.argv[2] + ".ride.csv")
 print(",".join(compiled.loaded()))
 """
 
@@ -135,10 +144,87 @@ for f, args in cases:
         print(f.__name__, type(exc).__name__)
 """
 
+CLASSES = """
+import copy, importlib, math, pickle, sys
+from sbmb import compiled
+if sys.argv[1] != "-":
+    assert compiled.enable(sys.argv[1]) is not None
+from sbmb.params import load_params
+from sbmb.sim.battery import Battery
+from sbmb.sim.board import SimBoard, standing_plant
+from sbmb.sim.plant import Plant
+from sbmb.sim.actuators import IdealDriver, motor_drivers
+for name in sys.argv[2:]:  # each class a .pxd declares is an extension type in the build (not a heap type)
+    module, cls = name.rsplit(".", 1)
+    heap = bool(getattr(importlib.import_module(module), cls).__flags__ & (1 << 9))
+    assert heap == (sys.argv[1] == "-"), name
+params = load_params(None)
+def show(label, f):
+    try:
+        print(label, repr(f()))
+    except Exception as exc:
+        print(label, type(exc).__name__)
+b = Battery(2, 2, 2, 0, 0, 1, 0)  # ints stay ints where the .py keeps them
+show("ints", lambda: (b.cells_series, b.capacity_ah, b.state_of_charge, b.charge_drawn_ah, b.voltage_v(0)))
+b.advance(1, 0)
+show("advanced", lambda: (b.state_of_charge, b.charge_drawn_ah, b.report()))
+show("no charge", lambda: Battery(2, 2, 0, 0.1, 0.05, 0.5, 0).advance(1.0, 1.0))  # ZeroDivisionError
+b.load_w = None  # any object where the .py takes one
+show("none", lambda: b.voltage_v(1.0))
+show("nan", lambda: Battery(state_of_charge=float("nan")).voltage_v(float("inf")))
+plant = standing_plant(params, 2.0)
+plant.set_voltage(5)
+plant.t_s, plant.held = 0, 1
+show("plant", lambda: (plant.source_v, plant.series_ohm, plant.t_s, plant.held, plant.n_states))
+plant.held = False
+plant.push(1, 1)
+plant.advance(0.01)
+show("pushed", lambda: (plant.x, plant.t_s, plant.push_until_s))
+plant.x = (float("nan"), 0.0, float("inf"), 0.0)
+show("nan plant", lambda: (plant.advance(0.002), plant.x))
+plant.x = (0.0, 0.0, 1e308, 0.0)
+plant.set_voltage(1e308)
+show("overflow", lambda: (plant.advance(0.002), plant.x))
+show("no rate", lambda: Plant(plant.c, 4, 0))  # ZeroDivisionError
+plant.note = "mine"  # an attribute the class does not set
+plant.advance = lambda duration_s: "patched"  # a method replaced on the instance
+show("own", lambda: (plant.note, plant.advance(1.0), Plant.__name__, type(plant).__module__))
+class Sub(Plant):
+    extra = 3
+    def advance(self, duration_s):
+        self.t_s = "sub"
+sub = Sub(plant.c, 3, 1000.0)
+sub.advance(1.0)
+show("sub", lambda: (sub.t_s, sub.extra, isinstance(sub, Plant)))
+del plant.advance  # the class's again
+again = pickle.loads(pickle.dumps(plant))
+show("pickle", lambda: (type(again).__name__, again.x, again.t_s, again.note, copy.copy(plant).x))
+board = SimBoard(params)
+board.scripted_arm_s, board.simulated = 1.5, False  # an instance's own over the class's
+show("board", lambda: (board.scripted_arm_s, board.simulated, SimBoard.simulated, board.plant.n_states))
+driver = IdealDriver(255)
+driver.command(100, 0.001)
+show("driver", lambda: (driver.output(1, 8), driver.next_event_s, driver.advance(0.002), driver.output(1, 8)))
+wheel, drive = motor_drivers(params)
+wheel.command(-200, 0.0)
+show("l293d", lambda: (wheel.output(0.5, 7.4, 1.0), wheel.pwm, wheel.direction, wheel.report()))
+"""
+
 
 def _sha(path):
     with open(path, "rb") as f:
         return hashlib.sha256(f.read()).hexdigest()
+
+
+def _typed_classes():
+    """module.Class of each `cdef class` in the .pxd files."""
+    out = []
+    for m in MODULES:
+        path = os.path.join(PXD, *m.split(".")) + ".pxd"
+        if os.path.isfile(path):
+            out += ["%s.%s" % (m, line.split()[2].split("(")[0].rstrip(":"))
+                    for line in open(path).read().splitlines() if line.startswith("cdef class ")]
+    return out
 
 
 def _can_compile():
@@ -175,10 +261,11 @@ def test_a_compiled_sim_writes_the_csv_of_the_python_one(tmp_path):
     pure, fast = str(tmp_path / "pure.csv"), str(tmp_path / "fast.csv")
     assert _run("-", pure) == ""
     assert _run(build, fast).split(",") == MODULES  # the run did use them
-    with open(pure, "rb") as a, open(fast, "rb") as b:
-        pure_bytes, fast_bytes = a.read(), b.read()
-    assert pure_bytes.count(b"\n") > 100
-    assert fast_bytes == pure_bytes
+    for suffix in ("", ".ride.csv"):  # the standing bike's sim and a ride
+        with open(pure + suffix, "rb") as a, open(fast + suffix, "rb") as b:
+            pure_bytes, fast_bytes = a.read(), b.read()
+        assert pure_bytes.count(b"\n") > 100
+        assert fast_bytes == pure_bytes
     # the typed kernel (tools/fast_pxd/sbmb/sim/winding.pxd) answers as the Python one, edge cases included
     pure_kernel, fast_kernel = _python(KERNEL, "-"), _python(KERNEL, build)
     assert len(pure_kernel.splitlines()) == 308 and "nan" in pure_kernel and "Error" in pure_kernel
@@ -187,6 +274,13 @@ def test_a_compiled_sim_writes_the_csv_of_the_python_one(tmp_path):
     pure_kernel, fast_kernel = _python(RIDING_KERNELS, "-"), _python(RIDING_KERNELS, build)
     assert len(pure_kernel.splitlines()) == 988 and "nan" in pure_kernel and "Error" in pure_kernel
     assert fast_kernel == pure_kernel
+    # so does each class typed as an extension type: ints, None, NaN, errors, own attributes, instance
+    # methods, subclasses, pickling
+    typed = _typed_classes()
+    assert len(typed) > 20
+    pure_probe, fast_probe = _python(CLASSES, "-", *typed), _python(CLASSES, build, *typed)
+    assert len(pure_probe.splitlines()) == 16 and "Error" in pure_probe and "patched" in pure_probe
+    assert fast_probe == pure_probe
     # the build is current, and --check says when a source changed
     check = [sys.executable, os.path.join(REPO, "tools", "build_fast.py"), "--out", build, "--check",
              "--modules"] + MODULES

@@ -69,3 +69,14 @@ cpdef motion(tuple k, bint held, double cmd, double u, double series, double pus
                b1=cython.double)
 cpdef hermite_motions(tuple k, tuple inputs, double push_until, tuple x0, tuple f0, tuple x1, tuple f1,
                       double t0, double h, double before, instants, double height_m, list motions)
+
+# RidingPlant as an extension type: the attributes its __init__ sets are slots (Python objects: what is
+# stored is read back), `__dict__` keeps every other attribute assignable.
+cdef class RidingPlant:
+    cdef dict __dict__
+    cdef public object c, drive, servo, frame_inertia_kg_m2, m12, c1_12, g_k0_11, g_k0_12, k2_12
+    cdef public object steer_row, wheelbase_m, trail_m, cos_lambda, _k_psi, four_state, max_dt_s
+    cdef public object viscous_n_m_s, static_n_m, x, _constants, _motion_constants, source_v, series_ohm
+    cdef public object drive_source_v, drive_series_ohm, steer_cmd_rad, held, _push_torque_n_m
+    cdef public object push_until_s, t_s, _rate_x, _rate_cmd, _rate_held, _rate, _rates_key, _rates
+
