@@ -5,6 +5,7 @@ import os
 
 import pytest
 
+from sbmb.boards import board_path
 from sbmb.cli import main
 from sbmb.pico.bundle import runtime_modules, write_bundle
 
@@ -36,15 +37,64 @@ def test_runtime_closure_has_the_loop_and_not_the_design_code():
         assert offline not in modules
 
 
+SHIPPED_GAINS = os.path.join(os.path.dirname(__file__), "..", "..", "src", "sbmb", "data", "gains",
+                             "bike.json")
+
+
+def test_the_bundle_runs_the_board_files_loop_rate_with_gains_and_imu_rate_for_it(tmp_path):
+    from sbmb.pico.rate import read_board
+
+    out = tmp_path / "bundle"
+    write_bundle(str(out))
+    _config, shipped, rate = read_board("pico")
+    assert rate < 100.0  # what the Pico holds, not the Pi's 100 Hz
+    assert json.loads((out / "bike.json").read_text())["sections"]["loop"]["rate_hz"] == rate
+    assert json.loads((out / "gains.json").read_text())["model"]["loop.rate_hz"] == rate
+    board = json.loads((out / "board.json").read_text())
+    assert "loop" not in board  # the rate reaches the Pico in bike.json only
+    assert board["imu"]["sample_rate_hz"] <= 4 * rate < shipped["imu"]["sample_rate_hz"]
+    assert 1000 % board["imu"]["sample_rate_hz"] == 0  # 1 kHz / SMPLRT_DIV
+
+
+def test_a_copy_of_the_board_file_and_rate_hz_choose_another_rate(tmp_path):
+    board = tmp_path / "my-pico.toml"
+    board.write_text(open(board_path("pico")).read().replace("\nrate_hz = 20\n", "\nrate_hz = 100\n"))
+    write_bundle(str(tmp_path / "a"), board=str(board))  # the shipped gains are the 100 Hz loop's
+    assert json.loads((tmp_path / "a" / "board.json").read_text())["imu"]["sample_rate_hz"] == 200
+    assert json.loads((tmp_path / "a" / "gains.json").read_text()) == json.load(open(SHIPPED_GAINS))
+    write_bundle(str(tmp_path / "b"), gains=SHIPPED_GAINS, rate_hz=100)
+    assert json.loads((tmp_path / "b" / "bike.json").read_text())["sections"]["loop"]["rate_hz"] == 100.0
+
+
+def test_gains_designed_for_another_rate_are_refused_with_one_line_naming_both(tmp_path, capsys):
+    assert main(["pico", "bundle", "--out", str(tmp_path / "b"), "--gains", SHIPPED_GAINS]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "designed for a 100 Hz loop, the Pico runs 20 Hz ([loop] rate_hz in " in err[0]
+    assert main(["pico", "bundle", "--out", str(tmp_path / "b"), "--gains", SHIPPED_GAINS, "--rate-hz",
+                 "25"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "designed for a 100 Hz loop, the Pico runs 25 Hz (--rate-hz)" in err[0]
+    assert not os.path.exists(tmp_path / "b")
+
+
 def test_a_gains_file_for_another_bike_is_refused_with_one_line(tmp_path, capsys):
-    gains = json.load(open(os.path.join(os.path.dirname(__file__), "..", "..", "src", "sbmb", "data", "gains",
-                                        "bike.json")))
+    gains = json.load(open(SHIPPED_GAINS))
     gains["model"]["bike.m1_kg"] = 9.0
     bad = tmp_path / "gains.json"
     bad.write_text(json.dumps(gains))
-    assert main(["pico", "bundle", "--out", str(tmp_path / "b"), "--gains", str(bad)]) == 2
+    assert main(["pico", "bundle", "--out", str(tmp_path / "b"), "--gains", str(bad), "--rate-hz",
+                 "100"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "bike.m1_kg" in err[0]
+
+
+@pytest.mark.parametrize("loop, word", [("rate_hz = 0", "[loop] rate_hz"), ("hz = 20", "unknown key 'hz'")])
+def test_a_bad_loop_section_is_refused_naming_the_file_and_key(tmp_path, capsys, loop, word):
+    board = tmp_path / "my-pico.toml"
+    board.write_text(open(board_path("pico")).read().replace("\nrate_hz = 20\n", "\n%s\n" % loop))
+    assert main(["pico", "bundle", "--out", str(tmp_path / "b"), "--board", str(board)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(board) in err[0] and word in err[0]
 
 
 def test_a_pin_used_twice_is_refused_naming_both(tmp_path, capsys):

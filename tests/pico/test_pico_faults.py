@@ -1,6 +1,6 @@
 """`sbmb pico faults`: fault rows on the emulated Pico, outcomes only (the times to motor off are the
-command's figures). The loop runs at 20 Hz here: the step does not fit the configuration's 10 ms yet,
-and the supervisor refuses to arm a loop that overruns."""
+command's figures), the loop at the pico board file's rate (what the chip holds; the supervisor refuses
+to arm a loop that overruns)."""
 
 import json
 
@@ -9,11 +9,9 @@ import pytest
 from sbmb.cli import main
 from sbmb.sim.pico_faults import FAULTS, NOT_ON_PICO
 
-RATE = ["--rate-hz", "20"]
 
-
-def _rows(capsys, *names):
-    code = main(["pico", "faults", "--json", "--only"] + list(names) + RATE)
+def _rows(capsys, *names, rate=()):
+    code = main(["pico", "faults", "--json", "--only"] + list(names) + list(rate))
     rows = json.loads(capsys.readouterr().out)
     assert [r["fault"] for r in rows] == list(names)
     return code, {r["fault"]: r for r in rows}
@@ -40,6 +38,14 @@ def test_an_imu_that_stops_answering_is_the_drivers_sensor_fault_within_the_rows
     assert row["armed_before"] and row["reaction"] == "imu_io"
     assert row["motor_off_s"] is not None and row["passed"]  # off at the pins within 6 periods
     assert code == 0
+
+
+def test_at_the_pis_100_hz_the_picos_loop_overruns_and_the_supervisor_refuses_to_arm(capsys):
+    code, rows = _rows(capsys, "imu off", rate=("--rate-hz", "100"))
+    row = rows["imu off"]
+    assert row["period_ms"] == 10.0 and code == 1
+    assert row["arm_answer"].startswith("arm refused: IMU or loop timing had a problem")
+    assert not row["armed_before"] and not row["passed"]
 
 
 def test_the_list_names_every_row_and_why_the_others_are_not_run(capsys):

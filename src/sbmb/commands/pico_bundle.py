@@ -12,9 +12,12 @@ def add_bundle_arguments(parser):
                         help="controller (default lqr-fast)")
     parser.add_argument("--filter", default="kalman2", choices=sorted(ESTIMATORS),
                         help="estimator (default kalman2)")
+    parser.add_argument("--rate-hz", type=float, metavar="HZ",
+                        help="the loop's rate (default: the board file's [loop] rate_hz, 20 Hz on the "
+                        "pico board: what the chip holds)")
     parser.add_argument("--gains", metavar="JSON",
-                        help="gains file from `sbmb design` (default: the shipped gains of "
-                        "the default bike; refused when designed for another model)")
+                        help="gains file from `sbmb design` (default: designed here for the configuration "
+                        "at the loop's rate; refused when designed for another rate or model)")
 
 
 def add_arguments(parser):
@@ -27,8 +30,12 @@ def add_arguments(parser):
 def run(args):
     from sbmb.pico.bundle import write_bundle
 
-    size = write_bundle(args.out, args.controller, args.filter, args.config, args.board, args.gains,
-                        args.calibration)
-    print("sbmb pico bundle: %s: %d files (%d modules as .mpy), %d bytes; copy it with sbmb pico deploy "
-          "--port PORT" % (args.out, size["files"], size["modules"], size["bytes"]))
+    from sbmb.pico.rate import prepare
+
+    prepared = prepare(args.config, args.gains, args.board, args.rate_hz)
+    size = write_bundle(args.out, args.controller, args.filter, calibration=args.calibration,
+                        prepared=prepared)
+    print("sbmb pico bundle: %s: %d files (%d modules as .mpy), %d bytes, loop at %g Hz; copy it with sbmb "
+          "pico deploy --port PORT" % (args.out, size["files"], size["modules"], size["bytes"],
+                                       prepared.rate_hz))
     return 0

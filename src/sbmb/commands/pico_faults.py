@@ -3,8 +3,7 @@
 the RC link lost while riding, a gains file with NaN. One row per fault: the expected outcome, the
 reaction the Pico reported, the deadline, the time from the injection to motor off at the emulated pins
 (the drive's for the RC row), whether it was armed then, pass or fail. Exit code 0 when every row passed.
-`--rate-hz` runs the loop at another rate (gains designed for it here), for a step that does not fit the
-configuration's period yet.
+The loop runs at the board file's `[loop] rate_hz` (sbmb.pico.rate), `--rate-hz` at another rate.
 """
 
 import json
@@ -19,8 +18,6 @@ def add_arguments(parser):
     parser.add_argument("--list", action="store_true",
                         help="list the rows and the campaign's rows not run on a Pico (and why), exit")
     parser.add_argument("--json", action="store_true", help="print the rows as JSON")
-    parser.add_argument("--rate-hz", type=float, metavar="HZ",
-                        help="the loop's rate (default: the configuration's); gains designed for it here")
     parser.add_argument("--seed", type=int, default=0, metavar="N",
                         help="random seed of the sensor noise (default 0)")
     parser.add_argument("--firmware", metavar="BIN",
@@ -40,12 +37,13 @@ def run(args):
     for name in args.only or ():
         if name not in pico_faults.fault_names():
             raise UserError("--only %r: unknown (known: %s)" % (name, ", ".join(pico_faults.fault_names())))
-    if args.rate_hz is not None and not 1.0 <= args.rate_hz <= 1000.0:
-        raise UserError("--rate-hz %g: expected 1 ... 1000" % args.rate_hz)
     logging.getLogger("sbmb.supervisor").setLevel(logging.ERROR)
-    params, gains, imu = pico_faults.prepare(args.config, args.gains, args.rate_hz, args.board)
-    bundle = {"controller": args.controller, "estimator": args.filter, "board": args.board}
-    rows = pico_faults.campaign(params, gains, args.only, args.seed, args.firmware, bundle, imu)
+    from sbmb.pico.rate import prepare
+
+    prepared = prepare(args.config, args.gains, args.board, args.rate_hz)
+    params = prepared.params
+    bundle = {"controller": args.controller, "estimator": args.filter}
+    rows = pico_faults.campaign(prepared, args.only, args.seed, args.firmware, bundle)
     if args.json:
         print(json.dumps(rows, indent=2))
     else:

@@ -1,7 +1,8 @@
 """`sbmb pico sim`: Pico-in-the-loop. A bundle (sbmb.pico.bundle, the same as `sbmb pico bundle` makes,
 with the simulated test stand's arm request) boots on the shipped MicroPython firmware in the emulated
-RP2040 (rp2040js) and balances the simulated bike through its pins (sbmb.sim.pico_sim). From the
-default 3 deg lean with `sbmb sim`'s default push (when the run lasts past it).
+RP2040 (rp2040js) and balances the simulated bike through its pins (sbmb.sim.pico_sim), the loop at the
+board file's `[loop] rate_hz` (or --rate-hz). From the default 3 deg lean with `sbmb sim`'s default push
+(when the run lasts past it).
 
 --json keys: recovered, max_abs_lean_deg (true lean after the release), simulated_s, step_us (mean,
 p99, max: each period's step as the Pico's ticks_us measure it), heap_free_min_bytes, firmware (the
@@ -39,21 +40,18 @@ def add_arguments(parser):
 
 
 def run(args):
-    from sbmb.params import load_params
     from sbmb.pico.bundle import write_bundle
+    from sbmb.pico.rate import prepare
     from sbmb.sim.pico_sim import DEFAULTS, PicoSim, standing_rc_keys
 
     if args.firmware and not os.path.isfile(args.firmware):
         raise UserError("--firmware %s: no such file" % args.firmware)
-    params = load_params(args.config)
+    prepared = prepare(args.config, args.gains, args.board, args.rate_hz)
+    params = prepared.params
     with tempfile.TemporaryDirectory(prefix="sbmb-pico-bundle-") as folder:
-        write_bundle(folder, args.controller, args.filter, args.config, args.board, args.gains,
-                     duration_s=args.duration, run_extra={"test_stand_arm_s": 0.0, "profile": args.parts})
-        from sbmb.boards import load_board_config
-        from sbmb.hal.pico_board import read_sections
-
-        pico = PicoSim(params, folder, args.firmware, args.lean, args.seed,
-                       read_sections(load_board_config(args.board)),
+        write_bundle(folder, args.controller, args.filter, duration_s=args.duration,
+                     run_extra={"test_stand_arm_s": 0.0, "profile": args.parts}, prepared=prepared)
+        pico = PicoSim(params, folder, args.firmware, args.lean, args.seed, prepared.sections,
                        standing_rc_keys(params.loop.calibration_s + args.duration + 1.0))
         try:
             push = DEFAULTS["push_n_m"] if DEFAULTS["push_at_s"] < args.duration else 0.0
@@ -67,15 +65,15 @@ def run(args):
     if args.json:
         print(json.dumps(dict((k, m[k]) for k in JSON_KEYS), indent=2))
     else:
-        print(format_summary(args, m))
+        print(format_summary(args, m, params.loop.rate_hz))
     return 0 if m["recovered"] else 1
 
 
-def format_summary(args, m):
+def format_summary(args, m, rate_hz):
     s, parts = m["step_us"] or {}, m["step_parts_us"] or {}
-    lines = ["sbmb pico sim: %s on %s, %s / %s, lean %.1f deg, %.1f s" % (
+    lines = ["sbmb pico sim: %s on %s, %s / %s at %g Hz, lean %.1f deg, %.1f s" % (
         "recovered" if m["recovered"] else "NOT recovered", m["firmware"], args.controller, args.filter,
-        args.lean, m["simulated_s"]),
+        rate_hz, args.lean, m["simulated_s"]),
              "  max |lean|   %.2f deg, final %.2f deg"
              % (m["max_abs_lean_deg"] or 0.0, m["final_lean_deg"] or 0.0),
              "  step         mean %.0f us, p99 %d us, max %d us (the Pico's ticks_us)" % (

@@ -2,9 +2,11 @@
 
     main.py            starts sbmb.pico.runtime
     run.json           controller, filter, duration (none: until reset)
-    bike.json          the bike configuration, checked here (sbmb.pico.config)
-    board.json         the pico board file, checked here (sbmb.hal.pico_board)
-    gains.json         the gains, checked here against the configuration's model
+    bike.json          the bike configuration, checked here (sbmb.pico.config), its loop at the board
+                       file's [loop] rate_hz (sbmb.pico.rate)
+    board.json         the pico board file, checked here (sbmb.hal.pico_board), the IMU's sample rate
+                       capped to the loop's
+    gains.json         the gains for that configuration and rate, checked here
     calibration.json   the IMU calibration, when given
     lib/sbmb/...       the runtime's modules compiled with mpy-cross (-march=armv6m: the RP2040's
                        Cortex-M0+) to .mpy, the bytecode version MicroPython 1.28 loads
@@ -21,13 +23,10 @@ import shutil
 import subprocess
 
 from sbmb.atomic import write_text_atomic
-from sbmb.boards import load_board_config
-from sbmb.control.gains import gains_for_run
 from sbmb.errors import UserError
 from sbmb.fusion.sources import SOURCES
-from sbmb.hal.pico_board import read_sections
-from sbmb.params import load_params
 from sbmb.pico.config import config_data
+from sbmb.pico.rate import prepare
 
 SRC = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # the sbmb package
 ROOT_MODULE = "sbmb.pico.runtime"
@@ -101,17 +100,15 @@ def compile_module(name, out_dir, mpy_cross=None):
 
 
 def write_bundle(out_dir, controller="lqr-fast", estimator="kalman2", config=None, board="pico", gains=None,
-                 calibration=None, duration_s=None, run_extra=None, params=None, gains_data=None):
+                 calibration=None, duration_s=None, run_extra=None, rate_hz=None, prepared=None):
     """Writes the folder; returns {"files": n, "bytes": total, "modules": n}. Every input is checked here
-    (one line naming the file and field), so the Pico only reads files the desk has accepted. `params`,
-    `gains_data`: a configuration and gains already loaded and checked (instead of `config`, `gains`)."""
-    params = load_params(config) if params is None else params
-    gains_data = gains_for_run(params, gains) if gains_data is None else gains_data
-    board_config = load_board_config(board)
-    if board_config.get("factory") != "sbmb.hal.pico_board:open_pico_board":
-        raise UserError("%s is not a pico board file (factory = %r)"
-                        % (board_config["_path"], board_config.get("factory")))
-    read_sections(board_config)
+    (one line naming the file and field), so the Pico only reads files the desk has accepted. The loop
+    runs at `rate_hz` or the board file's `[loop] rate_hz` (sbmb.pico.rate.prepare: the configuration,
+    gains and board file for that rate); `prepared`: a PicoRun already made (instead of `config`, `board`,
+    `gains`, `rate_hz`)."""
+    if prepared is None:
+        prepared = prepare(config, gains, board, rate_hz)
+    params, gains_data, board_config = prepared.params, prepared.gains, prepared.board
     if estimator in MAG_FREE:
         board_config = dict(board_config, imu=dict(board_config.get("imu", {}), mag=False))
     run = {"controller": controller, "filter": estimator, "duration_s": duration_s}

@@ -25,7 +25,7 @@ import tempfile
 import types
 
 from sbmb.core.clock import VirtualClock
-from sbmb.errors import ConfigError, UserError
+from sbmb.errors import UserError
 from sbmb.hal.servo import Servo
 from sbmb.pico.runtime import STALL_MARK
 from sbmb.sim.fault_campaign import rc_app_keys
@@ -101,15 +101,14 @@ class _Done(Exception):
 class PicoFaultRun:
     """One row on one emulated Pico; `row()` its figures."""
 
-    def __init__(self, fault, params, gains, bundle_args, seed=0, firmware=None, imu_changes=None):
+    def __init__(self, fault, prepared, bundle_args, seed=0, firmware=None):
         self.fault = fault
-        self.imu_changes = imu_changes or {}
-        self.params = params
-        self.gains = gains
+        self.prepared = prepared  # sbmb.pico.rate.PicoRun: the configuration, gains and board file
+        self.params = prepared.params
         self.bundle_args = bundle_args
         self.seed = seed
         self.firmware = firmware
-        self.period_s = 1.0 / params.loop.rate_hz
+        self.period_s = 1.0 / self.params.loop.rate_hz
         # watched past the deadline
         self.observe_s = max(fault.observe_s, (fault.deadline(self.period_s) or 0.0) + 0.3)
         self.t_inject_us = None
@@ -129,15 +128,11 @@ class PicoFaultRun:
 
         rides = self.fault.kind == "rc"
         duration_s = BALANCE_S + self.observe_s + ARM_LIMIT_S
-        write_bundle(folder, params=self.params, gains_data=self.gains, duration_s=duration_s,
-                     run_extra={"test_stand_arm_s": 0.0}, **self.bundle_args)
+        write_bundle(folder, duration_s=duration_s, run_extra={"test_stand_arm_s": 0.0},
+                     prepared=self.prepared, **self.bundle_args)
         path = os.path.join(folder, "board.json")
         with open(path) as f:
-            board = json.load(f)
-        board.setdefault("imu", {}).update(self.imu_changes)
-        self.pins = read_sections(dict(board, _path=path))
-        with open(path, "w") as f:
-            f.write(json.dumps(board))
+            self.pins = read_sections(dict(json.load(f), _path=path))  # as the Pico reads it
         if self.fault.kind == "nan gains":
             path = os.path.join(folder, "gains.json")
             with open(path) as f:
@@ -145,7 +140,7 @@ class PicoFaultRun:
             gains["lqr_fast_discrete"][0] = float("nan")
             with open(path, "w") as f:
                 f.write(json.dumps(gains))  # NaN: what Python writes, which JSON does not allow
-            self.desk_refusal = _desk_refusal(path, self.params, self.bundle_args)
+            self.desk_refusal = _desk_refusal(path, self.prepared, self.bundle_args)
         return rides
 
     def run(self):
@@ -303,48 +298,25 @@ class PicoFaultRun:
         return row
 
 
-def _desk_refusal(gains_path, params, bundle_args):
+def _desk_refusal(gains_path, prepared, bundle_args):
     """What `sbmb pico bundle --gains FILE` says of that gains file ("" when it takes it)."""
     from sbmb.pico.bundle import write_bundle
+    from sbmb.pico.rate import prepare
 
     with tempfile.TemporaryDirectory(prefix="sbmb-pico-faults-") as folder:
         try:
-            write_bundle(folder, gains=gains_path, params=params, **bundle_args)
+            write_bundle(folder, prepared=prepare(gains=gains_path, board=prepared.board["_path"],
+                                                  rate_hz=prepared.rate_hz, params=prepared.params),
+                         **bundle_args)
         except UserError as exc:
             return str(exc).replace(gains_path, "gains.json")
     return ""
 
 
-def prepare(config=None, gains=None, rate_hz=None, board="pico"):
-    """(params, gains, imu changes of the board file) for the rows: the configuration's, or with its loop
-    at `rate_hz`, gains designed for that rate here, and the IMU's sample rate at most 4 samples a
-    period (the FIFO read's work per period as at the configured rate, the samples' age within the
-    supervisor's limit)."""
-    from sbmb.control.gain_design import gains_for
-    from sbmb.control.gains import gains_for_run
-    from sbmb.params import load_params
-
-    params = load_params(config)
-    if rate_hz is None:
-        return params, gains_for_run(params, gains), {}
-    if gains:
-        raise UserError("--rate-hz designs the gains for that rate: drop --gains %s" % gains)
-    try:
-        params = params.replace(loop__rate_hz=float(rate_hz))
-    except ConfigError as exc:
-        raise UserError("--rate-hz %s: %s" % (rate_hz, exc))
-    from sbmb.boards import load_board_config
-    from sbmb.hal.pico_board import read_sections
-
-    imu_hz = read_sections(load_board_config(board))["imu"]["sample_rate_hz"]
-    cap = min(imu_hz, 4 * params.loop.rate_hz)
-    rates = [1000 // n for n in range(1, 257) if 1000 % n == 0 and 1000 // n <= cap]  # what SMPLRT_DIV gives
-    return params, gains_for(params), {"sample_rate_hz": rates[0] if rates else 4}
-
-
-def campaign(params, gains, names=None, seed=0, firmware=None, bundle_args=None, imu_changes=None):
-    """The rows (`names`: only these, in campaign order); `imu_changes`: to the board file's [imu]."""
-    return [PicoFaultRun(f, params, gains, dict(bundle_args or {}), seed, firmware, imu_changes).run()
+def campaign(prepared, names=None, seed=0, firmware=None, bundle_args=None):
+    """The rows (`names`: only these, in campaign order) of the bundle's run `prepared`
+    (sbmb.pico.rate.prepare)."""
+    return [PicoFaultRun(f, prepared, dict(bundle_args or {}), seed, firmware).run()
             for f in FAULTS if names is None or f.name in names]
 
 
