@@ -196,7 +196,8 @@ def test_answers_from_any_thread_go_out_whole_at_the_next_poll(pty_port):
     assert not any(t.is_alive() for t in threads)  # a reply never waits on the port
     assert not select.select([master], [], [], 0.05)[0]  # nothing written outside the poll
     received = bytearray()
-    reader = threading.Thread(target=lambda: read_until(master, received, 80 * 307))
+    size = sum(len(text) + 2 for texts in sent.values() for text in texts)
+    reader = threading.Thread(target=lambda: read_until(master, received, size))
     reader.start()
     link.poll()
     reader.join(10)
