@@ -21,7 +21,7 @@ PXD = os.path.join(REPO, "tools", "fast_pxd")
 # every module the build types (a .pxd in tools/fast_pxd), and sim.battery (small)
 MODULES = sorted(set(["sbmb.sim.battery"] + [
     os.path.relpath(os.path.join(d, f), PXD)[:-4].replace(os.sep, ".")
-    for d, _, files in os.walk(PXD) for f in files if f.endswith(".pxd")]))
+    for d, _, files in os.walk(os.path.join(PXD, "sbmb")) for f in files if f.endswith(".pxd")]))
 
 RUN = """
 import hashlib, sys
@@ -186,6 +186,11 @@ plant.x = (0.0, 0.0, 1e308, 0.0)
 plant.set_voltage(1e308)
 show("overflow", lambda: (plant.advance(0.002), plant.x))
 show("no rate", lambda: Plant(plant.c, 4, 0))  # ZeroDivisionError
+from sbmb.sim.winding import imu_motion_4state  # math's functions on objects (pymath.pxd)
+nan, inf = float("nan"), float("inf")
+for x in ((0, 0, 0, 0), (1e-300, 2.0, 3.0, 0.5), (inf, 0.0, 0.0, 0.0), (0.1, 0.0, nan, 0.0)):
+    plant.x = x
+    show("imu motion", lambda: imu_motion_4state(plant, 0.1))
 plant.note = "mine"  # an attribute the class does not set
 plant.advance = lambda duration_s: "patched"  # a method replaced on the instance
 show("own", lambda: (plant.note, plant.advance(1.0), Plant.__name__, type(plant).__module__))
@@ -279,7 +284,7 @@ def test_a_compiled_sim_writes_the_csv_of_the_python_one(tmp_path):
     typed = _typed_classes()
     assert len(typed) > 20
     pure_probe, fast_probe = _python(CLASSES, "-", *typed), _python(CLASSES, build, *typed)
-    assert len(pure_probe.splitlines()) == 16 and "Error" in pure_probe and "patched" in pure_probe
+    assert len(pure_probe.splitlines()) == 20 and "Error" in pure_probe and "patched" in pure_probe
     assert fast_probe == pure_probe
     # the build is current, and --check says when a source changed
     check = [sys.executable, os.path.join(REPO, "tools", "build_fast.py"), "--out", build, "--check",

@@ -40,9 +40,12 @@ MODULES = (
     "sbmb.core.messages", "sbmb.assembly", "sbmb.logs.sinks",
 )
 # Python's semantics kept: annotations are not types, ** and / as in Python; no fused multiply-add,
-# so each float operation rounds as CPython's does (bit for bit, on any machine).
+# so each float operation rounds as CPython's does (bit for bit, on any machine); the C math functions
+# tools/fast_pxd/pymath.pxd calls are the C library's, as Python's math module calls them (not folded
+# into constants, no sin and cos merged into one sincos).
 DIRECTIVES = {"language_level": 3, "annotation_typing": False, "binding": True}
-CFLAGS = ["-O2", "-ffp-contract=off"]
+CFLAGS = ["-O2", "-ffp-contract=off"] + ["-fno-builtin-" + f for f in ("sin", "cos", "tan", "tanh", "exp",
+                                                                       "sincos")]
 
 
 def source_of(name):
@@ -54,11 +57,18 @@ def pxd_of(name):
     return path if os.path.isfile(path) else None
 
 
+def shared_pxds():
+    """The .pxd files in tools/fast_pxd that are no module's (pymath.pxd), which any module's may cimport."""
+    return sorted(os.path.join(PXD, f) for f in os.listdir(PXD) if f.endswith(".pxd"))
+
+
 def build_key(name, source_sha256, cython_version):
-    """What the compiled module depends on: its .py, its .pxd, Cython, the directives and flags."""
+    """What the compiled module depends on: its .py, its .pxd and the shared ones, Cython, the directives
+    and flags."""
     h = hashlib.sha256()
     for part in (source_sha256,
                  compiled.source_hash(pxd_of(name)) if pxd_of(name) else "",
+                 " ".join(compiled.source_hash(p) for p in shared_pxds()),
                  cython_version, json.dumps(DIRECTIVES, sort_keys=True), " ".join(CFLAGS)):
         h.update(part.encode() + b"\0")
     return h.hexdigest()

@@ -1,11 +1,15 @@
 # Types for the compiled build only (tools/build_fast.py): src/sbmb/sim/riding_plant.py's kernels
-# (servo_rate, free_rates, free_wheel_speed, rk4_free, motion, hermite_motions) with their floats as C doubles; the
-# RidingPlant class stays a Python class. Their arithmetic is the same operations in the same order
-# (+ - * / round as CPython's; the one ** stays on Python floats, math.sin/cos/tan/tanh/exp are still
-# Python's), so the ride is the same bit for bit; the arguments become doubles at the call (the plant
-# passes floats) and the results are floats. Ints passed in come back as floats of the same values;
-# rk4_free's current is left a Python object: without the 4-state motor it passes through untouched.
+# (servo_rate, free_rates, free_wheel_speed, rk4_free, motion, hermite_motions) with their floats as C
+# doubles. Their arithmetic is the same operations in the same order (+ - * / round as CPython's; the one
+# ** stays on Python floats; math.sin/cos/tan/tanh/exp are the C library's through pymath.pxd, with
+# Python's errors), so the ride is the same bit for bit; the arguments become doubles at the call (the
+# plant passes floats) and the results are floats. Ints passed in come back as floats of the same
+# values; rk4_free's current is left a Python object: without the 4-state motor it passes through
+# untouched.
 import cython
+cimport pymath as math
+
+ctypedef double (*dfunc)(double) except? -2.0
 
 @cython.locals(rate=cython.double)
 cpdef double servo_rate(double cmd_rad, double steer_rad, double time_constant_s, double max_rate_rad_s)
@@ -37,7 +41,8 @@ cpdef double free_wheel_speed(tuple q, double p, double w_abs, double d)
                v1=cython.double, v2=cython.double, v3=cython.double, v4=cython.double,
                n1=cython.double, n2=cython.double, n3=cython.double, n4=cython.double,
                s1=cython.double, s2=cython.double, s3=cython.double, s4=cython.double,
-               psi2=cython.double, psi3=cython.double, psi4=cython.double, a=cython.double,
+               psi2=cython.double, psi3=cython.double, psi4=cython.double, a=cython.double, sin=dfunc,
+               cos=dfunc,
                b=cython.double, c=cython.double, dd=cython.double, e=cython.double, f=cython.double)
 cpdef rk4_free(tuple q, tuple motor, bint four_state, x, double h, Py_ssize_t steps, bint ends)
 
@@ -52,7 +57,7 @@ cpdef rk4_free(tuple q, tuple motor, bint four_state, x, double h, Py_ssize_t st
                tau=cython.double, dp=cython.double, traction=cython.double, psi_acc=cython.double,
                wx=cython.double, wy=cython.double, wz=cython.double, ax=cython.double, ay=cython.double,
                h=cython.double, lateral=cython.double, ch=cython.double, sh=cython.double,
-               cr=cython.double, sr=cython.double)
+               cr=cython.double, sr=cython.double, sin=dfunc, cos=dfunc, tanh=dfunc)
 cpdef motion(tuple k, bint held, double cmd, double u, double series, double push, double u_d,
              double series_d, double lean, double p, double w_abs, double steer, double v, double psi,
              double height_m)

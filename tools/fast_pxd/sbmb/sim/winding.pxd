@@ -1,10 +1,15 @@
 # Types for the compiled build only (tools/build_fast.py): src/sbmb/sim/winding.py's split_4state with its
 # floats as C doubles. Its arithmetic is the same operations in the same order (+ - * / round as CPython's;
-# no ** here, math.sin/tanh/exp still Python's), so the plant's steps are the same bit for bit; the
-# arguments become doubles at the call (the plant passes floats, steps >= 1) and the results are floats.
+# no ** here; math.sin/cos/tanh/exp are the C library's through pymath.pxd, with Python's errors), so the
+# plant's steps are the same bit for bit; the arguments become doubles at the call (the plant passes
+# floats, steps >= 1) and the results are floats.
 import cython
+cimport pymath as math
 
-@cython.locals(g=cython.double, it=cython.double, i2=cython.double, kt=cython.double, ke=cython.double,
+ctypedef double (*dfunc)(double) except? -2.0
+
+@cython.locals(sin=dfunc, tanh=dfunc, exp=dfunc, g=cython.double, it=cython.double, i2=cython.double,
+               kt=cython.double, ke=cython.double,
                r=cython.double, inv_l=cython.double, b=cython.double, td=cython.double, ws=cython.double,
                tau_e=cython.double, kr=cython.double, to_rate=cython.double, to_wheel=cython.double,
                decay=cython.double, one=cython.double, lean_per_kick=cython.double,
