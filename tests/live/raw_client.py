@@ -6,9 +6,12 @@ import socket
 import struct
 
 KEY = b"dGhlIHNhbXBsZSBub25jZQ=="
+# How long a client waits for the server's next bytes: generous, as the machine may be loaded. Every
+# exchange of the tests ends with the server closing; going quiet this long is a failure, never an answer.
+WAIT_S = 30.0
 
 
-def exchange(port, data, timeout_s=3.0, half_close=True):
+def exchange(port, data, timeout_s=WAIT_S, half_close=True):
     """Sends data, then (half_close) ends the sending side; returns all the server wrote until it closed
     or went quiet for timeout_s."""
     with socket.create_connection(("127.0.0.1", port), timeout=timeout_s) as sock:

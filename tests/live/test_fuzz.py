@@ -38,7 +38,7 @@ def healthy(live):
 def test_malformed_requests_get_an_answer_never_a_traceback(live, caplog):
     corpus = requests(TOKEN)
     with caplog.at_level(logging.ERROR), ThreadPoolExecutor(8) as pool:
-        answers = list(pool.map(lambda item: exchange(live.port, item[1], timeout_s=5.0), corpus))
+        answers = list(pool.map(lambda item: exchange(live.port, item[1]), corpus))
     codes = {}
     for (label, _), answer in zip(corpus, answers):
         code = status(answer)
@@ -53,7 +53,7 @@ def test_malformed_frames_close_with_an_rfc_6455_code_never_a_traceback(live, ca
     corpus = frames()
 
     def send(item):
-        return exchange(live.port, handshake(TOKEN) + item[1], timeout_s=3.0)
+        return exchange(live.port, handshake(TOKEN) + item[1])
 
     with caplog.at_level(logging.ERROR), ThreadPoolExecutor(4) as pool:
         answers = list(pool.map(send, corpus))

@@ -4,13 +4,15 @@ WebSocket), that nothing is applied, and the caps and time limits that keep a cl
 server."""
 
 import json
+import select
 import socket
 import threading
 import time
 
 import pytest
 
-from raw_client import after_handshake, client_frame, close_code, exchange, handshake, server_frames, status
+from raw_client import (WAIT_S, after_handshake, client_frame, close_code, exchange, handshake, read_all,
+                        server_frames, status)
 from sbmb.live import http_request, server as server_module
 from test_server import TOKEN, Live
 
@@ -56,30 +58,37 @@ def test_a_body_over_the_limit_is_refused_before_it_is_read(live):
         assert status(sock.recv(65536)) == 413  # answered with none of the 100 MB sent
 
 
+def wait_until(done, what):
+    deadline = time.monotonic() + WAIT_S
+    while not done():
+        assert time.monotonic() < deadline, "%s: not within %.0f s" % (what, WAIT_S)
+        time.sleep(0.01)
+
+
 def test_a_short_body_times_out_with_408(live, monkeypatch):
-    monkeypatch.setattr(http_request, "REQUEST_TIMEOUT_S", 0.5)
-    start = time.monotonic()
+    monkeypatch.setattr(http_request, "REQUEST_TIMEOUT_S", 1.0)  # the client waits far longer for the 408
     answer = exchange(live.port,
                       post(b"/params", SIGN_FLIPPED[:20], b"Content-Length: %d\r\n" % len(SIGN_FLIPPED)),
                       half_close=False)
-    assert status(answer) == 408 and time.monotonic() - start < 3.0
+    assert status(answer) == 408 and b"did not arrive within 1 s" in answer
     nothing_applied(live)
 
 
 def test_a_client_dripping_its_head_cannot_hold_a_thread(live, monkeypatch):
+    """A byte every 50 ms, never the head's end: the 408 comes while the client still drips (the time
+    limit is on the whole request, not between bytes)."""
     monkeypatch.setattr(http_request, "REQUEST_TIMEOUT_S", 0.6)
-    with socket.create_connection(("127.0.0.1", live.port), timeout=5) as sock:
-        start = time.monotonic()
+    with socket.create_connection(("127.0.0.1", live.port), timeout=WAIT_S) as sock:
         answer = b""
-        for byte in b"GET /info HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: " + b"a" * 100:
+        for byte in b"GET /info HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: " + b"a" * 600:  # 30 s of it
             try:
                 sock.send(bytes([byte]))
             except OSError:
                 break
-            time.sleep(0.05)
-            if time.monotonic() - start > 2.0:
+            if select.select([sock], [], [], 0.05)[0]:
                 break
-        sock.settimeout(2.0)
+        else:
+            raise AssertionError("no answer while the client dripped its head for 30 s")
         answer = sock.recv(65536)
     assert status(answer) == 408
 
@@ -150,7 +159,7 @@ def test_a_bad_handshake_is_400_and_another_version_426(live, request_bytes, cod
 
 def frames_answer(live, *frames):
     """The server's frames after a valid handshake and the client's frames."""
-    answer = exchange(live.port, handshake(TOKEN) + b"".join(frames), half_close=False, timeout_s=2.0)
+    answer = exchange(live.port, handshake(TOKEN) + b"".join(frames), half_close=False)
     return server_frames(after_handshake(answer))
 
 
@@ -190,20 +199,32 @@ def test_connections_over_the_cap_get_503_and_threads_stay_bounded(live, monkeyp
     idle = [socket.create_connection(("127.0.0.1", live.port), timeout=5) for _ in range(8)]
     for sock in idle:
         sock.sendall(b"G")  # a request begun: its thread waits for the rest
-    time.sleep(0.3)
-    assert live.server.connections == 8
+    wait_until(lambda: live.server.connections == 8, "the 8 connections taken")
     assert (status(exchange(live.port, b"GET /info?token=%s HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n"
                             % TOKEN.encode())) == 503)
-    crowd = [socket.create_connection(("127.0.0.1", live.port), timeout=5) for _ in range(100)]
-    time.sleep(0.3)
-    assert threading.active_count() <= before + 8
+    crowd = [socket.create_connection(("127.0.0.1", live.port), timeout=WAIT_S) for _ in range(100)]
+    for sock in crowd:  # each answered, so the server has dealt with all of them
+        sock.shutdown(socket.SHUT_WR)
+        assert status(read_all(sock)) == 503
+    assert threading.active_count() <= before + 8 and live.server.connections == 8
     for sock in idle + crowd:
         sock.close()
-    deadline = time.monotonic() + 5
-    while live.server.connections and time.monotonic() < deadline:
-        time.sleep(0.05)
+    wait_until(lambda: live.server.connections == 0, "the closed connections' threads gone")
     answer = exchange(live.port, b"GET /info?token=%s HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n" % TOKEN.encode())
     assert status(answer) == 200 and json.loads(answer.split(b"\r\n\r\n", 1)[1])["source"] == "live"
+
+
+def upgraded(port):
+    """A socket whose WebSocket handshake the server answered 101."""
+    sock = socket.create_connection(("127.0.0.1", port), timeout=WAIT_S)
+    sock.sendall(handshake(TOKEN))
+    answer = b""
+    while b"\r\n\r\n" not in answer:
+        chunk = sock.recv(4096)
+        assert chunk, answer
+        answer += chunk
+    assert answer.startswith(b"HTTP/1.1 101 "), answer
+    return sock
 
 
 def test_websocket_clients_over_the_cap_get_503(tmp_path):
@@ -213,16 +234,12 @@ def test_websocket_clients_over_the_cap_get_503(tmp_path):
     server = LiveServer("127.0.0.1", 0, TelemetryFeed(), token=TOKEN, max_clients=2).start()
     port = server.address[1]
     try:
-        held = [socket.create_connection(("127.0.0.1", port), timeout=5) for _ in range(2)]
-        for sock in held:
-            sock.sendall(handshake(TOKEN))
-            assert sock.recv(4096).startswith(b"HTTP/1.1 101 ")
+        held = [upgraded(port) for _ in range(2)]
+        wait_until(lambda: server.clients == 2, "both clients in the hub")  # their 101 goes out first
         assert status(exchange(port, handshake(TOKEN))) == 503
         held.pop().close()
-        deadline = time.monotonic() + 5
-        while server.clients > 1 and time.monotonic() < deadline:
-            time.sleep(0.05)
-        assert exchange(port, handshake(TOKEN), half_close=False, timeout_s=0.5).startswith(b"HTTP/1.1 101 ")
+        wait_until(lambda: server.clients == 1, "the closed client dropped")
+        held.append(upgraded(port))
         for sock in held:
             sock.close()
     finally:
