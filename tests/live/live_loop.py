@@ -2,6 +2,7 @@
 real time in a thread (as `sbmb run --board sim --live` does)."""
 
 import threading
+import time
 
 from sbmb.assembly import assemble
 from sbmb.control.controllers import make_controller
@@ -75,6 +76,15 @@ class SimLoop:
         self._thread = threading.Thread(target=loop.run, args=(step,), daemon=True)
         self._thread.start()
         return self
+
+    def wait_periods(self, n, timeout_s=60.0):
+        """Waits (wall clock) until the loop running in real time has recorded n more rows: what was
+        posted or requested before the call has then been taken."""
+        until = len(self.rows) + n
+        deadline = time.monotonic() + timeout_s
+        while len(self.rows) < until:
+            assert time.monotonic() < deadline, "the loop ran no %d periods in %.0f s" % (n, timeout_s)
+            time.sleep(0.005)
 
     def stop(self):
         self._stop.set()

@@ -7,7 +7,6 @@ import json
 import os
 import socket
 import stat
-import time
 
 import pytest
 from websockets.exceptions import InvalidStatus
@@ -101,7 +100,7 @@ def test_the_audits_requests_are_refused_with_nothing_applied(running, label, me
     status, answer = raw(running, text.encode(), body)
     assert status == code, answer
     assert TOKEN not in answer
-    time.sleep(0.1)  # periods pass: a request that got through would be applied now
+    running.loop.wait_periods(2)  # a request that got through would be applied now
     nothing_applied(running)
 
 
@@ -125,7 +124,7 @@ def test_the_owners_page_still_tunes_and_arms(running):
                             headers=own)
     assert code == 200 and answer["value"] == 0.5
     assert get_json(running.url + "arm", "POST", headers=own) == (200, {"state": "armed", "message": "armed"})
-    time.sleep(0.1)
+    running.loop.wait_periods(2)
     assert running.loop.supervisor.state == "armed" and running.loop.balance.setpoint.lean_rad != 0.0
     code, answer = get_json(running.url + "params/save?token=" + TOKEN, "POST",
                             headers={"Origin": own["Origin"]})
@@ -226,7 +225,7 @@ def audit_table(tmp):
             head.update(headers)
             fields = "\r\n".join("%s: %s" % kv for kv in head.items())
             status, _ = raw(live, ("%s %s HTTP/1.1\r\n%s\r\n\r\n" % (method, path, fields)).encode(), body)
-            time.sleep(0.1)
+            live.loop.wait_periods(2)
             rows.append((label, status, applied()))
         for label, headers, url in (("WebSocket from another origin", {"Origin": EVIL}, live.ws_url),
                                     ("WebSocket without the token", {}, live.ws_url.split("?")[0])):
@@ -241,7 +240,7 @@ def audit_table(tmp):
         code, _ = get_json(live.url + "params", "POST", change, headers=own)
         rows.append(("the owner's page: POST /params (token, own origin)", code, applied()))
         code, _ = get_json(live.url + "arm", "POST", headers=own)
-        time.sleep(0.1)
+        live.loop.wait_periods(2)
         rows.append(("the owner's page: POST /arm", code, applied()))
     finally:
         live.loop.stop()

@@ -200,9 +200,7 @@ def test_a_client_that_does_not_read_is_not_waited_for(live):
     stuck.sendall(b"GET /ws?token=%s HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: "
                   b"Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: "
                   b"13\r\n\r\n" % TOKEN.encode())
-    deadline = time.monotonic() + 5
-    while live.server.clients < 1 and time.monotonic() < deadline:
-        time.sleep(0.01)
+    wait_until(lambda: live.server.clients == 1, "the stuck client in the hub")
     for i in range(600):  # 12 MB: more than the stuck socket's buffers take, more than the feed keeps
         live.feed.write({"t_s": i * 0.04, "state": "armed", "fault": "y" * 20000})
     with connect(live.ws_url, proxy=None, max_queue=None) as ws:
@@ -210,11 +208,16 @@ def test_a_client_that_does_not_read_is_not_waited_for(live):
         while got[-1] < 599 * 0.04 - 1e-9:
             got.append(json.loads(ws.recv(timeout=10))["t_s"])
         assert got == sorted(set(got)) and len(got) >= live.feed.keep  # in order, the newest, no repeats
-        deadline = time.monotonic() + 10
-        while live.server.clients > 1 and time.monotonic() < deadline:
-            time.sleep(0.05)
+        wait_until(lambda: live.server.clients == 1, "the stuck client dropped")  # within STUCK_S
         assert live.server.clients == 1  # the stuck one is gone, this one streams on
     stuck.close()
+
+
+def wait_until(done, what, timeout_s=60.0):
+    deadline = time.monotonic() + timeout_s
+    while not done():
+        assert time.monotonic() < deadline, "%s: not within %.0f s" % (what, timeout_s)
+        time.sleep(0.01)
 
 
 def test_the_feed_keeps_one_row_per_period_of_the_rows_own_time_and_every_state_change():

@@ -134,7 +134,7 @@ def test_a_redesign_out_of_the_gain_ranges_is_refused(loop, tuner, monkeypatch):
 
 def test_save_writes_the_overlay_atomically_and_marks_saved(loop, tuner, tmp_path):
     tuner.set("balance.target_deg", -0.5)
-    tuner.set("lqr.r", 2.0).wait(5.0)
+    assert tuner.set("lqr.r", 2.0).wait(5.0) == ""
     loop.run(1)
     path = tuner.save()
     with open(path, "rb") as f:
@@ -157,7 +157,7 @@ def test_revert_goes_back_to_the_saved_values(loop, tuner):
 
 def test_the_overlay_is_applied_at_the_next_start(loop, tuner, tmp_path):
     tuner.set("balance.target_deg", 1.0)
-    tuner.set("lqr.q_lean", 2000.0).wait(5.0)
+    assert tuner.set("lqr.q_lean", 2000.0).wait(5.0) == ""
     loop.run(1)
     tuner.save()
     fresh = SimLoop()

@@ -3,8 +3,11 @@
 line naming the gain, its value and the unstable eigenvalue; nothing of them reaches the loop. A
 redesign or a gain that balances still goes through."""
 
+import threading
+
 import pytest
 
+from control_oracle import dlqr_gains
 from live_loop import PARAMS, shipped_k
 from sbmb.errors import ConfigError
 from sbmb.live import line_commands
@@ -63,8 +66,13 @@ def test_gains_that_balance_and_a_redesign_still_go_through(live):
     assert code == 200 and answer["state"] == "pending"
     code, answer = get_json(live.url + "params", "POST", {"name": "lqr.q_lean", "value": 2e5})
     assert code == 200
+    idle = threading.Event()
+    live.tuner._submit(idle.set)  # behind the redesign in the tuner's worker: it has posted its gains
+    assert idle.wait(60.0)
     live.loop.run(2)
-    assert live.loop.controller.k_lean != K[0]
+    redesigned = dlqr_gains((2e5,) + tuple(PARAMS.controller.fast_lqr_q[1:]), PARAMS.controller.lqr_r,
+                            1.0 / PARAMS.loop.rate_hz)
+    assert live.loop.controller.k_lean == pytest.approx(redesigned[0], rel=1e-8)  # the weight came after
 
 
 @pytest.mark.parametrize("label, change", CASES, ids=[c[0] for c in CASES])
