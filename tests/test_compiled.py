@@ -145,7 +145,7 @@ for f, args in cases:
 """
 
 CLASSES = """
-import copy, importlib, math, pickle, sys
+import copy, importlib, math, pickle, random, sys
 from sbmb import compiled
 if sys.argv[1] != "-":
     assert compiled.enable(sys.argv[1]) is not None
@@ -210,6 +210,17 @@ show("board", lambda: (board.scripted_arm_s, board.simulated, SimBoard.simulated
 driver = IdealDriver(255)
 driver.command(100, 0.001)
 show("driver", lambda: (driver.output(1, 8), driver.next_event_s, driver.advance(0.002), driver.output(1, 8)))
+from sbmb.control.actuator_model import chopper_mean_current  # typed, math.exp and log C's
+rnd = random.Random(5)
+chopper = [(rnd.uniform(-0.2, 1.2), rnd.choice((5e-4, 1e-3)), rnd.uniform(-9, 9), rnd.uniform(0, 9),
+            rnd.uniform(0.5, 6), rnd.uniform(0, 9), rnd.uniform(0.5, 6), rnd.choice((0.0, 1e-4, 2.3e-3)))
+           for _ in range(200)]
+chopper += [(0.5, 1e-3, 1.0, 8.0, 0.0, 8.0, 5.0, 2e-3), (0.5, 1e-3, 1.0, 8.0, 5.0, 8.0, 0.0, 2e-3),
+            (0.5, 1e-3, nan, 8.0, 5.0, 8.0, 5.0, 2e-3), (0.5, 1e-3, 1.0, inf, 5.0, 8.0, 5.0, 2e-3),
+            (0.5, 1e-3, -8.0, 8.0, 5.0, -8.0, 5.0, 2e-3), (1, 1, 0, 8, 5, 8, 5, 0), (0, 1, 0, 8, 5, 8, 5, 1),
+            (0.5, 1e-3, 1.0, 8.0, 5.0, 8.0, 5.0, 1e-300), (0.5, 1e-3, 1.0, 8.0, 5.0, 8.0, 5.0, -1.0)]
+for case in chopper:
+    show("chopper", lambda: chopper_mean_current(*case))
 wheel, drive = motor_drivers(params)
 wheel.command(-200, 0.0)
 show("l293d", lambda: (wheel.output(0.5, 7.4, 1.0), wheel.pwm, wheel.direction, wheel.report()))
@@ -284,7 +295,7 @@ def test_a_compiled_sim_writes_the_csv_of_the_python_one(tmp_path):
     typed = _typed_classes()
     assert len(typed) > 20
     pure_probe, fast_probe = _python(CLASSES, "-", *typed), _python(CLASSES, build, *typed)
-    assert len(pure_probe.splitlines()) == 20 and "Error" in pure_probe and "patched" in pure_probe
+    assert len(pure_probe.splitlines()) == 229 and "Error" in pure_probe and "patched" in pure_probe
     assert fast_probe == pure_probe
     # the build is current, and --check says when a source changed
     check = [sys.executable, os.path.join(REPO, "tools", "build_fast.py"), "--out", build, "--check",

@@ -45,7 +45,7 @@ MODULES = (
 # into constants, no sin and cos merged into one sincos).
 DIRECTIVES = {"language_level": 3, "annotation_typing": False, "binding": True}
 CFLAGS = ["-O2", "-ffp-contract=off"] + ["-fno-builtin-" + f for f in ("sin", "cos", "tan", "tanh", "exp",
-                                                                       "sincos")]
+                                                                       "log", "sincos")]
 
 
 def source_of(name):
