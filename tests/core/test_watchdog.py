@@ -2,7 +2,6 @@
 stuck, in simulation (the runner `sbmb sim` builds) as on a real clock (a thread)."""
 
 import threading
-import time
 
 from sbmb.control.controllers import make_controller
 from sbmb.control.gain_design import gains_for
@@ -92,8 +91,9 @@ def test_on_a_real_clock_its_thread_trips_while_the_loop_is_blocked():
         dog.kick()
         returned_by_itself = not tripped.wait(5.0)  # a step stuck in a blocking call; only the trip ends it
         assert not returned_by_itself and dog.trips == 1
-        dog.kick()
-        time.sleep(0.01)
-        assert dog.trips == 1
+        tripped.clear()
+        kicked_us = dog.clock.now_us()
+        dog.kick()  # kicked again after the trip: it trips again, never before the new deadline
+        assert tripped.wait(5.0) and dog.trips == 2 and dog.tripped_at_us >= kicked_us + dog.timeout_us
     finally:
         dog.close()

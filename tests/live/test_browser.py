@@ -15,16 +15,17 @@ from chromium import headless_chromium, live_view_url, needs_chromium
 
 pytestmark = needs_chromium
 
-WAIT_S = 20.0
+WAIT_S = 60.0  # generous: the machine may be loaded; every wait is on a condition
 
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
-    """`sbmb run --board sim --live 127.0.0.1:0`: (url, overlay path); SIGTERM at the end."""
+    """`sbmb run --board sim --live 127.0.0.1:0`: (url, overlay path); SIGTERM at the end (its duration
+    only bounds a run this fixture could not end: the tests, however slow, end it)."""
     tmp = tmp_path_factory.mktemp("live")
     overlay = tmp / "tunables.toml"
     sbmb = os.path.join(os.path.dirname(sys.executable), "sbmb")
-    proc = subprocess.Popen([sbmb, "run", "--board", "sim", "--live", "127.0.0.1:0", "--duration", "120",
+    proc = subprocess.Popen([sbmb, "run", "--board", "sim", "--live", "127.0.0.1:0", "--duration", "3600",
                              "--tunables", str(overlay), "--log", str(tmp / "run.csv")],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     output = []
