@@ -122,7 +122,9 @@ def test_a_parameter_typed_in_the_page_reaches_the_loop_then_the_saved_overlay(p
 
 
 def test_the_disarm_button_goes_through_the_supervisor(page):
-    page.find_element("id", "disarm").click()  # the sim run armed itself as a test stand
+    # the sim run arms itself as a test stand once calibrated (1 s after it started, however the tests ran)
+    wait_for(page, "return document.getElementById('state').textContent == 'armed'")
+    page.find_element("id", "disarm").click()
     wait_for(page, "return document.getElementById('arm-message').textContent == 'disarmed'")
     wait_for(page, "return document.getElementById('state').textContent == 'disarmed'")
     page.find_element("id", "disarm").click()
