@@ -7,7 +7,7 @@ from collections import Counter
 
 import pytest
 
-from micropython_runner import run_micropython
+from micropython_runner import ROOT, run_micropython
 from sbmb.hal.bridge import protocol as P
 
 VECTORS_PATH = os.path.join(os.path.dirname(__file__), "..", "firmware", "arduino", "protocol_vectors.json")
@@ -165,7 +165,7 @@ for vec in v["valid"]:
     assert P.encode(t, s, *f) == data
     out.append(t)
 print(len(out), "%%04x" %% P.crc16(b"123456789"))
-""" % os.path.abspath(VECTORS_PATH)
+""" % os.path.relpath(VECTORS_PATH, ROOT)  # the script runs in the root
     assert run_micropython(script).split() == [str(len(VECTORS["valid"])), VECTORS["crc16"]["crc"]]
 
 

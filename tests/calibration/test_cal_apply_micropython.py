@@ -2,10 +2,10 @@
 
 import os
 
-from micropython_runner import run_micropython
+from micropython_runner import ROOT, run_micropython
 
-THESIS_FILE = os.path.join(os.path.dirname(__file__), "..", "..", "src", "sbmb", "data",
-                           "thesis_calibration.json")
+# relative to the checkout's root, where the script runs: the same string wherever it was cloned
+THESIS_FILE = os.path.relpath(os.path.join(ROOT, "src", "sbmb", "data", "thesis_calibration.json"), ROOT)
 
 SCRIPT = """
 from sbmb.calibration.apply import load_calibration, calibration_from_dict

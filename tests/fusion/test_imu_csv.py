@@ -1,10 +1,11 @@
 """The IMU CSV format: one writer, one reader, the same rules for `sbmb fuse` and `sbmb calibrate --from`."""
 
 import math
+import os
 
 import pytest
 
-from micropython_runner import run_micropython
+from micropython_runner import run_micropython, scratch_dir
 from sbmb.errors import UserError
 from sbmb.imu_csv import COLUMNS, ImuCsvWriter, read_imu_csv
 
@@ -87,9 +88,13 @@ def test_missing_file_and_unwritable_path_are_user_errors(tmp_path):
         ImuCsvWriter(str(tmp_path / "no" / "such" / "dir.csv"))
 
 
-def test_writer_and_reader_run_under_micropython(tmp_path):
+def test_writer_and_reader_run_under_micropython():
     """The runtime writes raw-IMU logs with the same module; what MicroPython writes, CPython reads."""
-    path = str(tmp_path / "mp.csv")
+    with scratch_dir() as folder:
+        writer_and_reader_under_micropython(os.path.join(folder, "mp.csv"))
+
+
+def writer_and_reader_under_micropython(path):
     out = run_micropython("""
 from sbmb.imu_csv import ImuCsvWriter, read_imu_csv
 w = ImuCsvWriter(%r)

@@ -11,7 +11,7 @@ from sbmb.core.telemetry import UNITS
 from sbmb.logs.reader import read_log
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-from micropython_runner import SRC, run_micropython  # noqa: E402
+from micropython_runner import SRC, run_micropython, scratch_dir  # noqa: E402
 
 SCRIPT = '''
 import math
@@ -73,8 +73,12 @@ print("ok")
 '''
 
 
-def test_rows_written_under_micropython_read_back_like_cpython_s(tmp_path):
-    paths = {k: str(tmp_path / ("%s.csv" % k)) for k in ("mpy", "cpy")}
+def test_rows_written_under_micropython_read_back_like_cpython_s():
+    with scratch_dir() as folder:
+        rows_read_back_alike({k: os.path.join(folder, "%s.csv" % k) for k in ("mpy", "cpy")})
+
+
+def rows_read_back_alike(paths):
     assert run_micropython("PATH = %r\n" % paths["mpy"] + SCRIPT).strip() == "ok"
     subprocess.run(
         [sys.executable, "-c", "PATH = %r\n" % paths["cpy"] + SCRIPT],

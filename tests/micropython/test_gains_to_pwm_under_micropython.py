@@ -9,7 +9,7 @@ import os
 import subprocess
 import sys
 
-from micropython_runner import ROOT, SRC, run_micropython
+from micropython_runner import ROOT, SRC, run_micropython, scratch_dir
 from numbers_close import assert_close
 from sbmb.control.gains import SHIPPED_GAINS
 from sbmb.params import load_params
@@ -62,21 +62,15 @@ print()
 """
 
 
-def test_gains_file_to_pwm_runs_under_micropython_as_under_cpython(tmp_path):
-    bike = tmp_path / "bike.json"
-    bike.write_text(json.dumps(config_data(load_params())))
-    script = SCRIPT % {"here": HERE, "bike": str(bike), "gains": os.path.relpath(SHIPPED_GAINS, ROOT)}
-    mpy = json.loads(run_micropython(script, heap=HEAP_64_BIT))
-    cpy = json.loads(
-        subprocess.run(
-            [sys.executable, "-c", script],
-            capture_output=True,
-            text=True,
-            check=True,
-            env=dict(os.environ, PYTHONPATH=SRC),
-            cwd=ROOT,
-        ).stdout
-    )
+def test_gains_file_to_pwm_runs_under_micropython_as_under_cpython():
+    with scratch_dir() as folder:
+        bike = os.path.join(folder, "bike.json")
+        with open(bike, "w") as f:
+            json.dump(config_data(load_params()), f)
+        script = SCRIPT % {"here": HERE, "bike": bike, "gains": os.path.relpath(SHIPPED_GAINS, ROOT)}
+        mpy = json.loads(run_micropython(script, heap=HEAP_64_BIT))
+        cpy = json.loads(subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                                        check=True, env=dict(os.environ, PYTHONPATH=SRC), cwd=ROOT).stdout)
     for name in ("lqr-fast", "lqr", "pid"):
         assert mpy[name]["state"] == cpy[name]["state"] == "armed"
         assert max(abs(p) for p in mpy[name]["pwm"]) > 0  # the motor was driven
