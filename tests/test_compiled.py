@@ -204,6 +204,23 @@ show("sub", lambda: (sub.t_s, sub.extra, isinstance(sub, Plant)))
 del plant.advance  # the class's again
 again = pickle.loads(pickle.dumps(plant))
 show("pickle", lambda: (type(again).__name__, again.x, again.t_s, again.note, copy.copy(plant).x))
+plant = standing_plant(params, 2.0)  # a method a cpdef one calls, replaced: the replacement is called
+plant.lean_acceleration = lambda: 5.0
+show("replaced", lambda: plant.imu_motion(0.1))
+del plant.lean_acceleration
+show("restored", lambda: plant.imu_motion(0.1))
+class Lean(Plant):
+    def lean_acceleration(self):
+        return -5.0
+lean = Lean(plant.c, 4, 1000.0)
+show("overridden", lambda: lean.imu_motion(0.1))
+Lean.lean_acceleration = lambda self: 7.0  # the subclass changed afterwards
+show("changed", lambda: lean.imu_motion(0.1))
+board = SimBoard(params)
+calls = []
+board._drivers_due = lambda t_s: calls.append(t_s) or True
+board.clock.sleep_until_us(20000)
+show("board's own", lambda: (len(calls), board.plant.t_s))
 board = SimBoard(params)
 board.scripted_arm_s, board.simulated = 1.5, False  # an instance's own over the class's
 show("board", lambda: (board.scripted_arm_s, board.simulated, SimBoard.simulated, board.plant.n_states))
@@ -291,11 +308,11 @@ def test_a_compiled_sim_writes_the_csv_of_the_python_one(tmp_path):
     assert len(pure_kernel.splitlines()) == 988 and "nan" in pure_kernel and "Error" in pure_kernel
     assert fast_kernel == pure_kernel
     # so does each class typed as an extension type: ints, None, NaN, errors, own attributes, instance
-    # methods, subclasses, pickling
+    # methods (also where a cpdef method calls them), subclasses, pickling
     typed = _typed_classes()
     assert len(typed) > 20
     pure_probe, fast_probe = _python(CLASSES, "-", *typed), _python(CLASSES, build, *typed)
-    assert len(pure_probe.splitlines()) == 229 and "Error" in pure_probe and "patched" in pure_probe
+    assert len(pure_probe.splitlines()) == 234 and "Error" in pure_probe and "patched" in pure_probe
     assert fast_probe == pure_probe
     # the build is current, and --check says when a source changed
     check = [sys.executable, os.path.join(REPO, "tools", "build_fast.py"), "--out", build, "--check",

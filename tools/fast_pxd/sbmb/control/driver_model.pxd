@@ -12,4 +12,5 @@ cdef class L293DDriverModel:
     cdef public object bridge, generator, decay, supply_v, voltage_max_v, pwm_max, resistance_ohm
     cdef public object inductance_h, k_e_v_s, _duties, _last_step, _slope, _kept_duty, _kept_emf
     cdef public object _kept_mean, _mean, _command, _d, _duty, _circuit
+    cpdef _step_current(self, step, d, back_emf_v)
 

@@ -11,4 +11,12 @@ cdef class BalanceLoop:
     cdef public object _requests, gyro_bias, _bias_sum, _bias_n, _rate_min, _rate_max, _t0_us, _last_us
     cdef public object lean_rad, lean_rate_rad_s, pwm, voltage_v, _raw, _sample, _stepped
     cdef public object _controller_armed_at_us, acc_lean_rad, _imu_failed_at_us, _calibration_ends_us
+    cpdef _apply(self, voltage_v)
+    cpdef _estimate(self, t_us, dt_s, sample)
+    cpdef _publish(self, t_us, t_s)
+    cpdef _rc_events(self, events)
+    cpdef _read(self, t_us)
+    cpdef _run_posted(self)
+    cpdef _serve_requests(self, t_us)
+    cpdef _supervise(self, t_us)
 

@@ -5,3 +5,5 @@
 cdef class VirtualClock:
     cdef dict __dict__
     cdef public object _t_us, _listeners, _alarms, max_step_us
+
+    cpdef sleep_until_us(self, t_us)

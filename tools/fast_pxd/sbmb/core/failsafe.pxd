@@ -7,8 +7,12 @@ cdef class ImuMonitor:
     cdef dict __dict__
     cdef public object gyro_sat, acc_sat, gyro_jump, period_s, stuck_samples, max_age_us, acc_clip_samples
     cdef public object window
+    cpdef _garbage(self, gyr, acc)
+    cpdef _stuck(self, gyr, acc)
+    cpdef _timing(self, now_us, t_us, stale, repeats=*)
 
 cdef class CaptureRegion:
     cdef dict __dict__
     cdef public object rates, wheels, limits, margin_rad
+    cpdef lean_limit_rad(self, lean_rad, rate_rad_s, wheel_rad_s)
 

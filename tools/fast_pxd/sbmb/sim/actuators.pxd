@@ -15,3 +15,5 @@ cdef class L293DChannel(ScheduledOutput):
     cdef public object chip, motor_resistance_ohm, motor_inductance_h, generator, dead_time_s, decay
     cdef public object pwm, direction, duty, _off_until_s, _source_v, _series_ohm, applied_voltage_v
     cdef public object current_a, supply_current_a, power_w, peak_current_a, overload_s
+
+    cpdef _dissipation_w(self, duty, on_q, off_q, off_drop_v0)

@@ -6,3 +6,5 @@ cdef class Battery:
     cdef dict __dict__
     cdef public object cells_series, cells_parallel, capacity_ah, resistance_ohm, state_of_charge, load_w
     cdef public object charge_drawn_ah, _ocv_soc, _ocv, last_voltage_v, min_voltage_v
+
+    cpdef open_circuit_v(self)

@@ -11,6 +11,7 @@ cdef class SimImu:
 cdef class SimMotor:
     cdef dict __dict__
     cdef public object board, driver, pwm_max, pwm, measures_latency, sign
+    cpdef set_pwm(self, pwm)
 
 
 cdef class SimBoard:
@@ -21,6 +22,16 @@ cdef class SimBoard:
     cdef public object has_drive, has_steer, _servo, steer_servo, hand_motion, _servo_angle_deg
     cdef public object wheel_encoder, speed_sensor, commands, wheel_angle_rad, hold_until_s, _pushes
     cdef public object _step_by_step, _driven_at_s, _driver_hold_s, waits
+    cpdef _advance(self, t0_us, t1_us)
+    cpdef _advance_sampling(self, t_s, dt_s, instants)
+    cpdef _drive_actuators(self)
+    cpdef _drivers_due(self, t_s)
+    cpdef _imu_motion(self)
+    cpdef _motion_at(self, t_s, parts)
+    cpdef _remember_motion(self, t_s=*)
+    cpdef _snapshot_times(self, t0_s, t1_s)
+    cpdef catch_up(self)
+    cpdef true_imu_motion(self)
 
 cdef class SimServo:
     cdef dict __dict__

@@ -8,4 +8,6 @@ cdef class ImuErrorModel:
     cdef public object accel_full_scale_g, gyro_full_scale_dps, _accel_lsb, _gyro_lsb, _rng, _densities
     cdef public object mag_noise_ut, gyro_bias_rad_s, accel_bias_m_s2, accel_scale, body_to_chip
     cdef public object mag_hard_iron_ut, mag_soft_iron, mag_field_ned_ut, mounting, alignment
+    cpdef _normals(self)
+    cpdef chip_values(self, gyr_body, acc_body, mag_body)
 

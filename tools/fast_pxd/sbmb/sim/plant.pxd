@@ -7,3 +7,7 @@ cdef class Plant:
     cdef dict __dict__
     cdef public object c, n_states, _f, max_dt_s, _rk4, _k, x, source_v, series_ohm, held, wheel_locked
     cdef public object _push_torque_n_m, push_until_s, t_s
+
+    cpdef _derivatives(self, x)
+    cpdef lean_acceleration(self)
+    cpdef set_wheel_drive(self, source_v, series_ohm)

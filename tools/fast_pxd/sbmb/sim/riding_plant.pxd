@@ -84,4 +84,17 @@ cdef class RidingPlant:
     cdef public object viscous_n_m_s, static_n_m, x, _constants, _motion_constants, source_v, series_ohm
     cdef public object drive_source_v, drive_series_ohm, steer_cmd_rad, held, _push_torque_n_m
     cdef public object push_until_s, t_s, _rate_x, _rate_cmd, _rate_held, _rate, _rates_key, _rates
+    cpdef _electrical_transient(self, h)
+    cpdef _lean_momentum_rate(self, lean, sin_lean, steer, steer_rate, tan_steer, v, w)
+    cpdef _rates_now(self)
+    cpdef _rk4_fast(self, h, steps, ends=*)
+    cpdef _settled_current_a(self, wheel_speed_rad_s)
+    cpdef _wheel_torque_n_m(self, w)
+    cpdef accelerations(self)
+    cpdef advance(self, duration_s)
+    cpdef imu_motion(self, height_m)
+    cpdef lean_rate_rad_s(self)
+    cpdef steer_rate_rad_s(self, steer_rad)
+    cpdef steer_torque_n_m(self)
+    cpdef yaw_rate_rad_s(self)
 
