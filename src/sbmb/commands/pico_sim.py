@@ -19,12 +19,14 @@ from sbmb.commands.pico_bundle import add_bundle_arguments
 from sbmb.errors import UserError
 
 DEFAULT_DURATION_S = 5.0
+ARM_PERIODS = 3  # the Pico's arm answer comes 1-2 periods after the calibration's time
 JSON_KEYS = ("recovered", "max_abs_lean_deg", "simulated_s", "step_us", "heap_free_min_bytes", "firmware")
 
 
 def add_arguments(parser):
     parser.add_argument("--duration", type=positive_seconds, default=DEFAULT_DURATION_S, metavar="S",
-                        help="simulated time after the release [s] (default %g)" % DEFAULT_DURATION_S)
+                        help="simulated time after the release [s], at least (default %g)"
+                        % DEFAULT_DURATION_S)
     parser.add_argument("--lean", type=lean_degrees, default=3.0, metavar="DEG",
                         help="initial lean [deg] (default 3)")
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")
@@ -49,7 +51,10 @@ def run(args):
     prepared = prepare(args.config, args.gains, args.board, args.rate_hz)
     params = prepared.params
     with tempfile.TemporaryDirectory(prefix="sbmb-pico-bundle-") as folder:
-        write_bundle(folder, args.controller, args.filter, duration_s=args.duration,
+        # the Pico runs a number of periods and the bike is let go when it answers its arm: the periods
+        # to the answer are added so the run after the release lasts at least S
+        write_bundle(folder, args.controller, args.filter,
+                     duration_s=args.duration + ARM_PERIODS / params.loop.rate_hz,
                      run_extra={"test_stand_arm_s": 0.0, "profile": args.parts}, prepared=prepared)
         pico = PicoSim(params, folder, args.firmware, args.lean, args.seed, prepared.sections,
                        standing_rc_keys(params.loop.calibration_s + args.duration + 1.0))

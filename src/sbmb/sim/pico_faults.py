@@ -173,12 +173,10 @@ class PicoFaultRun:
         if pico.start_us is None:
             return
         if not self.released:
-            pico.sim.hold_until_s = 1e9  # held until the arm is answered (the Pico's periods may stretch)
-            arms = pico.events("arm")
+            arms = pico.events("arm")  # PicoSim holds the bike until the arm is answered
             if arms:
                 self.arm_answer = arms[0]["answer"]
                 self.released = True
-                pico.sim.hold_until_s = t_us * 1e-6
                 if self.arm_answer:
                     raise _Done()
                 self.t_inject_us = t_us + int(BALANCE_S * 1e6)

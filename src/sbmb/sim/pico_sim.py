@@ -6,7 +6,9 @@ the signed PWM of the simulated L293D channel (an input pin reads low: the RP204
 servo's pulse width the steering angle; the plant advances over the millisecond; the emulated MPU-9250
 on I2C0 samples the plant's motion through the sensor error model at its own 1 kHz (the same chip as
 `sbmb sim --imu emulated`); the RC app's bytes go into UART0 at their time. The bike is held still by
-hand until the calibration ends, counted from the Pico's "start" line; the default push is `sbmb sim`'s.
+hand until the Pico answers its arm request (armed or refused), as a rider holds it until it arms: the
+Pico's calibration ends a period or two after the calibration's time, counted from its "start" line,
+later when a period stretches. The default push is `sbmb sim`'s, after the release.
 Figures: the true lean from the plant, the step's time and allocation as the Pico measured them.
 """
 
@@ -27,6 +29,7 @@ STEP_US = 1000
 PUSH_DURATION_S = 0.05
 BOOT_LIMIT_S = 30.0  # emulated seconds for boot, imports and the IMU's start
 CHIP_RATE_HZ = 1000.0
+ARM_WAIT_US = 2000000  # after the calibration: a Pico that never answers its arm is let go then
 RC_EVERY_S = 0.1  # the RC app resends its state this often
 
 
@@ -100,13 +103,15 @@ class PicoSim:
                 starts = self.events("start")
                 if starts:
                     self.start_us = [t for t, e in h.events if e.get("event") == "start"][0]
-                    self.release_us = self.start_us + cal_us
-                    self.sim.hold_until_s = self.release_us * 1e-6
-                    if push_n_m and push_at_s is not None:
-                        self.sim.schedule_push(self.release_us * 1e-6 + push_at_s, push_n_m, PUSH_DURATION_S)
                 elif t1 > BOOT_LIMIT_S * 1e6:
                     raise RuntimeError("the Pico printed no start line within %.0f s:\n%s"
                                        % (BOOT_LIMIT_S, "\n".join(h.console[-30:])))
+            elif self.release_us is None and (self.events("arm")
+                                              or t1 > self.start_us + cal_us + ARM_WAIT_US):
+                self.release_us = t1
+                self.sim.hold_until_s = t1 * 1e-6
+                if push_n_m and push_at_s is not None:
+                    self.sim.schedule_push(t1 * 1e-6 + push_at_s, push_n_m, PUSH_DURATION_S)
             self._rc(t0, t1)
             self.sim.clock.sleep_until_us(t1)
             self.lean_trace.append((t1, self.sim.plant.x[0]))
