@@ -10,6 +10,7 @@ import shutil
 import subprocess
 import sys
 import sysconfig
+import types
 
 import pytest
 
@@ -291,6 +292,7 @@ def test_a_compiled_sim_writes_the_csv_of_the_python_one(tmp_path):
                     "2", "--modules"] + MODULES, check=True, capture_output=True, cwd=REPO)
     stamp = json.load(open(os.path.join(build, compiled.STAMP)))
     assert sorted(stamp["modules"]) == MODULES
+    assert stamp["modules"]["sbmb.sim.winding"]["needs"] == ["sbmb.sim.plant"]  # its typed argument
     pure, fast = str(tmp_path / "pure.csv"), str(tmp_path / "fast.csv")
     assert _run("-", pure) == ""
     assert _run(build, fast).split(",") == MODULES  # the run did use them
@@ -339,6 +341,33 @@ def test_a_module_whose_source_changed_is_imported_from_its_py(tmp_path):
     missing = compiled.CompiledFinder(str(tmp_path), {"sbmb.sim.battery": dict(entry, file="gone.so")})
     assert missing.find_spec("sbmb.sim.battery", [os.path.join(SRC, "sbmb", "sim")]) is None
     assert finder.find_spec("sbmb.sim.board", [os.path.join(SRC, "sbmb", "sim")]) is None  # not in the build
+
+
+def test_a_module_is_loaded_only_with_the_modules_whose_types_it_uses(tmp_path, monkeypatch):
+    sim = [os.path.join(SRC, "sbmb", "sim")]
+    for name in ("winding", "plant"):
+        (tmp_path / (name + compiled.ext_suffix())).write_bytes(b"not a module")
+    entries = {"sbmb.sim.winding": {"file": "winding" + compiled.ext_suffix(), "needs": ["sbmb.sim.plant"],
+                                    "sha256": _sha(os.path.join(sim[0], "winding.py"))},
+               "sbmb.sim.plant": {"file": "plant" + compiled.ext_suffix(),
+                                  "sha256": _sha(os.path.join(sim[0], "plant.py"))}}
+    monkeypatch.delitem(sys.modules, "sbmb.sim.plant", raising=False)  # not imported yet
+    finder = compiled.CompiledFinder(str(tmp_path), entries)
+    spec = finder.find_spec("sbmb.sim.winding", sim)
+    assert spec.origin == str(tmp_path / entries["sbmb.sim.winding"]["file"])
+    stale = dict(entries, **{"sbmb.sim.plant": dict(entries["sbmb.sim.plant"], sha256="0" * 64)})
+    finder = compiled.CompiledFinder(str(tmp_path), stale)
+    assert finder.find_spec("sbmb.sim.winding", sim) is None  # its Plant would be the .py's class
+    assert finder.held == ["sbmb.sim.winding"] and finder.stale == ["sbmb.sim.plant"]
+    as_python = types.ModuleType("sbmb.sim.plant")  # imported from its .py: not the build's types
+    as_python.__spec__ = importlib.util.spec_from_file_location("sbmb.sim.plant",
+                                                                os.path.join(sim[0], "plant.py"))
+    monkeypatch.setitem(sys.modules, "sbmb.sim.plant", as_python)
+    assert compiled.CompiledFinder(str(tmp_path), entries).find_spec("sbmb.sim.winding", sim) is None
+    missing = subprocess.run([sys.executable, os.path.join(REPO, "tools", "build_fast.py"), "--out",
+                              str(tmp_path / "b"), "--modules", "sbmb.sim.winding"], capture_output=True,
+                             text=True, cwd=REPO)
+    assert missing.returncode == 2 and missing.stderr.count("\n") == 1 and "sbmb.sim.plant" in missing.stderr
 
 
 def test_a_stamp_of_another_interpreter_is_no_build(tmp_path):

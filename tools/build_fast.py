@@ -13,6 +13,7 @@ import argparse
 import hashlib
 import json
 import os
+import re
 import sys
 import sysconfig
 
@@ -57,6 +58,15 @@ def pxd_of(name):
     return path if os.path.isfile(path) else None
 
 
+def needs_of(name):
+    """The modules whose extension types name's .pxd cimports (`from sbmb.X cimport ...`)."""
+    if not pxd_of(name):
+        return []
+    with open(pxd_of(name)) as f:
+        return sorted(set(m.group(1) for m in re.finditer(r"^\s*from\s+(sbmb(?:\.\w+)+)\s+cimport\b",
+                                                          f.read(), re.M)))
+
+
 def shared_pxds():
     """The .pxd files in tools/fast_pxd that are no module's (pymath.pxd), which any module's may cimport."""
     return sorted(os.path.join(PXD, f) for f in os.listdir(PXD) if f.endswith(".pxd"))
@@ -69,6 +79,7 @@ def build_key(name, source_sha256, cython_version):
     for part in (source_sha256,
                  compiled.source_hash(pxd_of(name)) if pxd_of(name) else "",
                  " ".join(compiled.source_hash(p) for p in shared_pxds()),
+                 " ".join(compiled.source_hash(pxd_of(n)) for n in needs_of(name)),  # their layouts
                  cython_version, json.dumps(DIRECTIVES, sort_keys=True), " ".join(CFLAGS)):
         h.update(part.encode() + b"\0")
     return h.hexdigest()
@@ -96,6 +107,12 @@ def main(argv=None):
                 print("build_fast: --modules: %s uses __file__, which a compiled build moves" % name,
                       file=sys.stderr)
                 return 2
+    for name in args.modules:
+        missing = [n for n in needs_of(name) if n not in args.modules]
+        if missing:
+            print("build_fast: --modules: %s uses the types of %s: build them too"
+                  % (name, ", ".join(missing)), file=sys.stderr)
+            return 2
     try:
         import Cython
         from Cython.Build import cythonize
@@ -135,8 +152,8 @@ def main(argv=None):
         cmd.run()
     for name in args.modules:
         rel = os.path.join("lib", *name.split(".")) + compiled.ext_suffix()
-        stamp["modules"][name] = {"file": rel, "sha256": hashes[name],
-                                  "key": keys[name]}
+        stamp["modules"][name] = {"file": rel, "sha256": hashes[name], "key": keys[name],
+                                  "needs": needs_of(name)}  # the finder loads it only with them
     stamp.update({"ext_suffix": compiled.ext_suffix(), "cython": Cython.__version__,
                   "python": sys.version.split()[0]})
     tmp = os.path.join(out, compiled.STAMP + ".tmp")

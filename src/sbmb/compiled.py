@@ -12,6 +12,7 @@ worker processes a sweep spawns (sbmb.sim.parallel) use the same build.
 """
 
 import hashlib
+import importlib
 import importlib.machinery
 import importlib.util
 import json
@@ -37,14 +38,18 @@ def ext_suffix():
 
 class CompiledFinder:
     """Meta-path finder: the build's module when its source is unchanged, else nothing (the normal
-    import goes on). `stale`: the modules refused because their .py changed since the build."""
+    import goes on). `stale`: the modules refused because their .py changed since the build; `held`:
+    those refused because a module whose extension types they use (their stamp's "needs") is not
+    loaded, or cannot be loaded, from the build."""
 
     def __init__(self, build_dir, modules):
         self.build_dir = build_dir
-        self.modules = modules  # name -> {"file": path in build_dir, "sha256": of the .py}
+        self.modules = modules  # name -> {"file": path in build_dir, "sha256": of the .py, "needs": [...]}
         self.stale = []
+        self.held = []
 
-    def find_spec(self, name, path=None, target=None):
+    def _so(self, name, path):
+        """The build's extension of module name (found on path) if its .py is unchanged, else None."""
         entry = self.modules.get(name)
         if entry is None:
             return None
@@ -56,7 +61,28 @@ class CompiledFinder:
                 self.stale.append(name)
             return None
         so = os.path.join(self.build_dir, entry["file"])
-        if not os.path.isfile(so):
+        return so if os.path.isfile(so) else None
+
+    def _usable(self, name, seen=()):
+        """True when module name is, or will be, imported from this build, with what it needs."""
+        module = sys.modules.get(name)
+        if module is not None:
+            origin = getattr(getattr(module, "__spec__", None), "origin", None) or ""
+            return origin == os.path.join(self.build_dir, self.modules.get(name, {}).get("file", "?"))
+        if name in seen or name not in self.modules:
+            return False
+        package = importlib.import_module(name.rpartition(".")[0])  # an sbmb package: as its import would
+        if self._so(name, getattr(package, "__path__", None)) is None:
+            return False
+        return all(self._usable(need, seen + (name,)) for need in self.modules[name].get("needs", ()))
+
+    def find_spec(self, name, path=None, target=None):
+        so = self._so(name, path)
+        if so is None:
+            return None
+        if not all(self._usable(need, (name,)) for need in self.modules[name].get("needs", ())):
+            if name not in self.held:
+                self.held.append(name)
             return None
         loader = importlib.machinery.ExtensionFileLoader(name, so)
         return importlib.util.spec_from_file_location(name, so, loader=loader)
@@ -132,4 +158,6 @@ def describe():
     text = "%d modules compiled (the build in %s)" % (len(names), where)
     if f is not None and f.stale:
         text += "; as Python (source changed since the build): %s" % ", ".join(sorted(f.stale))
+    if f is not None and f.held:
+        text += "; as Python (a module whose types they use runs as Python): %s" % ", ".join(sorted(f.held))
     return text

@@ -16,6 +16,8 @@ cdef class PwmGenerator:
 cdef class L293DBridge:
     cdef dict __dict__
     cdef public object slope_ohm, high_side_v0, low_side_v0, diode_v0
+    cpdef circuit(self, duty, supply_v, motor_resistance_ohm, decay)
+    cpdef period_mean(self, duty, period_s, back_emf_v, supply_v, motor_resistance_ohm, inductance_h, decay)
 
 
 @cython.locals(i_on=cython.double, i=cython.double, t_on=cython.double, t_off=cython.double,

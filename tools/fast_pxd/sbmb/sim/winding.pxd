@@ -5,6 +5,7 @@
 # floats, steps >= 1) and the results are floats.
 import cython
 cimport pymath as math
+from sbmb.sim.plant cimport Plant
 
 ctypedef double (*dfunc)(double) except? -2.0
 
@@ -20,3 +21,7 @@ ctypedef double (*dfunc)(double) except? -2.0
                r1=cython.double, r2=cython.double, r3=cython.double, r4=cython.double, wm=cython.double,
                voltage=cython.double, series_ohm=cython.double, push_torque=cython.double, h=cython.double)
 cpdef split_4state(k, x, voltage, series_ohm, push_torque, h, steps)
+
+# the standing plant's IMU motion reads the Plant's slots (SimBoard calls it for a Plant only; this module
+# is loaded from the build only with sbmb.sim.plant's)
+cpdef imu_motion_4state(Plant plant, height_m)
