@@ -455,6 +455,8 @@ case("sim out in /proc", SIM[:-1] + ["/proc/sbmb/out"], {}, ("/proc/sbmb",))
 case("run log under a file", ["run", "--board", "sim", "--duration", "0.2", "--log", "{dir}/f/run.csv"],
      {"f": "x"}, ("/f",))
 case("design out in /proc", ["design", "--out", "/proc/sbmb/g.json"], {}, ("/proc/sbmb",))
+case("design rate 0 Hz", ["design", "--rate-hz", "0", "--out", "{dir}/g.json"], {},
+     ("--rate-hz 0", "rate_hz"))
 case("fuse out under a file", ["fuse", "{dir}/imu.csv", "--out", "{dir}/f/a.csv"],
      {"f": "x", "imu.csv": HEAD + "0,0,0,0,0,0,-9.8,,,\n0.01,0,0,0,0,0,-9.8,,,\n"}, ("/f",))
 

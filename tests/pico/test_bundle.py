@@ -77,6 +77,18 @@ def test_gains_designed_for_another_rate_are_refused_with_one_line_naming_both(t
     assert not os.path.exists(tmp_path / "b")
 
 
+def test_gains_from_design_at_the_picos_rate_are_the_ones_the_bundle_designs(tmp_path, capsys):
+    from numbers_close import assert_close
+
+    path = tmp_path / "g20.json"
+    assert main(["design", "--rate-hz", "20", "--out", str(path)]) == 0
+    write_bundle(str(tmp_path / "a"), gains=str(path))  # accepted: designed for the board file's rate
+    write_bundle(str(tmp_path / "b"))
+    ours, own = (json.loads((tmp_path / d / "gains.json").read_text()) for d in "ab")
+    assert ours["model"]["loop.rate_hz"] == 20.0
+    assert_close(ours, own, rel=1e-9)
+
+
 def test_a_gains_file_for_another_bike_is_refused_with_one_line(tmp_path, capsys):
     gains = json.load(open(SHIPPED_GAINS))
     gains["model"]["bike.m1_kg"] = 9.0

@@ -3,6 +3,8 @@
 import argparse
 import math
 
+from sbmb.errors import ConfigError, UserError
+
 
 def _positive(number, quantity, unit, most):
     """A parser of finite values > 0 and <= most; the messages name the number and the quantity with its
@@ -65,3 +67,19 @@ def add_jobs(parser):
     parser.add_argument("--jobs", type=job_count, default=None, metavar="N",
                         help="processes for the independent simulations (default: the machine's cores); the "
                              "results are the same as with 1; wall and CPU time on stderr")
+
+
+def add_rate(parser, what):
+    """--rate-hz HZ: the loop's rate instead of the configuration's [loop] rate_hz; `what` ends the help."""
+    parser.add_argument("--rate-hz", type=float, metavar="HZ",
+                        help="the loop's rate (default: the configuration's [loop] rate_hz), " + what)
+
+
+def at_rate(params, rate_hz):
+    """params with the loop at --rate-hz (None: unchanged); out of the configuration's range: one line."""
+    if rate_hz is None or params is None:
+        return params
+    try:
+        return params.replace(loop__rate_hz=rate_hz)
+    except ConfigError as exc:
+        raise UserError("--rate-hz %g: %s" % (rate_hz, exc)) from None

@@ -3,6 +3,7 @@ and written as the gains file `sbmb run --gains` loads."""
 
 import json
 
+from sbmb.commands.arguments import add_rate, at_rate
 from sbmb.control.gain_design import design_gains
 from sbmb.control.gains import save_gains
 from sbmb.params import load_params
@@ -12,11 +13,12 @@ def add_arguments(parser):
     parser.add_argument("--config", help="bike configuration TOML (default: the thesis prototype)")
     parser.add_argument("--out", default="gains.json", metavar="JSON",
                         help="gains file to write (default gains.json)")
+    add_rate(parser, "the rate the gains are designed for (a Pico's board file runs 20 Hz)")
     parser.add_argument("--json", action="store_true", help="also print the gains file's content")
 
 
 def run(args):
-    params = load_params(args.config)
+    params = at_rate(load_params(args.config), args.rate_hz)
     gains = design_gains(params)
     save_gains(args.out, gains)
     if args.json:

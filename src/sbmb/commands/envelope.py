@@ -3,9 +3,8 @@
 import json
 import logging
 
-from sbmb.commands.arguments import add_jobs, positive_seconds
+from sbmb.commands.arguments import add_jobs, add_rate, at_rate, positive_seconds
 from sbmb.control.controllers import CONTROLLERS
-from sbmb.errors import ConfigError, UserError
 from sbmb.fusion.registry import ESTIMATORS
 from sbmb.params import load_params
 from sbmb.sim.envelope import STEADY_LIMIT_DEG, envelope
@@ -35,18 +34,9 @@ def add_arguments(parser):
     parser.add_argument("--tolerance", type=float, default=0.002, metavar="DEG",
                         help="bisection tolerance [deg]")
     parser.add_argument("--seed", type=int, default=0, metavar="N", help="sensor-noise seed (default 0)")
-    parser.add_argument("--rate-hz", type=float, metavar="HZ",
-                        help="the loop's rate (default: the configuration's [loop] rate_hz), with gains "
-                        "designed for it (what a slower board, e.g. the Pico, costs the bike)")
+    add_rate(parser, "with gains designed for it (what a slower board, e.g. the Pico, costs the bike)")
     parser.add_argument("--json", action="store_true", help="print as JSON (keys in docs/simulation.md)")
     add_jobs(parser)
-
-
-def at_rate(params, rate_hz):
-    try:
-        return params.replace(loop__rate_hz=rate_hz)
-    except ConfigError as exc:
-        raise UserError("--rate-hz %g: %s" % (rate_hz, exc)) from None
 
 
 def run(args):
@@ -54,9 +44,7 @@ def run(args):
         logging.getLogger("sbmb.supervisor").setLevel(logging.ERROR)
     params = load_params(args.config)
     truth = load_params(args.plant_config) if args.plant_config else None
-    if args.rate_hz is not None:
-        params = at_rate(params, args.rate_hz)
-        truth = at_rate(truth, args.rate_hz) if truth is not None else None
+    params, truth = at_rate(params, args.rate_hz), at_rate(truth, args.rate_hz)
     if args.no_driver_model:
         truth, params = truth or params, without_driver_model(params)
     usage = Usage(args.jobs)
