@@ -134,6 +134,8 @@ def test_outputs_sent_on_change_and_as_heartbeat(nano):
     clock.advance_us(60000)
     board.wheel_motor.set_pwm(40)  # unchanged, but the heartbeat is due
     clock.advance_us(1000)
+    # the pty hands the frames over when the kernel gets to it: wait for three (or fail after 5 s)
+    nano.receive_until(lambda received: sum(m == P.SET_OUTPUTS for m, _ in received) >= 3)
     outputs = [fields for msg_type, fields in nano.received if msg_type == P.SET_OUTPUTS]
     assert outputs == [(40, 0, 9000), (40, 0, 14000), (40, 0, 14000)]
     board.close()
