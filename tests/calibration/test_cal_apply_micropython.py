@@ -4,8 +4,9 @@ import os
 
 from micropython_runner import ROOT, run_micropython
 
-# relative to the checkout's root, where the script runs: the same string wherever it was cloned
-THESIS_FILE = os.path.relpath(os.path.join(ROOT, "src", "sbmb", "data", "thesis_calibration.json"), ROOT)
+THESIS_FILE = os.path.join(ROOT, "src", "sbmb", "data", "thesis_calibration.json")
+# as the script names it, relative to the checkout's root where it runs: one string wherever it was cloned
+THESIS_IN_ROOT = os.path.relpath(THESIS_FILE, ROOT)
 
 SCRIPT = """
 from sbmb.calibration.apply import load_calibration, calibration_from_dict
@@ -31,7 +32,7 @@ def test_apply_under_micropython_matches_cpython():
     from sbmb.calibration.apply import load_calibration
     from sbmb.core.messages import ImuSample
 
-    lines = run_micropython(SCRIPT % (THESIS_FILE, THESIS_FILE)).splitlines()
+    lines = run_micropython(SCRIPT % (THESIS_IN_ROOT, THESIS_IN_ROOT)).splitlines()
     cal = load_calibration(THESIS_FILE)
     out = cal.apply(ImuSample(0.25, (0.5, -0.25, 0.125), (1.0, -2.0, 9.5), (30.0, -5.0, 40.0)))
     assert float(lines[0]) == 0.25
