@@ -2,6 +2,7 @@
 gpiozero's mock pins, the simulated bike behind them (its plant, its wiring, the simulated hand)."""
 
 import os
+import time
 
 import serial
 from gpiozero.pins.mock import MockFactory, MockPWMPin
@@ -80,7 +81,7 @@ def pi_bike(tmp_path, wiring, name="pi.toml", **tables):
     sim.clock.add_listener(coupling.advance)
     master, slave = os.openpty()
     port = serial.Serial(os.ttyname(slave), 9600, timeout=0)
-    hand = SimulatedHand(PARAMS, yes=True, phone=lambda data: os.write(master, data))
+    hand = SimulatedHand(PARAMS, yes=True, phone=lambda data: phone(master, port, data))
     hand.attach(sim)
     hardware = {"i2c_bus": chip, "pin_factory": factory, "clock": sim.clock, "serial_port": KeptPort(port)}
     hand.coupling = coupling  # for the test's reader: what reached the pins
@@ -91,6 +92,18 @@ def pi_bike(tmp_path, wiring, name="pi.toml", **tables):
         os.close(slave)
         factory.close()
     return path, sim, hand, hardware, close
+
+
+def phone(master, port, data):
+    """The phone's characters into the pty, returning once the board's port has them: the bring-up waits
+    for them in simulated time, which runs at the CPU's pace while the kernel hands the bytes over at its
+    own."""
+    until = port.in_waiting + len(data)
+    os.write(master, data)
+    deadline = time.monotonic() + 10.0
+    while port.in_waiting < until:
+        assert time.monotonic() < deadline, "the pty did not deliver %r within 10 s" % data
+        time.sleep(0.001)
 
 
 def bring_up_pi(tmp_path, wiring, board=None, out=None, segments=((None, "rc_link"),)):
