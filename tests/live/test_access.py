@@ -129,7 +129,9 @@ def test_the_owners_page_still_tunes_and_arms(running):
     code, answer = get_json(running.url + "params/save?token=" + TOKEN, "POST",
                             headers={"Origin": own["Origin"]})
     assert code == 200 and os.path.exists(answer["path"])
-    with connect(running.ws_url, proxy=None, additional_headers={"Origin": own["Origin"]}) as ws:
+    # max_queue=None: the rows queued behind the first do not hold up the close handshake (10 s)
+    with connect(running.ws_url, proxy=None, additional_headers={"Origin": own["Origin"]},
+                 max_queue=None) as ws:
         assert json.loads(ws.recv(timeout=5))["t_s"] is not None
 
 
