@@ -95,7 +95,7 @@ def _gains(params, path, source):
     designed_hz = load_gains(path)["model"].get("loop.rate_hz")
     if designed_hz is not None and designed_hz != params.loop.rate_hz:
         raise UserError("%s: gains designed for a %s Hz loop, the Pico runs %g Hz (%s): design them at that "
-                        "rate (sbmb design --config CONFIG with [loop] rate_hz = %g), or leave out --gains"
+                        "rate (sbmb design --rate-hz %g, with --config for your bike), or leave out --gains"
                         % (path, _hz(designed_hz), params.loop.rate_hz, source, params.loop.rate_hz))
     return gains_for_run(params, path)
 
