@@ -9,7 +9,8 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 TREES = ("src", "tests", "benchmarks", "tools", "firmware")
 TOP_LEVEL = ("pyproject.toml", "mkdocs.yml", ".ci/run")
 # Hand-written source only: JSON, CSV, .bin, SVG and Markdown are data, generated, vendored or prose.
-KINDS = {".py", ".js", ".html", ".css", ".c", ".cpp", ".h", ".ino", ".toml", ".sh", ".service", "Makefile"}
+KINDS = {".py", ".pxd", ".js", ".html", ".css", ".c", ".cpp", ".h", ".ino", ".toml", ".sh", ".service",
+         "Makefile"}
 SKIPPED = {  # a path under one of these, or through a directory of that name: why it is not checked
     "node_modules": "npm's installed packages (vendored)",
 }

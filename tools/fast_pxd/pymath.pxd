@@ -3,9 +3,9 @@
 # declared here (math.sin, cos, tan, tanh, exp; log of one float) and Python's math for every other
 # name. Each calls the same C library function Python's math module calls (build_fast compiles with
 # -fno-builtin-* for them: no constant folding, no sin and cos merged into sincos), so the results are
-# the same bits, and raises where Python's does (math_1 in CPython's mathmodule.c): a NaN from a number that is not one is
-# ValueError("math domain error"); an infinity from a finite number is OverflowError("math range
-# error") for exp and ValueError for the others.
+# the same bits, and raises where Python's does (math_1 in CPython's mathmodule.c): a NaN from a
+# number that is not one is ValueError("math domain error"); an infinity from a finite number is
+# OverflowError("math range error") for exp and ValueError for the others.
 from libc cimport math as c
 
 
