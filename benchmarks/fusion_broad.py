@@ -5,13 +5,16 @@ heading offset removed, NaN truth left out; the mean over trials is BROAD's figu
 in ../shared/data/broad/README.md).
 Tuning kept apart from scoring: for each estimator of TUNING and each trial, the settings of its
 grid with the lowest mean total error (BROAD's TAGP criterion) over the other eight trials are
-chosen and scored on that trial; the nine held-out scores give the mean and spread. The shipped
+chosen, then refined around that fold's own pick (`refinements`: one axis at a time, halfway to each
+neighbour, a step beyond an edge) on the same eight, and scored on that trial; the nine held-out
+scores give the mean and spread. The shipped
 defaults were chosen on all nine (and on the synthetic sets), so their row on these trials is home
 turf; the leave-one-out rows are the figures that tell how they carry over. vqf runs at its
 defaults (its author's recommendation) in the same run.
 """
 
 import itertools
+import math
 
 import numpy as np
 
@@ -25,10 +28,13 @@ BROAD_OURS = ("qcomplementary 9D", "ahrs6", "ahrs9", "inertial9")
 # whose inclination is inertial9's (the magnetometer only turns inertial9's heading).
 NOT_ON_BROAD = ("filterpy 2-state",)
 PEER = "vqf 9D"
-# estimator -> the grid it is tuned over, per fold
+# estimator -> the coarse grid it is tuned over, per fold (each axis in geometric steps; refined around
+# each fold's pick). inertial9: the inclination's low-pass, the gyro scale/axis learning (fast turns) and
+# the heading correction's time constant, the one setting that trades magnetic noise against gyro drift.
 TUNING = {
     "ahrs9": {"acc_noise": (0.08, 0.16, 0.32, 0.64), "mag_noise": (1.0, 2.0, 4.0)},
-    "inertial9": {"acc_tau": (2.5, 3.0, 3.5), "gyro_matrix_tau": (5.0, 10.0)},
+    "inertial9": {"acc_tau": (3.5, 4.5, 6.0, 8.0), "gyro_matrix_tau": (5.0, 10.0, 20.0),
+                  "mag_tau": (4.5, 9.0, 18.0)},
 }
 
 
@@ -37,17 +43,64 @@ def grid_settings(grid):
     return [dict(zip(names, values)) for values in itertools.product(*(grid[n] for n in names))]
 
 
-def leave_one_out(scores):
+def _between(a, b):
+    """The geometric midpoint of two grid values, to three significant digits."""
+    return float("%.3g" % math.sqrt(a * b))
+
+
+def refinements(grid, pick):
+    """Settings near `pick` (a point of `grid`), one axis changed at a time: halfway (geometrically) to
+    each neighbour on that axis, or one step beyond where the pick is at the axis's edge."""
+    out = []
+    for name in sorted(grid):
+        values = sorted(grid[name])
+        if len(values) < 2:
+            continue
+        i = values.index(pick[name])
+        near = []
+        for j in (i - 1, i + 1):
+            if 0 <= j < len(values):
+                near.append(_between(values[i], values[j]))
+            else:
+                step = values[1] / values[0] if j < 0 else values[-1] / values[-2]
+                near.append(float("%.3g" % (values[i] / step if j < 0 else values[i] * step)))
+        out.extend(dict(pick, **{name: v}) for v in near)
+    return out
+
+
+def leave_one_out(scores, candidates=None):
     """scores[config][trial] = errors dict. For each trial: the config with the lowest mean total error
-    over the other trials, and its errors on that trial. Returns [(trial index, config index, errors)]."""
+    over the other trials, and its errors on that trial. candidates[trial]: the config indices that
+    trial's fold chooses from (default: all). Returns [(trial index, config index, errors)]."""
     n_configs, n_trials = len(scores), len(scores[0])
     totals = np.array([[scores[c][t]["total"] for t in range(n_trials)] for c in range(n_configs)])
     out = []
     for held in range(n_trials):
         train = [t for t in range(n_trials) if t != held]
-        best = int(np.argmin(totals[:, train].mean(axis=1)))
+        allowed = list(range(n_configs)) if candidates is None else list(candidates[held])
+        best = allowed[int(np.argmin(totals[allowed][:, train].mean(axis=1)))]
         out.append((held, best, scores[best][held]))
     return out
+
+
+def tune_leave_one_out(grid, score_all):
+    """Two-stage leave-one-out: each fold picks from the coarse grid on its training trials, then from
+    that pick and its refinements, on the same trials. score_all(configs) -> scores[config][trial] for
+    new configs. Returns (configs, picks as leave_one_out's, the coarse picks' config indices)."""
+    configs = grid_settings(grid)
+    scores = score_all(configs)
+    coarse = leave_one_out(scores)
+    n_coarse = len(configs)
+    candidates = []
+    for _, best, _ in coarse:
+        own = [best]
+        for setting in refinements(grid, configs[best]):
+            if setting not in configs:
+                configs.append(setting)
+            own.append(configs.index(setting))
+        candidates.append(own)
+    scores = scores + (score_all(configs[n_coarse:]) if len(configs) > n_coarse else [])
+    return configs, leave_one_out(scores, candidates), [best for _, best, _ in coarse]
 
 
 def _spread(values):
@@ -120,17 +173,24 @@ def run(folder, peers=None, tuned=None):
 def run_leave_one_out(paths, trial_names, name, grid):
     """Tunes `name` over `grid` on each fold's eight trials, scores the ninth; prints the picks and
     returns [(incl, heading, chosen settings)] per held-out trial."""
-    configs = grid_settings(grid)
-    print("\n== BROAD leave-one-out: %s tuned over %s on eight trials (lowest mean total error), scored on "
-          "the ninth" % (name, ", ".join("%s %s" % (k, list(v)) for k, v in sorted(grid.items()))),
-          flush=True)
-    flat = _parallel(_score, [(name, settings, p) for settings in configs for p in paths])
-    scores = [flat[c * len(paths):(c + 1) * len(paths)] for c in range(len(configs))]
-    picks = leave_one_out(scores)
-    for held, best, err in picks:
-        print("   %-36s chosen on the other eight: %s" % (
-            trial_names[held], ", ".join("%s=%g" % kv for kv in sorted(configs[best].items()))))
-    return [(err["inclination"], err["heading"], configs[best]) for _, best, err in picks]
+    print("\n== BROAD leave-one-out: %s tuned over %s on eight trials (lowest mean total error), then "
+          "refined around each fold's pick on the same eight, scored on the ninth"
+          % (name, ", ".join("%s %s" % (k, list(v)) for k, v in sorted(grid.items()))), flush=True)
+
+    def score_all(configs):
+        flat = _parallel(_score, [(name, settings, p) for settings in configs for p in paths])
+        return [flat[c * len(paths):(c + 1) * len(paths)] for c in range(len(configs))]
+
+    configs, picks, coarse = tune_leave_one_out(grid, score_all)
+    for (held, best, err), first in zip(picks, coarse):
+        print("   %-36s chosen on the other eight: %s (coarse grid: %s)" % (
+            trial_names[held], _settings(configs[best]), _settings(configs[first])))
+    return [(err["inclination"], err["heading"], configs[best], configs[first]) for (_, best, err), first
+            in zip(picks, coarse)]
+
+
+def _settings(settings):
+    return ", ".join("%s=%g" % kv for kv in sorted(settings.items()))
 
 
 def print_comparison(trial_names, held_out, peer):
@@ -171,8 +231,10 @@ def print_comparison(trial_names, held_out, peer):
     for n in names:
         rows = []
         for t, trial in enumerate(trial_names):
-            incl, head, chosen = held_out[n][t]
-            rows.append({"trial": trial, "chosen": chosen, "inclination": incl, "heading": head,
+            incl, head, chosen = held_out[n][t][:3]
+            coarse = held_out[n][t][3] if len(held_out[n][t]) > 3 else chosen
+            rows.append({"trial": trial, "chosen": chosen, "coarse_pick": coarse,
+                         "inclination": incl, "heading": head,
                          "peer_inclination": peer["inclination"][t], "peer_heading": peer["heading"][t],
                          "wins_inclination": incl < peer["inclination"][t],
                          "wins_heading": head < peer["heading"][t]})
@@ -180,7 +242,11 @@ def print_comparison(trial_names, held_out, peer):
         head = float(np.mean([r["heading"] for r in rows]))
         worst = max(rows, key=lambda r: r["inclination"] + r["heading"])
         picked = [r["chosen"] for r in rows]
-        out[n] = {"grid": {k: list(v) for k, v in TUNING[n].items()}, "trials": rows,
+        grid = TUNING.get(n, {})
+        at_edge = {k: sum(r["chosen"][k] <= min(v) or r["chosen"][k] >= max(v) for r in rows)
+                   for k, v in grid.items() if k in rows[0]["chosen"]}
+        out[n] = {"grid": {k: list(v) for k, v in grid.items()}, "trials": rows, "at_grid_edge": at_edge,
+                  "refined": sum(r["chosen"] != r["coarse_pick"] for r in rows),
                   "mean": {"inclination": incl, "heading": head},
                   "std": {"inclination": float(np.std([r["inclination"] for r in rows])),
                           "heading": float(np.std([r["heading"] for r in rows]))},

@@ -132,3 +132,31 @@ def test_json_is_the_tables_figures_alone_on_stdout(monkeypatch, capsys):
     assert speeds[0]["roll"] == ride["bike, speed encoder"]["roll"]
     assert "magnet 100 Hz" in figures["sets"] and figures["broad"] is None
     assert "synthetic bike ride" in captured.err
+
+
+def test_refinements_go_halfway_to_each_neighbour_and_a_step_beyond_an_edge():
+    from benchmarks.fusion_broad import refinements
+    grid = {"a": (2.0, 4.0, 8.0), "b": (1.0, 3.0)}
+    near = refinements(grid, {"a": 8.0, "b": 1.0})
+    assert near == [{"a": 5.66, "b": 1.0}, {"a": 16.0, "b": 1.0}, {"a": 8.0, "b": 0.333},
+                    {"a": 8.0, "b": 1.73}]
+
+
+def test_two_stage_tuning_refines_past_the_edge_and_never_looks_at_the_held_out_trial():
+    """Trials 1-3 are best at a = 15 (off the coarse grid's top, 8): their folds' refinement reaches 16.
+    Trial 0 is best at a = 2; whatever its scores, the fold that holds it out picks as before."""
+    from benchmarks.fusion_broad import tune_leave_one_out
+
+    def run(best_of_trial_0):
+        def score_all(configs):
+            best = (best_of_trial_0, 15.0, 15.0, 15.0)
+            return [[{"total": abs(c["a"] - b), "tag": (c["a"], t)} for t, b in enumerate(best)]
+                    for c in configs]
+        configs, picks, coarse = tune_leave_one_out({"a": (2.0, 4.0, 8.0)}, score_all)
+        return [configs[best]["a"] for _, best, _ in picks], [configs[c]["a"] for c in coarse], picks
+
+    chosen, coarse, picks = run(2.0)
+    assert coarse == [8.0, 8.0, 8.0, 8.0] and chosen == [16.0, 16.0, 16.0, 16.0]
+    assert picks[0][2]["tag"] == (16.0, 0)  # the held-out trial scored with its fold's pick
+    for other in (15.0, 1000.0, -1000.0):
+        assert run(other)[0][0] == 16.0
