@@ -239,6 +239,13 @@ chopper += [(0.5, 1e-3, 1.0, 8.0, 0.0, 8.0, 5.0, 2e-3), (0.5, 1e-3, 1.0, 8.0, 5.
             (0.5, 1e-3, 1.0, 8.0, 5.0, 8.0, 5.0, 1e-300), (0.5, 1e-3, 1.0, 8.0, 5.0, 8.0, 5.0, -1.0)]
 for case in chopper:
     show("chopper", lambda: chopper_mean_current(*case))
+from sbmb.core import finite  # cpdef, and math.isfinite C's (pymath.pxd)
+class Number:
+    def __float__(self):
+        return 2.5
+for v in (0, True, -0.0, 1e308, nan, inf, -inf, None, "x", 10 ** 400, Number(), [1.0]):
+    show("finite", lambda: (finite.is_finite(v), finite.clamp(v, 6), finite.safe_pwm(v, 255)))
+    show("all finite", lambda: finite.all_finite([1.0, v]))
 wheel, drive = motor_drivers(params)
 wheel.command(-200, 0.0)
 show("l293d", lambda: (wheel.output(0.5, 7.4, 1.0), wheel.pwm, wheel.direction, wheel.report()))
@@ -314,7 +321,7 @@ def test_a_compiled_sim_writes_the_csv_of_the_python_one(tmp_path):
     typed = _typed_classes()
     assert len(typed) > 20
     pure_probe, fast_probe = _python(CLASSES, "-", *typed), _python(CLASSES, build, *typed)
-    assert len(pure_probe.splitlines()) == 234 and "Error" in pure_probe and "patched" in pure_probe
+    assert len(pure_probe.splitlines()) == 258 and "Error" in pure_probe and "patched" in pure_probe
     assert fast_probe == pure_probe
     # the build is current, and --check says when a source changed
     check = [sys.executable, os.path.join(REPO, "tools", "build_fast.py"), "--out", build, "--check",
