@@ -39,6 +39,11 @@ MODULES = (
     "sbmb.core.supervisor", "sbmb.core.failsafe", "sbmb.core.watchdog", "sbmb.core.arming",
     "sbmb.core.finite", "sbmb.core.stop", "sbmb.core.balance", "sbmb.core.telemetry", "sbmb.core.loop",
     "sbmb.core.messages", "sbmb.assembly", "sbmb.logs.sinks",
+    # the estimators but the error-state AHRS and its matrix and quaternion helpers (sbmb ride's)
+    "sbmb.fusion.kalman2", "sbmb.fusion.tilt", "sbmb.fusion.samples", "sbmb.fusion.settings",
+    "sbmb.fusion.sources", "sbmb.fusion.registry", "sbmb.fusion.complementary", "sbmb.fusion.accel_tilt",
+    "sbmb.fusion.gyro_integration", "sbmb.fusion.lowpass", "sbmb.fusion.inertial", "sbmb.fusion.compass",
+    "sbmb.fusion.quaternion_complementary",
 )
 # Python's semantics kept: annotations are not types, ** and / as in Python; no fused multiply-add,
 # so each float operation rounds as CPython's does (bit for bit, on any machine); the C math functions
