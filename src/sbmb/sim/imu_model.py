@@ -51,6 +51,18 @@ def _transpose(m):
     return tuple(tuple(m[j][i] for j in range(3)) for i in range(3))
 
 
+def _normal_pairs(rand):
+    """12 standard normal draws from the uniform draws rand() gives, as random.Random.gauss makes them."""
+    sqrt, log, cos, sin = math.sqrt, math.log, math.cos, math.sin
+    out = []
+    for _ in range(6):
+        x2pi = rand() * _TWO_PI
+        g2rad = sqrt(-2.0 * log(1.0 - rand()))
+        out.append(0.0 + cos(x2pi) * g2rad)
+        out.append(0.0 + sin(x2pi) * g2rad)
+    return out
+
+
 def _clip16(value):
     n = round(value)
     return COUNT_MIN if n < COUNT_MIN else COUNT_MAX if n > COUNT_MAX else n
@@ -109,14 +121,7 @@ class ImuErrorModel:
         if rng.gauss_next is not None:  # a pair half used: only gauss itself continues it
             gauss = rng.gauss
             return [gauss(0.0, 1.0) for _ in range(12)]
-        rand, sqrt, log, cos, sin = rng.random, math.sqrt, math.log, math.cos, math.sin
-        out = []
-        for _ in range(6):
-            x2pi = rand() * _TWO_PI
-            g2rad = sqrt(-2.0 * log(1.0 - rand()))
-            out.append(0.0 + cos(x2pi) * g2rad)
-            out.append(0.0 + sin(x2pi) * g2rad)
-        return out
+        return _normal_pairs(rng.random)
 
     def chip_values(self, gyr_body, acc_body, mag_body):
         """Noisy, unquantized (gyr [rad/s], acc [m/s^2]) in chip axes and mag [uT] in AK8963 axes."""

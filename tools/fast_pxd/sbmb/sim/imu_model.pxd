@@ -2,6 +2,18 @@
 # type, the attributes every __init__ sets slots instead of an instance dict. Each stays a Python object (no
 # C type), so what is stored is what is read back (ints stay ints, None stays None); `__dict__` keeps every
 # other attribute assignable, as on the class in the .py.
+#
+# The Gaussian draws' kernel has its floats as C doubles: the same operations in the same order, with
+# math.sqrt/log/cos/sin the C library's through pymath.pxd (Python's errors), so the draws are the same
+# bits; rand() (random.Random.random) stays Python's.
+import cython
+cimport pymath as math
+
+ctypedef double (*dfunc)(double) except? -2.0
+
+@cython.locals(sqrt=dfunc, log=dfunc, cos=dfunc, sin=dfunc, x2pi=cython.double, g2rad=cython.double,
+               out=list)
+cpdef list _normal_pairs(rand)
 
 cdef class ImuErrorModel:
     cdef dict __dict__
