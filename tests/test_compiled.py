@@ -249,6 +249,33 @@ for v in (0, True, -0.0, 1e308, nan, inf, -inf, None, "x", 10 ** 400, Number(), 
 wheel, drive = motor_drivers(params)
 wheel.command(-200, 0.0)
 show("l293d", lambda: (wheel.output(0.5, 7.4, 1.0), wheel.pwm, wheel.direction, wheel.report()))
+from sbmb.sim.imu_model import ImuErrorModel, _normal_pairs  # C doubles; math's sqrt, log, cos, sin C's
+rnd = random.Random(7)
+show("normal pairs", lambda: _normal_pairs(rnd.random))
+for u in ((0.0, 0.0), (0.25, 0.5), (1, 0), (0.5, 1.0), (nan, 0.5), (inf, 0.5), (0.5, -inf), (0.5, "x")):
+    draws = iter(u * 6)  # 1 - 1.0 is log(0): ValueError; -inf: sqrt(-inf), ValueError
+    show("normal pairs", lambda: _normal_pairs(lambda: next(draws)))
+model = ImuErrorModel(params, 500.0, seed=3)
+model._rng.gauss(0.0, 1.0)  # a pair half used: gauss itself continues it
+show("gauss continued", lambda: (model._normals(), model._normals()))
+show("imu sample", lambda: model.sample(0.5, (0.1, 0.2, 0.3), (0.0, 0.0, -9.81), (20.0, 0.0, 40.0)))
+from sbmb.fusion.kalman2 import AngleBiasKalman, Kalman2  # extension types, slots of objects
+k = AngleBiasKalman(1e-6, 1e-8, 1e-3, 1, 0)  # ints stay ints where the .py keeps them
+show("kalman ints", lambda: (k.angle, k.bias, k.p00, k.p01, k.p11))
+k.predict(1, 0)
+k.correct(0.5, innovation=1)
+show("kalman steps", lambda: (k.angle, k.bias, k.p00, k.p01, k.p11))
+show("kalman zero", lambda: AngleBiasKalman(0.0, 0.0, 0.0, 0.0, 0.0).correct(1.0))  # ZeroDivisionError
+f = Kalman2(q_angle=2e-6)
+for i in range(50):
+    f.update((0.01 * i, -0.02, 0.0), (0.1 * i, -0.5, -9.8), None, 0.002 if i != 20 else nan)
+show("kalman2", lambda: (f.roll, f.pitch, f.gyro_bias, f.quaternion, f._started, f.yaw, f.settings))
+f.roll_filter.predict = lambda rate, dt: None  # a method replaced on the instance a cpdef one calls
+f.update((1.0, 1.0, 0.0), (0.0, 0.0, -9.8), None, 0.002)
+f.note = 1
+show("kalman2 own", lambda: (f.roll, f.pitch, f.note))
+again = pickle.loads(pickle.dumps(Kalman2()))
+show("kalman2 pickle", lambda: (type(again).__name__, again.roll, again.roll_filter.p00, copy.copy(f).pitch))
 """
 
 
@@ -321,7 +348,7 @@ def test_a_compiled_sim_writes_the_csv_of_the_python_one(tmp_path):
     typed = _typed_classes()
     assert len(typed) > 20
     pure_probe, fast_probe = _python(CLASSES, "-", *typed), _python(CLASSES, build, *typed)
-    assert len(pure_probe.splitlines()) == 258 and "Error" in pure_probe and "patched" in pure_probe
+    assert len(pure_probe.splitlines()) == 275 and "Error" in pure_probe and "patched" in pure_probe
     assert fast_probe == pure_probe
     # the build is current, and --check says when a source changed
     check = [sys.executable, os.path.join(REPO, "tools", "build_fast.py"), "--out", build, "--check",
