@@ -5,8 +5,8 @@ heading offset removed, NaN truth left out; the mean over trials is BROAD's figu
 in ../shared/data/broad/README.md).
 Tuning kept apart from scoring: for each estimator of TUNING and each trial, the settings of its
 grid with the lowest mean total error (BROAD's TAGP criterion) over the other eight trials are
-chosen, then refined around that fold's own pick (`refinements`: one axis at a time, halfway to each
-neighbour, a step beyond an edge) on the same eight, and scored on that trial; the nine held-out
+chosen, then refined around that fold's own pick (`refinements`: per axis halfway to each neighbour
+or a step beyond an edge, in every combination) on the same eight, and scored on that trial; the nine held-out
 scores give the mean and spread. The shipped
 defaults were chosen on all nine (and on the synthetic sets), so their row on these trials is home
 turf; the leave-one-out rows are the figures that tell how they carry over. vqf runs at its
@@ -33,8 +33,8 @@ PEER = "vqf 9D"
 # the heading correction's time constant, the one setting that trades magnetic noise against gyro drift.
 TUNING = {
     "ahrs9": {"acc_noise": (0.08, 0.16, 0.32, 0.64), "mag_noise": (1.0, 2.0, 4.0)},
-    "inertial9": {"acc_tau": (3.5, 4.5, 6.0, 8.0), "gyro_matrix_tau": (5.0, 10.0, 20.0),
-                  "mag_tau": (4.5, 9.0, 18.0)},
+    "inertial9": {"acc_tau": (2.5, 3.5, 5.0), "gyro_matrix_tau": (5.0, 10.0, 20.0),
+                  "mag_tau": (9.0, 18.0, 36.0)},
 }
 
 
@@ -49,23 +49,24 @@ def _between(a, b):
 
 
 def refinements(grid, pick):
-    """Settings near `pick` (a point of `grid`), one axis changed at a time: halfway (geometrically) to
-    each neighbour on that axis, or one step beyond where the pick is at the axis's edge."""
-    out = []
-    for name in sorted(grid):
+    """Settings around `pick` (a point of `grid`): every combination of, per axis, the pick's value or
+    halfway (geometrically) to a neighbour, or one step beyond where the pick is at the axis's edge."""
+    options = []
+    names = sorted(grid)
+    for name in names:
         values = sorted(grid[name])
-        if len(values) < 2:
-            continue
         i = values.index(pick[name])
-        near = []
+        near = [pick[name]]
         for j in (i - 1, i + 1):
+            if len(values) < 2:
+                break
             if 0 <= j < len(values):
                 near.append(_between(values[i], values[j]))
             else:
                 step = values[1] / values[0] if j < 0 else values[-1] / values[-2]
                 near.append(float("%.3g" % (values[i] / step if j < 0 else values[i] * step)))
-        out.extend(dict(pick, **{name: v}) for v in near)
-    return out
+        options.append(near)
+    return [dict(zip(names, v)) for v in itertools.product(*options) if dict(zip(names, v)) != pick]
 
 
 def leave_one_out(scores, candidates=None):

@@ -134,12 +134,13 @@ def test_json_is_the_tables_figures_alone_on_stdout(monkeypatch, capsys):
     assert "synthetic bike ride" in captured.err
 
 
-def test_refinements_go_halfway_to_each_neighbour_and_a_step_beyond_an_edge():
+def test_refinements_go_halfway_to_each_neighbour_and_a_step_beyond_an_edge_in_every_combination():
     from benchmarks.fusion_broad import refinements
     grid = {"a": (2.0, 4.0, 8.0), "b": (1.0, 3.0)}
     near = refinements(grid, {"a": 8.0, "b": 1.0})
-    assert near == [{"a": 5.66, "b": 1.0}, {"a": 16.0, "b": 1.0}, {"a": 8.0, "b": 0.333},
-                    {"a": 8.0, "b": 1.73}]
+    assert len(near) == 8 and {"a": 8.0, "b": 1.0} not in near
+    assert ({(c["a"], c["b"]) for c in near}
+            == {(a, b) for a in (5.66, 8.0, 16.0) for b in (0.333, 1.0, 1.73)} - {(8.0, 1.0)})
 
 
 def test_two_stage_tuning_refines_past_the_edge_and_never_looks_at_the_held_out_trial():
