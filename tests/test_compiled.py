@@ -276,6 +276,19 @@ f.note = 1
 show("kalman2 own", lambda: (f.roll, f.pitch, f.note))
 again = pickle.loads(pickle.dumps(Kalman2()))
 show("kalman2 pickle", lambda: (type(again).__name__, again.roll, again.roll_filter.p00, copy.copy(f).pitch))
+from sbmb.fusion import quaternion as quat  # C doubles; math's sqrt, sin, cos C's
+from sbmb.hal import imu_frames
+qs = [(1.0, 0.0, 0.0, 0.0), (0.5, -0.5, 0.5, 0.5), (0.1, 0.2, -0.3, 0.9), (0.0, 0.0, 0.0, 0.0),
+      (nan, 0.0, 0.0, 1.0), (inf, 0.0, 0.0, 0.0), (1e200, 1e200, 0.0, 0.0), (-0.0, 1e-300, 0.0, 0.0)]
+for q in qs:
+    show("quaternion", lambda: (quat.normalize(q), quat.multiply(q, qs[2]), quat.rotate(q, (1.0, -2.0, 0.5)),
+                                quat.to_matrix(q), quat.rotate_inverse(q, (0.0, 0.0, 9.8))))
+for r in ((0.0, 0.0, 0.0), (1e-13, 0.0, -1e-13), (0.3, -0.2, 0.1), (nan, 0.0, 0.0), (inf, 0.0, 0.0),
+          (3, 0, 4)):
+    show("rotation vector", lambda: (quat.from_rotation_vector(*r), quat.integrate_gyro(qs[2], *r, 0.01)))
+show("not a number", lambda: quat.multiply(qs[0], (1.0, "x", 0.0, 0.0)))  # TypeError
+show("imu frames", lambda: (imu_frames.rotate(((1, 2, 3), (0, 1, 0), (0, 0, 1)), (1, 0, 2)),
+                            imu_frames.ak8963_to_chip((1, -2, 3)), imu_frames.clipped((0, 32767, 1))))
 """
 
 
@@ -348,7 +361,7 @@ def test_a_compiled_sim_writes_the_csv_of_the_python_one(tmp_path):
     typed = _typed_classes()
     assert len(typed) > 20
     pure_probe, fast_probe = _python(CLASSES, "-", *typed), _python(CLASSES, build, *typed)
-    assert len(pure_probe.splitlines()) == 275 and "Error" in pure_probe and "patched" in pure_probe
+    assert len(pure_probe.splitlines()) == 291 and "Error" in pure_probe and "patched" in pure_probe
     assert fast_probe == pure_probe
     # the build is current, and --check says when a source changed
     check = [sys.executable, os.path.join(REPO, "tools", "build_fast.py"), "--out", build, "--check",

@@ -25,7 +25,7 @@ sys.path.insert(0, SRC)
 from sbmb import compiled  # noqa: E402  (this checkout's, not an installed one)
 
 # The modules a simulated period runs through, measured one group at a time with `sbmb bench
-# sim_speed` (docs/simulation.md). sbmb.fusion is left out: compiled, it made `sbmb ride` slower.
+# sim_speed` (docs/simulation.md).
 MODULES = (
     # the simulated board, plant, actuators, battery and IMU model
     "sbmb.sim.board", "sbmb.sim.timing", "sbmb.core.clock", "sbmb.sim.plant", "sbmb.sim.winding",
@@ -38,12 +38,13 @@ MODULES = (
     "sbmb.control.steer_servo", "sbmb.control.controllers",
     "sbmb.core.supervisor", "sbmb.core.failsafe", "sbmb.core.watchdog", "sbmb.core.arming",
     "sbmb.core.finite", "sbmb.core.stop", "sbmb.core.balance", "sbmb.core.telemetry", "sbmb.core.loop",
-    "sbmb.core.messages", "sbmb.assembly", "sbmb.logs.sinks",
-    # the estimators but the error-state AHRS and its matrix and quaternion helpers (sbmb ride's)
-    "sbmb.fusion.kalman2", "sbmb.fusion.tilt", "sbmb.fusion.samples", "sbmb.fusion.settings",
-    "sbmb.fusion.sources", "sbmb.fusion.registry", "sbmb.fusion.complementary", "sbmb.fusion.accel_tilt",
-    "sbmb.fusion.gyro_integration", "sbmb.fusion.lowpass", "sbmb.fusion.inertial", "sbmb.fusion.compass",
-    "sbmb.fusion.quaternion_complementary",
+    "sbmb.core.messages", "sbmb.assembly", "sbmb.logs.sinks", "sbmb.hal.imu_frames",
+    # the estimators but the error-state AHRS and its matrix helpers (sbmb ride's: compiled, any of them
+    # made the ride slower); the quaternion helpers typed (untyped, they made it slower too)
+    "sbmb.fusion.quaternion", "sbmb.fusion.kalman2", "sbmb.fusion.tilt", "sbmb.fusion.samples",
+    "sbmb.fusion.settings", "sbmb.fusion.sources", "sbmb.fusion.registry", "sbmb.fusion.complementary",
+    "sbmb.fusion.accel_tilt", "sbmb.fusion.gyro_integration", "sbmb.fusion.lowpass", "sbmb.fusion.inertial",
+    "sbmb.fusion.compass", "sbmb.fusion.quaternion_complementary",
 )
 # Python's semantics kept: annotations are not types, ** and / as in Python; no fused multiply-add,
 # so each float operation rounds as CPython's does (bit for bit, on any machine); the C math functions
