@@ -69,10 +69,10 @@ def add_jobs(parser):
                              "results are the same as with 1; wall and CPU time on stderr")
 
 
-def add_rate(parser, what):
-    """--rate-hz HZ: the loop's rate instead of the configuration's [loop] rate_hz; `what` ends the help."""
+def add_rate(parser, what, default="the configuration's [loop] rate_hz"):
+    """--rate-hz HZ: the loop's rate instead of `default`'s; `what` ends the help."""
     parser.add_argument("--rate-hz", type=float, metavar="HZ",
-                        help="the loop's rate (default: the configuration's [loop] rate_hz), " + what)
+                        help="the loop's rate (default: %s), %s" % (default, what))
 
 
 def at_rate(params, rate_hz):

@@ -1,6 +1,7 @@
 """`sbmb pico bundle --out DIR`: the folder a Pico needs (sbmb.pico.bundle); copy it with `sbmb pico
 deploy` or `mpremote cp -r DIR/. :`."""
 
+from sbmb.commands.arguments import add_rate
 from sbmb.control.controllers import CONTROLLERS
 from sbmb.fusion.registry import ESTIMATORS
 
@@ -12,9 +13,8 @@ def add_bundle_arguments(parser):
                         help="controller (default lqr-fast)")
     parser.add_argument("--filter", default="kalman2", choices=sorted(ESTIMATORS),
                         help="estimator (default kalman2)")
-    parser.add_argument("--rate-hz", type=float, metavar="HZ",
-                        help="the loop's rate (default: the board file's [loop] rate_hz, 20 Hz on the "
-                        "pico board: what the chip holds)")
+    add_rate(parser, "with gains designed for it", default="the board file's [loop] rate_hz, 20 Hz on "
+             "the pico board: what the chip holds")
     parser.add_argument("--gains", metavar="JSON",
                         help="gains file from `sbmb design` (default: designed here for the configuration "
                         "at the loop's rate; refused when designed for another rate or model)")

@@ -31,7 +31,10 @@ class PicoRun:
         self.gains = gains
         self.board = board
         self.sections = sections
-        self.rate_hz = params.loop.rate_hz
+
+    @property
+    def rate_hz(self):
+        return self.params.loop.rate_hz
 
 
 def imu_sample_rate_hz(board_hz, rate_hz):
