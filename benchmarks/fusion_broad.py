@@ -69,39 +69,53 @@ def refinements(grid, pick):
     return [dict(zip(names, v)) for v in itertools.product(*options) if dict(zip(names, v)) != pick]
 
 
+def pick_on(scores, allowed, trials):
+    """The config of `allowed` (indices into scores[config][trial]) with the lowest mean total error
+    over `trials` (the first such on a tie)."""
+    allowed = list(allowed)
+    totals = np.array([[scores[c][t]["total"] for t in trials] for c in allowed])
+    return allowed[int(np.argmin(totals.mean(axis=1)))]
+
+
 def leave_one_out(scores, candidates=None):
     """scores[config][trial] = errors dict. For each trial: the config with the lowest mean total error
     over the other trials, and its errors on that trial. candidates[trial]: the config indices that
     trial's fold chooses from (default: all). Returns [(trial index, config index, errors)]."""
     n_configs, n_trials = len(scores), len(scores[0])
-    totals = np.array([[scores[c][t]["total"] for t in range(n_trials)] for c in range(n_configs)])
     out = []
     for held in range(n_trials):
         train = [t for t in range(n_trials) if t != held]
-        allowed = list(range(n_configs)) if candidates is None else list(candidates[held])
-        best = allowed[int(np.argmin(totals[allowed][:, train].mean(axis=1)))]
+        best = pick_on(scores, range(n_configs) if candidates is None else candidates[held], train)
         out.append((held, best, scores[best][held]))
     return out
 
 
+def _around(grid, configs, pick):
+    """Config indices of `pick` (an index) and its refinements, the new ones appended to configs."""
+    own = [pick]
+    for setting in refinements(grid, configs[pick]):
+        if setting not in configs:
+            configs.append(setting)
+        own.append(configs.index(setting))
+    return own
+
+
 def tune_leave_one_out(grid, score_all):
-    """Two-stage leave-one-out: each fold picks from the coarse grid on its training trials, then from
-    that pick and its refinements, on the same trials. score_all(configs) -> scores[config][trial] for
-    new configs. Returns (configs, picks as leave_one_out's, the coarse picks' config indices)."""
+    """Two-stage tuning: each fold picks from the coarse grid on its training trials, then from that
+    pick and its refinements, on the same trials; and the same two stages on all trials (the
+    defaults' pick). score_all(configs) -> scores[config][trial], called for configs not yet scored.
+    Returns (configs, fold picks as leave_one_out's, the folds' coarse picks' config indices,
+    (all trials' pick, its coarse pick, the pick's errors per trial)), picks as config indices."""
     configs = grid_settings(grid)
     scores = score_all(configs)
-    coarse = leave_one_out(scores)
-    n_coarse = len(configs)
-    candidates = []
-    for _, best, _ in coarse:
-        own = [best]
-        for setting in refinements(grid, configs[best]):
-            if setting not in configs:
-                configs.append(setting)
-            own.append(configs.index(setting))
-        candidates.append(own)
-    scores = scores + (score_all(configs[n_coarse:]) if len(configs) > n_coarse else [])
-    return configs, leave_one_out(scores, candidates), [best for _, best, _ in coarse]
+    everyone = range(len(scores[0]))
+    coarse = [best for _, best, _ in leave_one_out(scores)]
+    coarse_all = pick_on(scores, range(len(scores)), everyone)
+    candidates = [_around(grid, configs, best) for best in coarse]
+    candidates_all = _around(grid, configs, coarse_all)
+    scores = scores + (score_all(configs[len(scores):]) if len(configs) > len(scores) else [])
+    best = pick_on(scores, candidates_all, everyone)
+    return configs, leave_one_out(scores, candidates), coarse, (best, coarse_all, scores[best])
 
 
 def _spread(values):
@@ -134,7 +148,7 @@ def _score(job):
 
 
 def run(folder, peers=None, tuned=None):
-    """Prints the BROAD tables and returns their figures ({"defaults": ..., "leave_one_out": ...});
+    """Prints the BROAD tables and returns their figures ({"defaults", "leave_one_out", "all_nine"});
     peers: the peer labels to run beside ours, tuned: the estimators of TUNING to tune leave-one-out
     (None: all of either)."""
     from benchmarks import fusion  # (fusion imports this module)
@@ -160,20 +174,21 @@ def run(folder, peers=None, tuned=None):
     fusion.print_table("BROAD, mean over %d trials, shipped defaults (home turf: chosen on these trials)"
                        % len(paths), mean)
     peer = totals[PEER][2]
-    held_out = {}
+    held_out, picks_all = {}, {}
     for name, grid in TUNING.items():
         if tuned is None or name in tuned:
-            held_out[name] = run_leave_one_out(paths, names, name, grid)
+            held_out[name], picks_all[name] = run_leave_one_out(paths, names, name, grid)
     defaults = {label: {"ours": v[0], "inclination": v[2]["inclination"],
                         "heading": v[2]["heading"] if v[1] else None, "us_under_load": v[3]}
                 for label, v in mean.items()}
     return {"trials": names, "defaults": defaults, "peer": PEER,
-            "leave_one_out": print_comparison(names, held_out, peer)}
+            "leave_one_out": print_comparison(names, held_out, peer), "all_nine": picks_all}
 
 
 def run_leave_one_out(paths, trial_names, name, grid):
-    """Tunes `name` over `grid` on each fold's eight trials, scores the ninth; prints the picks and
-    returns [(incl, heading, chosen settings)] per held-out trial."""
+    """Tunes `name` over `grid` on each fold's eight trials, scores the ninth, and on all nine (the
+    defaults' pick); prints the picks. Returns ([(incl, heading, chosen settings, coarse pick)] per
+    held-out trial, all_nine(...))."""
     print("\n== BROAD leave-one-out: %s tuned over %s on eight trials (lowest mean total error), then "
           "refined around each fold's pick on the same eight, scored on the ninth"
           % (name, ", ".join("%s %s" % (k, list(v)) for k, v in sorted(grid.items()))), flush=True)
@@ -182,12 +197,27 @@ def run_leave_one_out(paths, trial_names, name, grid):
         flat = _parallel(_score, [(name, settings, p) for settings in configs for p in paths])
         return [flat[c * len(paths):(c + 1) * len(paths)] for c in range(len(configs))]
 
-    configs, picks, coarse = tune_leave_one_out(grid, score_all)
+    configs, picks, coarse, (best_all, coarse_all, errors_all) = tune_leave_one_out(grid, score_all)
     for (held, best, err), first in zip(picks, coarse):
         print("   %-36s chosen on the other eight: %s (coarse grid: %s)" % (
             trial_names[held], _settings(configs[best]), _settings(configs[first])))
+    chosen = all_nine(trial_names, configs[best_all], configs[coarse_all], errors_all)
+    print("   the defaults' pick, the same two stages on all %d trials: %s (coarse grid: %s); on these "
+          "trials (home turf) inclination %.3f, heading %.3f" % (
+              len(trial_names), _settings(chosen["chosen"]), _settings(chosen["coarse_pick"]),
+              chosen["inclination"], chosen["heading"]))
     return [(err["inclination"], err["heading"], configs[best], configs[first]) for (_, best, err), first
-            in zip(picks, coarse)]
+            in zip(picks, coarse)], chosen
+
+
+def all_nine(trial_names, chosen, coarse, errors):
+    """The JSON of the pick on all trials: its settings, its coarse pick, its errors per trial and their
+    means (home turf: chosen on these trials)."""
+    return {"chosen": chosen, "coarse_pick": coarse,
+            "trials": [{"trial": t, "inclination": float(e["inclination"]), "heading": float(e["heading"])}
+                       for t, e in zip(trial_names, errors)],
+            "inclination": float(np.mean([e["inclination"] for e in errors])),
+            "heading": float(np.mean([e["heading"] for e in errors]))}
 
 
 def _settings(settings):

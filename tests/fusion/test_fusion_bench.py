@@ -153,7 +153,7 @@ def test_two_stage_tuning_refines_past_the_edge_and_never_looks_at_the_held_out_
             best = (best_of_trial_0, 15.0, 15.0, 15.0)
             return [[{"total": abs(c["a"] - b), "tag": (c["a"], t)} for t, b in enumerate(best)]
                     for c in configs]
-        configs, picks, coarse = tune_leave_one_out({"a": (2.0, 4.0, 8.0)}, score_all)
+        configs, picks, coarse, _ = tune_leave_one_out({"a": (2.0, 4.0, 8.0)}, score_all)
         return [configs[best]["a"] for _, best, _ in picks], [configs[c]["a"] for c in coarse], picks
 
     chosen, coarse, picks = run(2.0)
@@ -161,3 +161,29 @@ def test_two_stage_tuning_refines_past_the_edge_and_never_looks_at_the_held_out_
     assert picks[0][2]["tag"] == (16.0, 0)  # the held-out trial scored with its fold's pick
     for other in (15.0, 1000.0, -1000.0):
         assert run(other)[0][0] == 16.0
+
+
+def test_the_defaults_pick_is_the_two_stages_on_all_trials_scoring_each_config_once():
+    """On all four trials the coarse pick is a = 4 (mean 2.5), its refinement 5.66 beats it (2.125).
+    a = 16, a refinement only the fold without trial 0 tried (from its coarse pick 8), is better
+    still on all four (2.0) but lies outside the all-trials search: the pick stays 5.66."""
+    from benchmarks.fusion_broad import all_nine, tune_leave_one_out
+    totals = {2.0: (5, 5, 5, 5), 4.0: (1, 3, 3, 3), 8.0: (9, 2, 2, 2), 2.83: (5, 5, 5, 5),
+              5.66: (1, 2.5, 2.5, 2.5), 16.0: (8, 0, 0, 0)}
+    scored = []
+
+    def score_all(configs):
+        scored.extend(c["a"] for c in configs)
+        return [[{"total": v, "inclination": v / 2, "heading": t} for t, v in enumerate(totals[c["a"]])]
+                for c in configs]
+
+    configs, picks, coarse, (best, coarse_all, errors) = tune_leave_one_out({"a": (2.0, 4.0, 8.0)},
+                                                                              score_all)
+    assert [configs[b]["a"] for _, b, _ in picks] == [16.0, 5.66, 5.66, 5.66]
+    assert configs[coarse_all]["a"] == 4.0 and configs[best]["a"] == 5.66
+    assert [e["total"] for e in errors] == [1, 2.5, 2.5, 2.5]
+    assert sorted(scored) == sorted(totals)  # each config scored once: shared by the folds and all trials
+    chosen = all_nine(["w", "x", "y", "z"], configs[best], configs[coarse_all], errors)
+    assert chosen["chosen"] == {"a": 5.66} and chosen["coarse_pick"] == {"a": 4.0}
+    assert abs(chosen["inclination"] - 1.0625) < 1e-12 and abs(chosen["heading"] - 1.5) < 1e-12
+    assert [t["trial"] for t in chosen["trials"]] == ["w", "x", "y", "z"]
