@@ -6,11 +6,15 @@ in ../shared/data/broad/README.md).
 Tuning kept apart from scoring: for each estimator of TUNING and each trial, the settings of its
 grid with the lowest mean total error (BROAD's TAGP criterion) over the other eight trials are
 chosen, then refined around that fold's own pick (`refinements`: per axis halfway to each neighbour
-or a step beyond an edge, in every combination) on the same eight, and scored on that trial; the nine held-out
-scores give the mean and spread. The shipped
-defaults were chosen on all nine (and on the synthetic sets), so their row on these trials is home
-turf; the leave-one-out rows are the figures that tell how they carry over. vqf runs at its
-defaults (its author's recommendation) in the same run.
+or a step beyond an edge, in every combination) on the same eight, and scored on that trial; the
+nine held-out scores give the mean and spread. The same two stages on all nine trials give the
+defaults' pick ("all_nine"): inertial9's shipped defaults (inertial6's too) are that pick
+(tests/fusion/test_fusion_bench.py holds them to the recorded figure), so their "defaults" row on
+these trials is home turf, and the leave-one-out rows estimate how they do on trials they never
+saw. ahrs9's defaults are hand-tuned on these trials and the synthetic sets (also home turf); its
+all-nine pick is printed, not shipped: ahrs9 is also an estimator of the simulated rides (`sbmb ride
+--filter ahrs9`, the lean-error comparison of `sbmb bench ride`), and `bike` inherits its settings
+but a few. vqf runs at its defaults (its author's recommendation) in the same run.
 """
 
 import itertools

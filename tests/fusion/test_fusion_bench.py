@@ -1,11 +1,14 @@
 """The benchmark's metrics (BROAD's definitions), the peers' frame mappings, and the bench's messages."""
 
+import json
 import math
+import os
 
 import numpy as np
 import pytest
 
 from fusion_data import dataset
+from numbers_close import assert_close
 from benchmarks import fusion_peers
 from sbmb.sim import fusion_metrics, quat_np
 from sbmb.cli import main
@@ -111,8 +114,6 @@ def test_the_comparison_marks_wins_per_trial_and_means_over_the_held_out_trials(
 def test_json_is_the_tables_figures_alone_on_stdout(monkeypatch, capsys):
     """--json: stdout is one JSON document with every estimator's figures (ours, the peers, the bike filter
     with each speed); the tables go to stderr."""
-    import json
-
     from benchmarks import fusion
 
     monkeypatch.setattr(fusion, "SETTLE_S", 1.0)
@@ -187,3 +188,17 @@ def test_the_defaults_pick_is_the_two_stages_on_all_trials_scoring_each_config_o
     assert chosen["chosen"] == {"a": 5.66} and chosen["coarse_pick"] == {"a": 4.0}
     assert abs(chosen["inclination"] - 1.0625) < 1e-12 and abs(chosen["heading"] - 1.5) < 1e-12
     assert [t["trial"] for t in chosen["trials"]] == ["w", "x", "y", "z"]
+
+
+@pytest.mark.parametrize("name", ["inertial9", "inertial6"])
+def test_the_shipped_defaults_are_the_recorded_all_nine_pick(name):
+    """inertial9's defaults (inertial6 shares them) are what the two-stage tuning chose on all nine BROAD
+    trials in the recorded figure: a default changed without re-tuning, or a re-tuning not shipped, fails."""
+    from benchmarks.fusion_broad import TUNING
+    from sbmb.fusion.registry import estimator_class
+    repo = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    with open(os.path.join(repo, "docs", "figures", "fusion_broad.json"), encoding="utf-8") as f:
+        chosen = json.load(f)["output"]["all_nine"]["inertial9"]["chosen"]
+    assert set(chosen) == set(TUNING["inertial9"])
+    settings = estimator_class(name).SETTINGS
+    assert_close({k: settings[k][0] for k in chosen}, chosen, rel=1e-12)

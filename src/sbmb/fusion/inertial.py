@@ -47,8 +47,8 @@ class InertialAhrs:
 
     SETTINGS = {
         "use_mag": (True, "— fuse the magnetometer (9D); False: 6D, yaw from the gyro alone"),
-        "acc_tau": (3.0, "s — low-pass time constant of the specific force in the inertial frame"),
-        "mag_tau": (9.0, "s — time constant of the heading correction"),
+        "acc_tau": (2.96, "s — low-pass time constant of the specific force in the inertial frame"),
+        "mag_tau": (25.5, "s — time constant of the heading correction"),
         "bias_sigma_init": (0.5 * _DEG, "rad/s — gyro-bias uncertainty at start, and its ceiling"),
         "bias_forgetting_time": (100.0, "s — the bias variance grows by (0.1 deg/s)^2 in this time"),
         "bias_clip": (2.0 * _DEG, "rad/s — largest bias estimate and innovation"),
