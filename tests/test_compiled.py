@@ -69,6 +69,54 @@ for case in cases:
         print(type(exc).__name__)
 """
 
+CSV_TEXT = """
+import math, random, struct, sys
+from sbmb import compiled
+if sys.argv[1] != "-":
+    assert compiled.enable(sys.argv[1]) is not None
+from sbmb.logs.sinks import FastCsvLog
+assert (sys.argv[1] != "-") == ("sbmb.logs.sinks" in compiled.loaded())
+rnd = random.Random(3)
+finite = []
+while len(finite) < 40000:  # any finite double: every exponent, subnormals, both signs
+    v = struct.unpack("<d", struct.pack("<Q", rnd.getrandbits(64)))[0]
+    if math.isfinite(v):
+        finite.append(v)
+finite += [rnd.uniform(-1, 1) * 10.0 ** rnd.randint(-8, 18) for _ in range(40000)]
+finite += [round(rnd.uniform(-1e6, 1e6), rnd.randint(0, 7)) for _ in range(20000)]  # few digits
+for e in range(-330, 309):  # where repr and %.6g change layout, ties at 6 digits, powers of two
+    for m in (1.0, 9.999999999999999, 9.9999995, 9.999995, 1.0000005, 2.5, 1.5):
+        finite += [m * 10.0 ** e, math.nextafter(m * 10.0 ** e, 0.0), math.nextafter(m * 10.0 ** e, 2e308)]
+finite += [2.0 ** e for e in range(-1074, 1024)] + [0.0, -0.0, 5e-324, 2.2250738585072014e-308,
+                                                    1.7976931348623157e308]
+finite += [float(k) for k in range(-20, 20)] + [1e16, 1e17, 123456789012345678.0, 0.0001, 1e-05, 0.1 + 0.2]
+others = [None, True, False, 0, -7, 2 ** 63 - 1, -2 ** 63, 2 ** 63, -2 ** 64, 10 ** 30, "", "armed", "a,b",
+          'say "x"', "two\\nlines", "caf\\u00e9", float("nan"), -float("nan"), float("inf"), -float("inf")]
+names = ("t_s", "lean_deg", "lean_rate_deg_s", "gyr_raw_x_rad_s", "pwm", "voltage_v", "state")
+rows = []
+for k in range(0, len(finite), 6):
+    row = dict(zip(names, finite[k:k + 6]))
+    row["state"] = rnd.choice(others)
+    rows.append(row)
+for k in range(400):  # every kind of value in every column, and rows without some columns
+    rows.append({n: rnd.choice(others + finite[:50]) for n in names if rnd.random() < 0.9})
+class Row(dict):
+    pass
+rows.append(Row(t_s=1.5, state="a dict subclass"))
+path = sys.argv[2]
+for every in (50, 7):
+    log = FastCsvLog(path, columns=names, flush_every=every)
+    for row in rows:
+        log.write(row)
+    log.close()
+    with open(path, encoding="utf-8") as f:
+        text = f.read()
+    print(len(text.splitlines()), len(text), text.count("e+"), text.count("e-"), text.count("nan"))
+    sys.stdout.flush()
+    sys.stdout.buffer.write(text.encode())
+"""
+
+
 RIDING_KERNELS = """
 import random, sys
 from sbmb import compiled
@@ -315,6 +363,8 @@ def _can_compile():
         return "Python's headers are not installed"
     if shutil.which((sysconfig.get_config_var("CC") or "cc").split()[0]) is None:
         return "no C compiler"
+    if shutil.which((sysconfig.get_config_var("CXX") or "c++").split()[0]) is None:
+        return "no C++ compiler (the CSV log's text is C++)"
     return None
 
 
@@ -356,6 +406,11 @@ def test_a_compiled_sim_writes_the_csv_of_the_python_one(tmp_path):
     pure_kernel, fast_kernel = _python(RIDING_KERNELS, "-"), _python(RIDING_KERNELS, build)
     assert len(pure_kernel.splitlines()) == 988 and "nan" in pure_kernel and "Error" in pure_kernel
     assert fast_kernel == pure_kernel
+    # so does the CSV log's C++ text (tools/fast_pxd/cxx_csv_text.pxd): any finite double, the layouts'
+    # edges, ties at six digits, ints, text, None, NaN and inf, missing cells, a row that is no dict
+    pure_text = _python(CSV_TEXT, "-", str(tmp_path / "pure_text.csv"))
+    assert pure_text.splitlines()[0].split()[0] == "19664" and "caf\u00e9" in pure_text
+    assert _python(CSV_TEXT, build, str(tmp_path / "fast_text.csv")) == pure_text
     # so does each class typed as an extension type: ints, None, NaN, errors, own attributes, instance
     # methods (also where a cpdef method calls them), subclasses, pickling
     typed = _typed_classes()

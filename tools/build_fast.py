@@ -6,7 +6,8 @@ while its .py still has that hash). Offline only: the bike's runtime never loads
 
 Usage: .venv/bin/python tools/build_fast.py [--out DIR] [--jobs N] [--modules NAME ...] [--check]
 Then: `sbmb --compiled sim ...` (or SBMB_COMPILED=1). Needs Cython (pip install 'sbmb[compiled]'), a C
-compiler and Python's headers. Only changed modules are rebuilt.
+compiler, a C++17 one (the CSV log's text: tools/fast_pxd/cxx_csv_text.pxd) and Python's headers. Only
+changed modules are rebuilt.
 """
 
 import argparse
@@ -14,6 +15,7 @@ import hashlib
 import json
 import os
 import re
+import shutil
 import sys
 import sysconfig
 
@@ -73,9 +75,26 @@ def needs_of(name):
                                                           f.read(), re.M)))
 
 
-def shared_pxds():
-    """The .pxd files in tools/fast_pxd that are no module's (pymath.pxd), which any module's may cimport."""
-    return sorted(os.path.join(PXD, f) for f in os.listdir(PXD) if f.endswith(".pxd"))
+def shared_sources():
+    """The .pxd files in tools/fast_pxd that are no module's (pymath.pxd), which any module's may cimport,
+    and the C++ headers they include."""
+    return sorted(os.path.join(PXD, f) for f in os.listdir(PXD) if f.endswith((".pxd", ".h")))
+
+
+def is_cxx(name):
+    """True when name's .pxd cimports a C++ kernel (tools/fast_pxd/cxx_*.pxd): it is compiled as C++."""
+    if not pxd_of(name):
+        return False
+    with open(pxd_of(name)) as f:
+        return re.search(r"^\s*cimport\s+cxx_\w+", f.read(), re.M) is not None
+
+
+def extension(name, extension_class):
+    """The setuptools Extension that compiles name (C, or C++17 for a C++ kernel's user)."""
+    if is_cxx(name):
+        return extension_class(name, [os.path.relpath(source_of(name), REPO)], language="c++",
+                               include_dirs=[PXD], extra_compile_args=CFLAGS + ["-std=c++17"])
+    return extension_class(name, [os.path.relpath(source_of(name), REPO)], extra_compile_args=CFLAGS)
 
 
 def build_key(name, source_sha256, cython_version):
@@ -84,7 +103,7 @@ def build_key(name, source_sha256, cython_version):
     h = hashlib.sha256()
     for part in (source_sha256,
                  compiled.source_hash(pxd_of(name)) if pxd_of(name) else "",
-                 " ".join(compiled.source_hash(p) for p in shared_pxds()),
+                 " ".join(compiled.source_hash(p) for p in shared_sources()),
                  " ".join(compiled.source_hash(pxd_of(n)) for n in needs_of(name)),  # their layouts
                  cython_version, json.dumps(DIRECTIVES, sort_keys=True), " ".join(CFLAGS)):
         h.update(part.encode() + b"\0")
@@ -130,6 +149,12 @@ def main(argv=None):
         print("build_fast: Python.h not found in %s (install the Python development headers)"
               % sysconfig.get_paths()["include"], file=sys.stderr)
         return 2
+    cxx = (sysconfig.get_config_var("CXX") or "c++").split()[0]
+    needs_cxx = [n for n in args.modules if is_cxx(n)]
+    if needs_cxx and shutil.which(cxx) is None:
+        print("build_fast: %s need a C++17 compiler (%s not found; Debian: apt-get install g++)"
+              % (", ".join(needs_cxx), cxx), file=sys.stderr)
+        return 2
     out = os.path.abspath(args.out)
     stamp = _stamp(out)
     hashes = {name: compiled.source_hash(source_of(name)) for name in args.modules}
@@ -144,8 +169,7 @@ def main(argv=None):
     if todo:
         print("build_fast: compiling %d modules into %s" % (len(todo), out), file=sys.stderr)
         os.chdir(REPO)  # relative sources: the C files go to OUT/c/src/sbmb/...
-        extensions = [Extension(n, [os.path.relpath(source_of(n), REPO)], extra_compile_args=CFLAGS)
-                      for n in todo]
+        extensions = [extension(n, Extension) for n in todo]
         modules = cythonize(extensions, compiler_directives=DIRECTIVES, include_path=[PXD],
                             build_dir=os.path.join(out, "c"), nthreads=args.jobs, quiet=True,
                             force=True)

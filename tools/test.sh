@@ -2,11 +2,12 @@
 # Runs every test. Sets up .venv (with the test, bench and docs extras), the emulated Pico's rp2040js (npm ci
 # in firmware/pico, pinned by its package-lock.json) and, when run as root, the Debian packages the firmware
 # tests (AVR toolchain, simavr), the emulated Pico (node, npm), the live view's browser tests (chromium,
-# chromium-driver) and tests/test_compiled.py (gcc, Python's headers: it compiles two modules; the rest of
-# the suite runs as Python, the compiled build is not made) need. Arguments go to pytest.
+# chromium-driver) and tests/test_compiled.py (gcc, g++, Python's headers: it compiles the typed modules;
+# the rest of the suite runs as Python, the compiled build is not made) need. Arguments go to pytest.
 set -euo pipefail
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-debs=(gcc-avr avr-libc arduino-core-avr simavr libsimavr-dev make gcc python3-dev chromium chromium-driver)
+debs=(gcc-avr avr-libc arduino-core-avr simavr libsimavr-dev make gcc g++ python3-dev chromium
+      chromium-driver)
 if [[ $(id -u) == 0 ]]; then
     missing=()
     for p in "${debs[@]}"; do
