@@ -124,6 +124,8 @@ def test_the_fast_csv_log_writes_the_bytes_of_the_plain_one(tmp_path):
     texts = _written(tmp_path, rows, columns, ((CsvLog, 1), (FastCsvLog, 3), (FastCsvLog, 1)))
     assert texts[0] == texts[1] == texts[2] and len(texts[0].splitlines()) == 9
     assert '"fell, ""hard"" at once"' in texts[1] and '"other, with a comma"' in texts[1]
+    texts = _written(tmp_path, rows, (), ((CsvLog, 1), (FastCsvLog, 3)))  # no columns: empty lines
+    assert texts[0] == texts[1] == "\n" * 9
 
 
 def _written(tmp_path, rows, columns, writers):
