@@ -428,6 +428,19 @@ def test_a_compiled_sim_writes_the_csv_of_the_python_one(tmp_path):
     assert subprocess.run(check, capture_output=True, cwd=REPO).returncode == 1
 
 
+def test_a_cxx_kernel_without_a_cxx_compiler_is_one_line(tmp_path):
+    """build_fast compiles sbmb.logs.sinks as C++ (its .pxd cimports cxx_csv_text); with no C++ compiler
+    on PATH it says so in one line and builds nothing."""
+    if importlib.util.find_spec("Cython") is None:
+        pytest.skip("Cython is not installed (pip install 'sbmb[compiled]')")
+    out = subprocess.run([sys.executable, os.path.join(REPO, "tools", "build_fast.py"), "--out",
+                          str(tmp_path / "build"), "--modules", "sbmb.logs.sinks", "sbmb.sim.battery"],
+                         capture_output=True, text=True, cwd=REPO, env=dict(os.environ, PATH=str(tmp_path)))
+    assert out.returncode == 2 and not os.path.exists(tmp_path / "build")
+    assert out.stderr.startswith("build_fast: a C++17 compiler is needed for sbmb.logs.sinks (")
+    assert len(out.stderr.splitlines()) == 1
+
+
 def test_a_module_whose_source_changed_is_imported_from_its_py(tmp_path):
     so = tmp_path / ("battery" + compiled.ext_suffix())
     so.write_bytes(b"not a module")

@@ -152,7 +152,7 @@ def main(argv=None):
     cxx = (sysconfig.get_config_var("CXX") or "c++").split()[0]
     needs_cxx = [n for n in args.modules if is_cxx(n)]
     if needs_cxx and shutil.which(cxx) is None:
-        print("build_fast: %s need a C++17 compiler (%s not found; Debian: apt-get install g++)"
+        print("build_fast: a C++17 compiler is needed for %s (%s not found; Debian: apt-get install g++)"
               % (", ".join(needs_cxx), cxx), file=sys.stderr)
         return 2
     out = os.path.abspath(args.out)
