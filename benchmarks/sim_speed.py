@@ -9,10 +9,11 @@ calibration, and the speed is the difference of simulated time over the differen
 each repeat of the two taken in turn, so that both see the same machine load; printed before -> after.
 `--json`: the figures as one object (keys in docs/simulation.md).
 
-A fourth case, `loop_alone`, is the idealized twin's loop on a board whose plant stands upright and
-whose drivers do nothing (no board, plant or actuator work at all): what the loop itself costs per
-period with its IMU model, estimator, controller, supervisor, telemetry row and CSV, so the ceiling any
-faster simulation can reach.
+Two more cases are ceilings: `sim_idealized_no_csv`, the idealized twin without its CSV (the
+difference is what writing the log's text costs a period), and `loop_alone`, the idealized twin's loop on
+a board whose plant stands upright and whose drivers do nothing (no board, plant or actuator work at
+all): what the loop itself costs per period with its IMU model, estimator, controller, supervisor,
+telemetry row and CSV, so the ceiling any faster simulation can reach.
 
 `--compiled` (or `sbmb --compiled bench sim_speed`): the same as Python and on this checkout's compiled
 build (tools/build_fast.py), in turn, before -> after; with `--against DIR`, DIR as Python -> this
@@ -45,7 +46,8 @@ try:
 except ImportError:  # `--against` an older tree, which has no compiled build
     compiled = None
 
-TARGETS = {"sim": 200.0, "sim_idealized": 500.0, "ride": 100.0, "loop_alone": None}
+TARGETS = {"sim": 200.0, "sim_idealized": 500.0, "ride": 100.0, "sim_idealized_no_csv": None,
+           "loop_alone": None}
 RIDE = ("figure8", 1.0)  # scenario, speed [m/s]
 
 # part -> source files (under src/sbmb/) whose functions' own time counts for it; the rest is "other"
@@ -97,14 +99,14 @@ def _cpu_s(run, repeat):
 
 
 def _cases(params, gains, tmp):
-    """name -> (simulated seconds of a run, run(duration_s)) for the three timed cases."""
+    """({name: run(duration_s)} of the timed cases, the ride's length [s])."""
     csv = os.path.join(tmp, "run.csv")
     idealized = ideal_hardware(params)
     ride_params = params.replace(ride__top_speed_m_s=RIDE[1])
     ride = builtin(RIDE[0], ride_params, RIDE[1])
 
-    def sim(truth):
-        return lambda d: simulate(params, Scenario(duration_s=d), csv_path=csv, gains=gains,
+    def sim(truth, path=csv):
+        return lambda d: simulate(params, Scenario(duration_s=d), csv_path=path, gains=gains,
                                   plant_params=truth)
 
     def ride_run(d):
@@ -123,7 +125,7 @@ def _cases(params, gains, tmp):
             raise RuntimeError("sim_speed: the loop on a still board stopped: %s" % runner.supervisor.reason)
 
     return {"sim": sim(params), "sim_idealized": sim(idealized), "ride": ride_run,
-            "loop_alone": loop_alone}, ride.duration_s
+            "sim_idealized_no_csv": sim(idealized, None), "loop_alone": loop_alone}, ride.duration_s
 
 
 class _StillBoard(SimBoard):
@@ -275,7 +277,8 @@ def _print(m, label):
     print("%-34s %12s %12s %12s %12s %8s" % ("case", "CPU [s]", "start-up [s]", "us a period", "x real time",
                                               "target"))
     labels = {"sim": "sbmb sim, configured bike, CSV", "sim_idealized": "sbmb sim, idealized twin, CSV",
-              "ride": "sbmb ride %s %.0f m/s, CSV" % RIDE, "loop_alone": "the loop alone (still board), CSV"}
+              "ride": "sbmb ride %s %.0f m/s, CSV" % RIDE, "sim_idealized_no_csv": "idealized twin, no CSV",
+              "loop_alone": "the loop alone (still board), CSV"}
     for name, c in m["cases"].items():
         target = "%7.0fx %s" % (c["target"], "met" if c["met"] else "NOT met") if c["target"] else "(ceiling)"
         print("%-34s %12.3f %12.3f %12.1f %12.0f %s"
