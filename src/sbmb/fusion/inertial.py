@@ -67,6 +67,8 @@ class InertialAhrs:
         "mag_max_reject_time": (60.0, "s — longest full rejection; then 1 / mag_reject_factor of the gain"),
         "mag_reject_factor": (2.0, "1 — gain divisor after mag_max_reject_time; undisturbed time pays the "
                                    "rejection time back this much faster"),
+        "mag_init": (True, "— the heading correction starts as the running mean of the headings seen (gain "
+                           "1 / n) until that falls below mag_tau's; False: mag_tau's gain from the start"),
         "mag_new_time": (20.0, "s — a steady new field is accepted after this much turning in it"),
         "mag_new_rate": (20.0 * _DEG, "rad/s — ... turning: the rest detector's low-passed rate above it"),
         "gyro_matrix_tau": (10.0, "s — time constant of the gyro scale/misalignment learning (0: off)"),
@@ -104,6 +106,7 @@ class InertialAhrs:
         self._q_i = (1.0, 0.0, 0.0, 0.0)  # body -> I
         self._q_t = (1.0, 0.0, 0.0, 0.0)  # I -> E (tilt correction)
         self.delta = 0.0  # rad, heading of E9 relative to E
+        self._mag_count = -1
         self.at_rest = False
         self._rest_time = 0.0
         self.mag_disturbed = False
@@ -134,6 +137,7 @@ class InertialAhrs:
         self._q_i = quat.from_acc_mag(acc, mag if use_mag else None)
         self._q_t = (1.0, 0.0, 0.0, 0.0)
         self.delta = 0.0
+        self._mag_count = 0 if self.settings["mag_init"] else -1  # fused samples so far; -1: warmed up
         if use_mag:
             self._mag_ref = _norm_dip(quat.rotate(self._q_i, mag))
         self._started = True
@@ -285,6 +289,12 @@ class InertialAhrs:
                 k /= s["mag_reject_factor"]
         else:
             self._reject_time = max(0.0, self._reject_time - s["mag_reject_factor"] * dt)
+        if k == self._k_mag and self._mag_count >= 0:  # start: the mean of the headings seen so far
+            self._mag_count += 1
+            if self._mag_count * k < 1.0:
+                k = 1.0 / self._mag_count
+            else:
+                self._mag_count = -1
         if k > 0.0:  # the field in E9 must point north: heading error -atan2(m_y, m_x) - delta
             error = quat.wrap_angle(-math.atan2(m[1], m[0]) - self.delta)
             self.delta = quat.wrap_angle(self.delta + k * error)
