@@ -96,3 +96,35 @@ def test_a_magnet_on_the_sensor_is_rejected():
         est.update(tuple(data["gyr"][k]), tuple(data["acc"][k]), tuple(data["mag"][k]), 1.0 / RATE_HZ)
         disturbed.append(est.mag_disturbed)
     assert np.mean(np.array(disturbed)[on]) > 0.9 and not any(disturbed[:1500])
+
+
+def _field(heading_deg, n):
+    """n samples of a still, level sensor's field [uT] (north 20, down 45) turned by heading_deg."""
+    a = math.radians(heading_deg)
+    return [(20.0 * math.cos(a), -20.0 * math.sin(a), 45.0)] * n
+
+
+def _yaw_after(mags, **settings):
+    """|yaw| [deg] of inertial9 after each sample of a still, level sensor (no noise) seeing mags."""
+    est = make_estimator("inertial9", **settings)
+    out = []
+    for m in mags:
+        est.update((0.0, 0.0, 0.0), (0.0, 0.0, -9.81), m, 1.0 / RATE_HZ)
+        out.append(abs(math.degrees(est.yaw)))
+    return out
+
+
+def test_the_heading_starts_as_the_mean_of_the_headings_seen():
+    """A first field sample 10 deg off: the start's running mean forgets it after 10 s (1000 samples,
+    1 % left), while mag_tau's gain alone would still hold exp(-10 / 25.5) = 68 % of it."""
+    mags = _field(10.0, 1) + _field(0.0, 999)
+    assert abs(_yaw_after(mags[:1])[0] - 10.0) < 1e-6  # the start's heading is the first sample's
+    assert _yaw_after(mags)[-1] < 0.02
+    assert abs(_yaw_after(mags, mag_init=False)[-1] - 10.0 * math.exp(-999 / 2550.0)) < 0.1
+
+
+def test_after_the_start_the_heading_follows_with_mag_tau():
+    """Once the running mean's gain falls below mag_tau's (25.5 s), a 10 deg turn of the field is
+    followed with mag_tau: 63 % of it after 25.5 s."""
+    yaw = _yaw_after(_field(0.0, 4000) + _field(10.0, 2550))
+    assert abs(yaw[-1] - 10.0 * (1.0 - math.exp(-2550 / 2550.0))) < 0.1

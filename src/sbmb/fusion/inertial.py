@@ -8,10 +8,11 @@ The idea is vqf's (Laidig & Seel 2023); the formulation and code are ours. Three
   position and averages out, while the drift of I is slow, so the low-passed force is gravity. The
   tilt correction q_t (I -> E, a rotation about a horizontal axis) is set each sample so that the
   low-passed force points up in E: 6D attitude q6 = q_t q_i, tilt error = low-pass residual only.
-- Heading: q9 = q_z(delta) q6. delta follows the field's heading in E (first order, mag_tau),
-  with magnetic-disturbance rejection: the field's norm and dip in E, low-passed over
-  mag_current_tau, must stay within mag_norm_tol / mag_dip_tol of the reference's for
-  mag_min_undisturbed; a disturbed field is not fused for at most mag_max_reject_time, then with
+- Heading: q9 = q_z(delta) q6. delta follows the field's heading in E (first order, mag_tau; from
+  the start the running mean of the undisturbed headings seen, gain 1 / n, until that is below
+  mag_tau's gain: mag_init), with magnetic-disturbance rejection: the field's norm and dip in E,
+  low-passed over mag_current_tau, must stay within mag_norm_tol / mag_dip_tol of the reference's
+  for mag_min_undisturbed; a disturbed field is not fused for at most mag_max_reject_time, then with
   1 / mag_reject_factor of the gain; a steady new field becomes the reference after mag_new_time of
   turning in it. The first field seen is the reference (start away from magnets).
 Gyro bias (body, a 3-state Kalman filter, scalar updates):
