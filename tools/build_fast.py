@@ -91,10 +91,11 @@ def is_cxx(name):
 
 def extension(name, extension_class):
     """The setuptools Extension that compiles name (C, or C++17 for a C++ kernel's user)."""
+    sources = [os.path.relpath(source_of(name), REPO)]
     if is_cxx(name):
-        return extension_class(name, [os.path.relpath(source_of(name), REPO)], language="c++",
-                               include_dirs=[PXD], extra_compile_args=CFLAGS + ["-std=c++17"])
-    return extension_class(name, [os.path.relpath(source_of(name), REPO)], extra_compile_args=CFLAGS)
+        return extension_class(name, sources, language="c++", include_dirs=[PXD],
+                               extra_compile_args=CFLAGS + ["-std=c++17"])
+    return extension_class(name, sources, extra_compile_args=CFLAGS)
 
 
 def build_key(name, source_sha256, cython_version):

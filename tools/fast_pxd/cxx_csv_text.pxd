@@ -60,7 +60,7 @@ cdef inline str lines(columns, list rows):
             from sbmb.logs import csv_text
 
             return csv_text.lines(columns, rows)
-    out.reserve(len(rows) * n * 12)
+    out.reserve(len(rows) * n * 12)  # about a cell's length: one allocation a batch, mostly
     for row in rows:
         for i in range(n):
             if i:
